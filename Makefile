@@ -1,0 +1,31 @@
+# Two entry points (README): `make run` and `make test`. Both set everything up first.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
+SOURCES := $(shell find spacerobot fmus systems -type f -not -path '*__pycache__*') build_fmus.py
+
+.PHONY: setup build run test clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	rm -f $(VENV)/.installed-*
+	touch $@
+
+build: build/SpaceRobot.ssp
+
+build/SpaceRobot.ssp: $(STAMP) $(SOURCES)
+	$(PY) build_fmus.py
+
+run: build
+	$(PY) -m cosim run build/SpaceRobot.ssp --variant fsmc-nominal --out results --plot
+
+test: build
+	$(PY) -m pytest
+
+clean:
+	rm -rf build results

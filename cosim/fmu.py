@@ -1,0 +1,136 @@
+"""One FMU instance as the master sees it: fmpy underneath, batched numpy get/set on top.
+
+Every FMI call goes through ``FmuInstance._check``: a status worse than fmi2Warning raises
+``FmiError`` naming the component, the function, the simulation time and the FMU's last log
+messages. After fmi2Fatal nothing else is called on the instance (the standard forbids it).
+"""
+from __future__ import annotations
+
+import collections
+import ctypes
+from ctypes import POINTER, byref, c_double
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import calloc, free
+from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2ValueReference)
+
+STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+FATAL = 4
+
+
+class FmiError(RuntimeError):
+    """An FMI call returned a status worse than fmi2Warning."""
+
+    def __init__(self, component: str, function: str, status: int, time: float | None,
+                 messages: list[str]):
+        self.component, self.function, self.status = component, function, status
+        self.time, self.messages = time, messages
+        when = "" if time is None else f" at t = {time:.9g} s"
+        log = "".join(f"\n    {m}" for m in messages[-5:]) or "\n    (the FMU logged nothing)"
+        super().__init__(f"{component}: {function}{when} returned "
+                         f"fmi2{STATUS[status] if 0 <= status < 6 else status}; FMU log:{log}")
+
+
+class FmuInstance:
+    """A co-simulation FMU loaded with fmpy and instantiated with logging on."""
+
+    def __init__(self, name: str, path: Path | str, log_size: int = 50):
+        self.name = name
+        self.path = Path(path)
+        self.model = read_model_description(str(path), validate=False)
+        self.variables = {v.name: v for v in self.model.modelVariables}
+        self.log = collections.deque(maxlen=log_size)
+        self.time: float | None = None
+        self.fatal = False
+        self.slave: FMU2Slave | None = None
+
+    # -- set-up ----------------------------------------------------------------------------
+    def instantiate(self, unzip_dir: Path | None = None) -> None:
+        """Extract, load and instantiate (loggingOn = true, messages kept in ``self.log``)."""
+        folder = extract(str(self.path), unzipdir=None if unzip_dir is None else str(unzip_dir))
+        cs = self.model.coSimulation
+        self.slave = FMU2Slave(guid=self.model.guid, unzipDirectory=folder,
+                               modelIdentifier=cs.modelIdentifier, instanceName=self.name)
+        self._fn = self.slave._functions
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+            addLoggerProxy(byref(self._callbacks))
+        except (ImportError, OSError):  # pragma: no cover - fmpy without its native proxy
+            pass
+        try:
+            self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+        except Exception as exc:
+            raise FmiError(self.name, "fmi2Instantiate", FATAL, None, list(self.log)) from exc
+        self.component = self.slave.component
+
+    def _on_log(self, env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] {text}")
+
+    def _check(self, function: str, status: int) -> None:
+        if status > 1:
+            self.fatal = self.fatal or status >= FATAL
+            raise FmiError(self.name, function, status, self.time, list(self.log))
+
+    def value_references(self, names) -> ctypes.Array:
+        """A ctypes array of the value references of ``names`` (KeyError names the unknown)."""
+        vrs = [self.variables[n].valueReference for n in names]
+        return (fmi2ValueReference * len(vrs))(*vrs)
+
+    # -- FMI calls ---------------------------------------------------------------------------
+    def call(self, function: str, *args) -> None:
+        """Call an fmi2 function on this instance (``component`` is passed for you)."""
+        self._check(function, self._fn[function](self.component, *args))
+
+    def setup(self, start: float, stop: float | None) -> None:
+        """fmi2SetupExperiment then fmi2EnterInitializationMode."""
+        self.time = start
+        self.call("fmi2SetupExperiment", 0, 0.0, start, stop is not None,
+                  0.0 if stop is None else stop)
+        self.call("fmi2EnterInitializationMode")
+
+    def set_start_values(self, values: dict) -> None:
+        """Set parameters/inputs by name, each with the setter of its declared type."""
+        for name, value in values.items():
+            kind = self.variables[name].type
+            vr = self.value_references([name])
+            if kind == "Real":
+                self.call("fmi2SetReal", vr, 1, (c_double * 1)(float(value)))
+            elif kind in ("Integer", "Enumeration"):
+                self.call("fmi2SetInteger", vr, 1, (ctypes.c_int * 1)(int(value)))
+            elif kind == "Boolean":
+                self.call("fmi2SetBoolean", vr, 1, (ctypes.c_int * 1)(int(bool(value))))
+            else:
+                self.call("fmi2SetString", vr, 1, (ctypes.c_char_p * 1)(str(value).encode()))
+
+    def get_reals(self, vrs: ctypes.Array, out: np.ndarray) -> None:
+        """fmi2GetReal into the contiguous float64 array ``out`` (len(vrs) values)."""
+        self._check("fmi2GetReal", self._fn["fmi2GetReal"](
+            self.component, vrs, len(vrs), out.ctypes.data_as(POINTER(c_double))))
+
+    def set_reals(self, vrs: ctypes.Array, values: np.ndarray) -> None:
+        """fmi2SetReal from the contiguous float64 array ``values``."""
+        self._check("fmi2SetReal", self._fn["fmi2SetReal"](
+            self.component, vrs, len(vrs), values.ctypes.data_as(POINTER(c_double))))
+
+    def do_step(self, t: float, h: float) -> None:
+        """fmi2DoStep from t over h (s)."""
+        self.time = t
+        self._check("fmi2DoStep", self._fn["fmi2DoStep"](self.component, t, h, 1))
+
+    def close(self) -> None:
+        """Terminate and free the instance (skipped after fmi2Fatal, as the standard says)."""
+        if self.slave is None or self.fatal:
+            return
+        try:
+            self._fn["fmi2Terminate"](self.component)
+        finally:
+            self.slave.freeInstance()
+            self.slave = None

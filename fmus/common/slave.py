@@ -1,0 +1,329 @@
+"""Shared FMI plumbing of the project's FMUs, on top of pythonfmu's ``Fmi2Slave``.
+
+A block's wrapper only declares its variables (grouped by causality, in one fixed order) and
+calls the core in three hooks: ``configure`` (parameters -> core objects, at the end of
+initialization), ``compute_outputs`` and ``advance`` (one communication step). This class adds
+what pythonfmu leaves out and the standard asks for:
+
+* units and a UnitDefinitions section, a deterministic GUID and no build timestamp (so a build is
+  reproducible), ModelStructure with Outputs and InitialUnknowns and their real dependencies;
+* all Real variables in one numpy array with batched get/set (value reference -> slot);
+* doStep argument checks (expected communication point, step > 0, not past the stop time),
+  non-finite input checks, and a transactional step: a failed step keeps the last good state;
+* complete FMU state (variables and internal state such as the integrator state) for
+  fmi2Get/SetFMUstate and serialization.
+
+Status mapping (pythonfmu can express only these): a check that fails in ``do_step`` logs an
+fmi2Error message and returns False, which pythonfmu reports as fmi2Discard; an invalid parameter
+at ``exit_initialization_mode`` logs the message and raises, which pythonfmu reports as
+fmi2Fatal (the instance must then be freed). See docs/fmus.md.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import traceback
+import uuid
+from typing import Any, Sequence
+from xml.etree.ElementTree import Element, SubElement, tostring
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.enums import Fmi2Status
+from pythonfmu.enums import Fmi2Initial
+from pythonfmu.variables import Boolean, Real, String
+
+#: SI base-unit exponents of every unit the project uses (FMI 2.0 BaseUnit attributes).
+UNITS: dict[str, dict[str, int]] = {
+    "m": {"m": 1}, "rad": {"rad": 1}, "s": {"s": 1}, "kg": {"kg": 1},
+    "m/s": {"m": 1, "s": -1}, "rad/s": {"rad": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2}, "rad/s2": {"rad": 1, "s": -2},
+    "1/s": {"s": -1}, "1/s2": {"s": -2},
+    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
+    "J": {"kg": 1, "m": 2, "s": -2}, "kg.m2": {"kg": 1, "m": 2},
+    "kg.m/s": {"kg": 1, "m": 1, "s": -1}, "kg.m2/s": {"kg": 1, "m": 2, "s": -1},
+}
+GUID_NAMESPACE = uuid.UUID("6f1c1d2e-3b7a-5c4d-9e8f-0a1b2c3d4e5f")
+TIME_EPS = 1e-9  # relative tolerance on communication points (s / s)
+
+
+class StepError(RuntimeError):
+    """A doStep request or input that the FMU refuses; the message names the variable."""
+
+
+class SpaceRobotSlave(Fmi2Slave):
+    """Base of the project's co-simulation slaves. Subclasses set ``feedthrough`` and
+    implement ``declare``, ``configure``, ``compute_outputs`` and ``advance``."""
+
+    #: True if outputs depend on inputs of the same instant (direct feedthrough).
+    feedthrough = False
+    author = "space-robot-fmi project"
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._start: list[float] = []
+        self._units: dict[int, str] = {}
+        self._slots: dict[int, int] = {}  # value reference -> slot in self.values
+        self._groups: dict[str, slice] = {}
+        self._input_slots: list[int] = []
+        self._discrete: dict[str, Any] = {}  # String and Boolean values by name
+        self.time = 0.0
+        self._clock = [0.0, 0.0, 0]  # base time, step size, steps since base
+        self.stop_time: float | None = None
+        self.initialized = False
+        self.failed = False
+        self.declare()
+        self.values = np.array(self._start, dtype=float)
+        self._slot_of = np.zeros(len(self.vars), dtype=np.intp)
+        for vr, slot in self._slots.items():
+            self._slot_of[vr] = slot
+        self._inputs = np.array(self._input_slots, dtype=np.intp)
+        self._dirty = True
+
+    # -- declaration -----------------------------------------------------------------------
+    def declare(self) -> None:
+        """Register the variables (subclass)."""
+        raise NotImplementedError
+
+    def add_real(self, name: str, causality: Fmi2Causality, unit: str, description: str,
+                 start: float = 0.0) -> int:
+        """Register one Real; return its slot in ``self.values``."""
+        if unit and unit not in UNITS:
+            raise KeyError(f"unit {unit!r} of {name} is not in UNITS")
+        slot = len(self._start)
+        self._start.append(float(start))
+        kwargs = _causality_kwargs(causality)
+        var = Real(name, causality=causality, description=description,
+                   getter=lambda: float(self.values[slot]),
+                   setter=lambda v: self.values.__setitem__(slot, v), **kwargs)
+        self.register_variable(var, nested=False)
+        self._slots[var.value_reference] = slot
+        self._units[var.value_reference] = unit
+        if causality == Fmi2Causality.input:
+            self._input_slots.append(slot)
+        return slot
+
+    def add_group(self, group: str, names: Sequence[str], causality: Fmi2Causality,
+                  units: Sequence[str], descriptions: Sequence[str], start=None) -> None:
+        """Register Reals ``group.<name>`` in consecutive slots; ``self.group(group)`` views them."""
+        start = np.zeros(len(names)) if start is None else np.broadcast_to(start, (len(names),))
+        first = len(self._start)
+        for n, u, d, s in zip(names, units, descriptions, start):
+            self.add_real(f"{group}.{n}", causality, u, d, s)
+        self._groups[group] = slice(first, len(self._start))
+
+    def add_discrete(self, name: str, kind: type, description: str, start) -> None:
+        """Register a String or Boolean parameter, read back with ``self.discrete(name)``."""
+        self._discrete[name] = start
+        cls = String if kind is str else Boolean
+        var = cls(name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                  description=description, start=start,
+                  getter=lambda: self._discrete[name],
+                  setter=lambda v: self._discrete.__setitem__(name, kind(v)))
+        self.register_variable(var, nested=False)
+
+    def group(self, name: str) -> np.ndarray:
+        """Writable numpy view of a declared group."""
+        return self.values[self._groups[name]]
+
+    def discrete(self, name: str):
+        """Value of a String or Boolean parameter."""
+        return self._discrete[name]
+
+    def parameters(self) -> dict[str, Any]:
+        """All parameters by name (Reals as float), for ``configure``."""
+        out: dict[str, Any] = {}
+        for vr, var in self.vars.items():
+            if var.causality == Fmi2Causality.parameter:
+                out[var.name] = (float(self.values[self._slots[vr]]) if vr in self._slots
+                                 else self._discrete[var.name])
+        return out
+
+    # -- hooks ---------------------------------------------------------------------------
+    def configure(self) -> None:
+        """Build the core objects from ``self.parameters()``; raise ValueError if invalid."""
+
+    def compute_outputs(self) -> None:
+        """Write the outputs at ``self.time`` from the state and (if feedthrough) the inputs."""
+
+    def advance(self, t: float, h: float) -> None:
+        """Advance the internal state from t to t + h; commit only if nothing raises."""
+
+    def internal_state(self) -> dict:
+        """JSON-able internal state beyond the variables (integrator state, integrals)."""
+        return {}
+
+    def restore_internal_state(self, state: dict) -> None:
+        """Inverse of ``internal_state``."""
+
+    # -- FMI life cycle ------------------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self.time = float(start_time)
+        self.stop_time = None if stop_time is None else float(stop_time)
+
+    def exit_initialization_mode(self):
+        try:
+            self.configure()
+            self.compute_outputs()
+        except Exception as exc:
+            self.log(f"{self.instance_name}: invalid parameter: {exc}", Fmi2Status.error)
+            self.failed = True
+            raise
+        self.initialized = True
+        self._dirty = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self._check_step(current_time, step_size)
+            self._check_inputs()
+            self.advance(current_time, step_size)
+            self.time = self._next_time(current_time, step_size)
+            if self.feedthrough:  # outputs wait for the inputs of the new instant
+                self._dirty = True
+            else:
+                self.compute_outputs()
+                self._check_outputs()
+            return True
+        except StepError as exc:
+            self.log(f"{self.instance_name}: doStep at t = {current_time!r}: {exc}",
+                     Fmi2Status.error)
+        except Exception as exc:  # never let an exception reach the host as fmi2Fatal
+            self.log(f"{self.instance_name}: doStep at t = {current_time!r} failed: "
+                     f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", Fmi2Status.error)
+        return False
+
+    def _next_time(self, t: float, h: float) -> float:
+        """t + h, computed as base + n h while the step size stays the same (no drift)."""
+        if h != self._clock[1] or t != self._clock[0] + self._clock[2] * h:
+            self._clock = [t, h, 0]
+        self._clock[2] += 1
+        return self._clock[0] + self._clock[2] * h
+
+    def _check_step(self, t: float, h: float) -> None:
+        if self.failed or not self.initialized:
+            raise StepError("the FMU is not initialized (or its initialization failed)")
+        if not (math.isfinite(h) and h > 0):
+            raise StepError(f"communicationStepSize = {h!r}: must be a finite number > 0 s")
+        tol = TIME_EPS * max(1.0, abs(self.time))
+        if not abs(t - self.time) <= tol:
+            raise StepError(f"currentCommunicationPoint = {t!r} s, expected {self.time!r} s "
+                            "(the end of the previous step)")
+        if self.stop_time is not None and t + h > self.stop_time + tol:
+            raise StepError(f"step to {t + h!r} s passes the stop time {self.stop_time!r} s")
+
+    def _check_inputs(self) -> None:
+        bad = ~np.isfinite(self.values[self._inputs])
+        if bad.any():
+            slot = int(self._inputs[np.flatnonzero(bad)[0]])
+            raise StepError(f"input {self._name_of_slot(slot)} = {self.values[slot]!r} "
+                            "is not finite")
+
+    def _check_outputs(self) -> None:
+        finite = np.isfinite(self.values)
+        if not finite.all():
+            slot = int(np.flatnonzero(~finite)[0])
+            raise StepError(f"{self._name_of_slot(slot)} = {self.values[slot]!r} is not finite")
+
+    def _name_of_slot(self, slot: int) -> str:
+        vr = next(vr for vr, s in self._slots.items() if s == slot)
+        return self.vars[vr].name
+
+    # -- batched access --------------------------------------------------------------------
+    def get_real(self, vrs):
+        if self._dirty and self.feedthrough and self.initialized:
+            self._dirty = False
+            try:
+                self.compute_outputs()
+                self._check_outputs()
+            except Exception as exc:  # outputs stay as computed; the next doStep refuses
+                self.failed = True
+                self.log(f"{self.instance_name}: outputs at t = {self.time!r} are invalid: "
+                         f"{type(exc).__name__}: {exc}", Fmi2Status.error)
+        return self.values[self._slot_of[vrs]].tolist()
+
+    def set_real(self, vrs, values):
+        self.values[self._slot_of[vrs]] = values
+        self._dirty = True
+
+    # -- FMU state -------------------------------------------------------------------------
+    def _get_fmu_state(self) -> dict:
+        return {"values": self.values.tolist(), "discrete": dict(self._discrete),
+                "time": self.time, "clock": list(self._clock), "stop_time": self.stop_time,
+                "initialized": self.initialized, "failed": self.failed,
+                "dirty": self._dirty, "internal": self.internal_state()}
+
+    def _set_fmu_state(self, state: dict):
+        self.values[:] = state["values"]
+        self._discrete.update(state["discrete"])
+        self.time, self.stop_time = state["time"], state["stop_time"]
+        self._clock = list(state["clock"])
+        self.initialized, self.failed = state["initialized"], state["failed"]
+        self._dirty = state["dirty"]
+        if self.initialized:
+            self.configure()
+        self.restore_internal_state(state["internal"])
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict) -> bytes:
+        return json.dumps(state).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes) -> dict:
+        return json.loads(state.decode("utf-8"))
+
+    # -- model description -----------------------------------------------------------------
+    def to_xml(self, model_options=dict()) -> Element:
+        root = super().to_xml(model_options)
+        root.attrib.pop("generationDateAndTime", None)
+        variables = root.find("ModelVariables")
+        for vr, element in enumerate(variables):
+            unit = self._units.get(vr)
+            if unit:
+                element.find("Real").set("unit", unit)
+        _insert_unit_definitions(root, sorted(set(u for u in self._units.values() if u)))
+        self._write_model_structure(root)
+        root.set("guid", "{00000000-0000-0000-0000-000000000000}")
+        digest = hashlib.sha256(tostring(root)).hexdigest()
+        root.set("guid", "{%s}" % uuid.uuid5(GUID_NAMESPACE, digest))
+        return root
+
+    def _write_model_structure(self, root: Element) -> None:
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        index = {vr: i + 1 for i, vr in enumerate(self.vars)}
+        by_causality = {c: [vr for vr, v in self.vars.items() if v.causality == c]
+                        for c in Fmi2Causality}
+        outputs = by_causality[Fmi2Causality.output]
+        inputs = by_causality[Fmi2Causality.input]
+        parameters = by_causality[Fmi2Causality.parameter]
+        run_deps = inputs if self.feedthrough else []
+        init_deps = parameters + run_deps
+        if not outputs:
+            return
+        for tag, deps in (("Outputs", run_deps), ("InitialUnknowns", init_deps)):
+            node = SubElement(structure, tag)
+            for vr in outputs:
+                SubElement(node, "Unknown", {
+                    "index": str(index[vr]),
+                    "dependencies": " ".join(str(index[d]) for d in deps)})
+
+
+def _causality_kwargs(causality: Fmi2Causality) -> dict:
+    if causality == Fmi2Causality.parameter:
+        return {"variability": Fmi2Variability.fixed, "initial": Fmi2Initial.exact}
+    if causality == Fmi2Causality.input:
+        return {"variability": Fmi2Variability.continuous}
+    return {"variability": Fmi2Variability.continuous, "initial": Fmi2Initial.calculated}
+
+
+def _insert_unit_definitions(root: Element, units: list[str]) -> None:
+    node = Element("UnitDefinitions")
+    for unit in units:
+        SubElement(SubElement(node, "Unit", {"name": unit}), "BaseUnit",
+                   {k: str(v) for k, v in UNITS[unit].items()})
+    position = list(root).index(root.find("CoSimulation")) + 1
+    root.insert(position, node)

@@ -1,0 +1,34 @@
+"""Trajectory FMU: rest-to-rest quintic per coordinate, held after tf (spacerobot.trajectory)."""
+from pythonfmu import Fmi2Causality as C
+from pythonfmu.default_experiment import DefaultExperiment
+
+from fmus.common.slave import SpaceRobotSlave
+from spacerobot import config as cfg
+from spacerobot.trajectory import quintic
+
+
+class Trajectory(SpaceRobotSlave):
+    """Desired q, qd, qdd of the paper's manoeuvre (Section 3.3)."""
+
+    description = "Quintic rest-to-rest trajectory generator, Shibabw & Tamiru Section 3.3"
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
+
+    def declare(self):
+        for name, value in cfg.TrajectoryConfig().to_parameters().items():
+            unit, text = cfg.describe(name)
+            self.add_real(name, C.parameter, unit, text, value)
+        for group, suffix, what in (("q_des", "", "Desired"), ("qd_des", "/s", "Desired rate of"),
+                                    ("qdd_des", "/s2", "Desired acceleration of")):
+            self.add_group(group, cfg.COORDINATES, C.output,
+                           [u + suffix for u in cfg.COORDINATE_UNITS],
+                           [f"{what} {m}" for m in cfg.COORDINATE_MEANING])
+
+    def configure(self):
+        self.config = cfg.TrajectoryConfig.from_parameters(self.parameters())
+
+    def compute_outputs(self):
+        c = self.config
+        q, qd, qdd = quintic(self.time, c.q_start, c.q_end, c.t0, c.tf)
+        self.group("q_des")[:] = q
+        self.group("qd_des")[:] = qd
+        self.group("qdd_des")[:] = qdd

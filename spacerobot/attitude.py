@@ -1,0 +1,56 @@
+"""Base attitude: roll-pitch-yaw Euler angles (phi, theta, psi).
+
+Convention (docs/conventions.md, section "Attitude"): the rotation from the base body frame to
+the inertial frame is R = Rz(psi) Ry(theta) Rx(phi) -- the matrix the paper expands in Eq. 1
+(its product "R_phi R_theta R_psi" and entries 13, 32, 33 are misprints). The body angular
+velocity is omega_body = E(phi, theta) [phi_dot, theta_dot, psi_dot] (Eq. 2 corrected).
+Singular at theta = +-pi/2.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def rot_x(a: float) -> np.ndarray:
+    """Rotation matrix about x by angle a (rad)."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(a: float) -> np.ndarray:
+    """Rotation matrix about y by angle a (rad)."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(a: float) -> np.ndarray:
+    """Rotation matrix about z by angle a (rad)."""
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def rotation_matrix(euler) -> np.ndarray:
+    """Base-to-inertial rotation R = Rz(psi) Ry(theta) Rx(phi) for euler = (phi, theta, psi) rad."""
+    phi, theta, psi = euler
+    return rot_z(psi) @ rot_y(theta) @ rot_x(phi)
+
+
+def body_rate_matrix(euler) -> np.ndarray:
+    """E with omega_body = E @ euler_rates (rad/s), for euler = (phi, theta, psi) rad (Eq. 2)."""
+    phi, theta, _ = euler
+    sf, cf = np.sin(phi), np.cos(phi)
+    st, ct = np.sin(theta), np.cos(theta)
+    return np.array([[1.0, 0.0, -st],
+                     [0.0, cf, sf * ct],
+                     [0.0, -sf, cf * ct]])
+
+
+def body_torque_from_generalized(euler, q_euler) -> np.ndarray:
+    """Physical base torque (N m, body frame) whose generalized force on the Euler coordinates
+    is ``q_euler``: Q = E^T tau_body, so tau_body = E^-T Q."""
+    return np.linalg.solve(body_rate_matrix(euler).T, q_euler)
+
+
+def generalized_from_body_torque(euler, tau_body) -> np.ndarray:
+    """Generalized force on (phi, theta, psi) of a body-frame torque (N m) about the base CoM."""
+    return body_rate_matrix(euler).T @ tau_body

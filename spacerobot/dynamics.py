@@ -1,0 +1,133 @@
+"""Rigid-body dynamics of the free-flying robot in the paper's coordinates, zero gravity.
+
+    H(q) qdd + C(q, qd) qd = Q,      q = [x, y, z, phi, theta, psi, th1, ..., thn]
+
+The engine is pinocchio: the base is a chain of six 1-DOF joints (translations along the
+inertial x, y, z, then rotations about z, y, x) so that pinocchio's coordinates *are* the
+position of the base CoM and the yaw-pitch-roll angles of Eq. 1, only in chain order
+(x, y, z, psi, theta, phi). The arm is three revolute joints placed by the DH table.
+Frames, CoM positions and the actuation channels: docs/conventions.md.
+
+Q is the generalized force. The physical actuation ``u`` (9 channels) is
+[base force (N, inertial frame), base torque about the base CoM (N m, base body frame),
+joint torques (N m)], and Q = [f, E^T tau_body, tau_m] (see ``generalized_force``).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .attitude import body_rate_matrix
+from .robot import RobotDescription
+
+N_BASE = 6
+
+
+def _chain_permutation(n_joints: int) -> np.ndarray:
+    """Index map between paper order (phi, theta, psi) and chain order (psi, theta, phi).
+
+    It is its own inverse: ``paper[perm]`` is chain order and ``chain[perm]`` paper order.
+    """
+    return np.array([0, 1, 2, 5, 4, 3] + list(range(N_BASE, N_BASE + n_joints)))
+
+
+def _dh_placement(dh) -> pin.SE3:
+    """Constant part Tz(d) Tx(l) Rx(alpha) of a DH transform, as an SE3."""
+    ca, sa = np.cos(dh.alpha), np.sin(dh.alpha)
+    rot = np.array([[1.0, 0.0, 0.0], [0.0, ca, -sa], [0.0, sa, ca]])
+    return pin.SE3(rot, np.array([dh.l, 0.0, dh.d]))
+
+
+def build_model(desc: RobotDescription) -> tuple[pin.Model, int]:
+    """Build the pinocchio model of ``desc``; return it and the end-effector frame id."""
+    model = pin.Model()
+    model.gravity = pin.Motion.Zero()
+    parent = 0
+    base_chain = [("base_x", pin.JointModelPX()), ("base_y", pin.JointModelPY()),
+                  ("base_z", pin.JointModelPZ()), ("base_yaw", pin.JointModelRZ()),
+                  ("base_pitch", pin.JointModelRY()), ("base_roll", pin.JointModelRX())]
+    for name, joint in base_chain:
+        parent = model.addJoint(parent, joint, pin.SE3.Identity(), name)
+    model.appendBodyToJoint(parent, pin.Inertia(desc.base.mass, np.zeros(3),
+                                                desc.base.inertia_matrix()), pin.SE3.Identity())
+    placement = pin.SE3(np.eye(3), np.asarray(desc.mount, dtype=float))
+    for i, link in enumerate(desc.links, start=1):
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i}")
+        to_dh_frame = _dh_placement(link.dh)
+        inertia_dh = pin.Inertia(link.body.mass, np.asarray(link.com, dtype=float),
+                                 link.body.inertia_matrix())
+        model.appendBodyToJoint(parent, to_dh_frame.act(inertia_dh), pin.SE3.Identity())
+        placement = to_dh_frame
+    ee = model.addFrame(pin.Frame("end_effector", parent, placement, pin.FrameType.OP_FRAME))
+    return model, ee
+
+
+def generalized_force(q, u) -> np.ndarray:
+    """Generalized force Q (paper order) of the physical actuation u (see module docstring)."""
+    out = np.array(u, dtype=float)
+    out[3:6] = body_rate_matrix(q[3:6]).T @ out[3:6]
+    return out
+
+
+def actuation(q, generalized) -> np.ndarray:
+    """Physical actuation u whose generalized force is ``generalized`` (inverse of the above)."""
+    out = np.array(generalized, dtype=float)
+    out[3:6] = np.linalg.solve(body_rate_matrix(q[3:6]).T, out[3:6])
+    return out
+
+
+class RobotDynamics:
+    """Dynamics of one robot description. Methods take and return paper-order vectors.
+
+    Holds the immutable pinocchio model and its work buffer (``data``); not thread-safe.
+    """
+
+    def __init__(self, desc: RobotDescription):
+        self.desc = desc
+        self.model, self.ee_frame = build_model(desc)
+        self.data = self.model.createData()
+        self.nq = self.model.nq
+        self._perm = _chain_permutation(desc.n_joints)
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """Generalized inertia matrix H(q), symmetric (nq x nq; kg, kg m, kg m^2)."""
+        p = self._perm
+        h = pin.crba(self.model, self.data, q[p])
+        h = np.triu(h) + np.triu(h, 1).T
+        return h[np.ix_(p, p)]
+
+    def bias_forces(self, q, qd) -> np.ndarray:
+        """Coriolis and centrifugal forces C(q, qd) qd (N and N m), zero gravity."""
+        p = self._perm
+        return pin.nonLinearEffects(self.model, self.data, q[p], qd[p])[p]
+
+    def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
+        """Generalized force H(q) qdd + C(q, qd) qd (recursive Newton-Euler)."""
+        p = self._perm
+        return pin.rnea(self.model, self.data, q[p], qd[p], qdd[p])[p]
+
+    def forward_dynamics(self, q, qd, force) -> np.ndarray:
+        """Generalized acceleration qdd = H^-1 (Q - C qd) (articulated-body algorithm)."""
+        p = self._perm
+        return pin.aba(self.model, self.data, q[p], qd[p], force[p])[p]
+
+    def end_effector_position(self, q) -> np.ndarray:
+        """End-effector position (m, inertial frame): origin of the last DH frame."""
+        pin.forwardKinematics(self.model, self.data, q[self._perm])
+        return pin.updateFramePlacement(self.model, self.data, self.ee_frame).translation.copy()
+
+    def center_of_mass(self, q) -> np.ndarray:
+        """System centre of mass (m, inertial frame)."""
+        return pin.centerOfMass(self.model, self.data, q[self._perm]).copy()
+
+    def momentum(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """Total linear momentum (kg m/s) and angular momentum about the system CoM (kg m^2/s),
+        both in the inertial frame."""
+        p = self._perm
+        hg = pin.computeCentroidalMomentum(self.model, self.data, q[p], qd[p])
+        return hg.linear.copy(), hg.angular.copy()
+
+    def kinetic_energy(self, q, qd) -> float:
+        """Kinetic energy T = qd^T H qd / 2 (J)."""
+        p = self._perm
+        return float(pin.computeKineticEnergy(self.model, self.data, q[p], qd[p]))

@@ -1,0 +1,69 @@
+"""Zero-order Sugeno fuzzy map that replaces sgn(s) in the FSMC (Section 3.2).
+
+Seven triangular input sets NL NM NS Z PS PM PL with centres evenly spaced on
+[-input_range, input_range] and half-base width ``width``; the outer sets are shoulders (they
+stay at 1 beyond the range). Rule k: "s is X_k -> du is X_k", output singletons at evenly spaced
+centres on [-output_range, output_range]; weighted-average defuzzification
+du = sum(mu_k c_k) / sum(mu_k) (the printed Eq. 28 is garbled).
+
+With the paper's numbers (range 5, width 5/3 = spacing, output range 5) the map is exactly the
+identity on [-5, 5] and saturates at +-5 outside: FSMC is then a saturated linear reaching law.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+LABELS = ("NL", "NM", "NS", "Z", "PS", "PM", "PL")
+
+
+@dataclass(frozen=True)
+class FuzzyMap:
+    """The fuzzy switching map. Defaults are the paper's (range 5, width 5/3, 7 sets)."""
+
+    input_range: float = 5.0
+    width: float = 5.0 / 3.0
+    output_range: float = 5.0
+    n_sets: int = 7
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the parameter that makes the map undefined."""
+        for name in ("input_range", "width", "output_range"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"fuzzy {name} = {value!r}: must be a finite number > 0")
+        if self.n_sets < 2:
+            raise ValueError(f"fuzzy n_sets = {self.n_sets!r}: must be >= 2")
+        spacing = 2.0 * self.input_range / (self.n_sets - 1)
+        if self.width <= spacing / 2.0:
+            raise ValueError(
+                f"fuzzy width = {self.width!r}: must exceed half the set spacing "
+                f"({spacing / 2:.6g}), or some inputs fire no rule")
+
+    @property
+    def input_centres(self) -> np.ndarray:
+        """Centres of the input sets NL..PL."""
+        return np.linspace(-self.input_range, self.input_range, self.n_sets)
+
+    @property
+    def output_centres(self) -> np.ndarray:
+        """Output singletons NL..PL."""
+        return np.linspace(-self.output_range, self.output_range, self.n_sets)
+
+    def memberships(self, s) -> np.ndarray:
+        """Membership degrees mu_k(s), shape s.shape + (n_sets,)."""
+        s = np.asarray(s, dtype=float)[..., None]
+        c = self.input_centres
+        mu = np.clip(1.0 - np.abs(s - c) / self.width, 0.0, 1.0)
+        mu[..., 0] = np.where(s[..., 0] <= c[0], 1.0, mu[..., 0])
+        mu[..., -1] = np.where(s[..., 0] >= c[-1], 1.0, mu[..., -1])
+        return mu
+
+    def __call__(self, s) -> np.ndarray:
+        """Defuzzified output du(s), elementwise, same shape as s."""
+        mu = self.memberships(s)
+        return (mu @ self.output_centres) / mu.sum(axis=-1)

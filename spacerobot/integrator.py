@@ -1,0 +1,64 @@
+"""Time integration of the plant between communication points.
+
+Method: classical fourth-order Runge-Kutta with a fixed internal step, the input held constant
+over the communication step (zero-order hold of the *physical* actuation: a body-frame torque
+stays fixed in the body while the attitude moves). Right-hand sides have the signature
+``f(t, x, u, params)`` (python-control's), x = [q, qd].
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .dynamics import RobotDynamics, generalized_force
+
+
+class SimulationError(RuntimeError):
+    """The state left the domain where the model is valid (non-finite, Euler singularity)."""
+
+
+#: |cos(theta)| below this is treated as the pitch singularity of the Euler angles.
+SINGULARITY_COS = 1e-6
+
+
+def plant_rhs(t: float, x: np.ndarray, u: np.ndarray, dyn: RobotDynamics) -> np.ndarray:
+    """dx/dt = [qd, qdd] of the free-flying robot under physical actuation u (see dynamics)."""
+    n = dyn.nq
+    q, qd = x[:n], x[n:]
+    qdd = dyn.forward_dynamics(q, qd, generalized_force(q, u))
+    return np.concatenate((qd, qdd))
+
+
+def rk4_step(f, t: float, x: np.ndarray, u, h: float, params) -> np.ndarray:
+    """One classical RK4 step of size h (s) from (t, x) with input u held."""
+    k1 = f(t, x, u, params)
+    k2 = f(t + 0.5 * h, x + 0.5 * h * k1, u, params)
+    k3 = f(t + 0.5 * h, x + 0.5 * h * k2, u, params)
+    k4 = f(t + h, x + h * k3, u, params)
+    return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+
+
+def substeps(step: float, max_step: float) -> int:
+    """Number of equal internal steps no longer than max_step that cover ``step``."""
+    return max(1, math.ceil(step / max_step - 1e-9))
+
+
+def integrate(f, t: float, x: np.ndarray, u, step: float, max_step: float, params) -> np.ndarray:
+    """Integrate over one communication step with equal RK4 substeps <= max_step (s)."""
+    n = substeps(step, max_step)
+    h = step / n
+    for k in range(n):
+        x = rk4_step(f, t + k * h, x, u, h, params)
+    return x
+
+
+def check_state(x: np.ndarray, t: float) -> None:
+    """Raise SimulationError if x is not finite or the pitch is at the Euler singularity."""
+    if not np.all(np.isfinite(x)):
+        bad = int(np.flatnonzero(~np.isfinite(x))[0])
+        raise SimulationError(f"state x[{bad}] = {x[bad]!r} is not finite at t = {t:.17g} s")
+    if abs(math.cos(x[4])) < SINGULARITY_COS:
+        raise SimulationError(
+            f"pitch theta = {x[4]!r} rad at t = {t:.17g} s is at the Euler-angle singularity "
+            "(|cos theta| < 1e-6): the body-rate map of Eq. 2 is not invertible")
