@@ -27,12 +27,22 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "osp": "https://opensimulationplatform.com/SSP/OSPAnnotations"}
 COMPONENTS = ("Trajectory", "Plant", "Controller", "Disturbance")
+#: Horizon of every case (s): the 20 s manoeuvre plus 10 s of hold, the window of the
+#: steady-state bounds. The paper does not state the horizon of its ITAE; with the fitted
+#: deviation the nominal errors are gone (e ~ exp(-0.63 t)) well before 20 s, so the nominal
+#: rows barely depend on it, the disturbance rows grow with it (docs/reproduction.md).
 STOP_TIME = 30.0
 STEP = 1e-3
 
-#: Initial deviation of the plant from the start of the desired trajectory (paper order, m and
-#: rad). The paper does not give it; docs/reproduction.md says how this value was chosen.
-INITIAL_DEVIATION = np.array([0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05, 0.05])
+#: Initial deviation of the plant from the start of the desired trajectory, q0 = Q_START + this
+#: (paper order, m and rad). The paper does not give it. Fitted to the FSMC-nominal row of
+#: Table 4 only (``python -m cosim.fit``): there each error obeys the same linear ODE, so
+#: ITAE_i = K |dev_i| with K = 2.0012 s^2 at 30 s, and dev_i = Table4_i / K_i (4 digits).
+#: The sign is not identifiable from that row; we take every deviation positive (the plant
+#: starts above the start of the manoeuvre); the other rows change by a few % with the sign
+#: (docs/reproduction.md, "Initial deviation").
+INITIAL_DEVIATION = np.array([0.02525, 0.07576, 0.05047, 0.02874, 0.02086, 0.0141, 0.02203,
+                              0.08809, 0.04406])
 
 CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
          "fsmc-parametric", "smc-parametric")
