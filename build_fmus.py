@@ -88,16 +88,26 @@ def normalize_zip(path: Path) -> None:
     tmp.replace(path)
 
 
+def _forget_modules(names: list[str]) -> None:
+    for module in [m for m in sys.modules if m.split(".")[0] in names]:
+        del sys.modules[module]
+
+
 def build_fmu(identifier: str, out: Path) -> Path:
     """Build ``out/<identifier>.fmu`` from its slave script; return its path."""
     script = FMUS[identifier]
     with tempfile.TemporaryDirectory(prefix=f"build_{identifier}_") as tmp:
         staged, packages = stage(identifier, script, Path(tmp))
         docs = script.parent / "doc"
-        fmu = FmuBuilder.build_FMU(staged, dest=out / f"{identifier}.fmu", project_files=packages,
-                                   documentation_folder=docs if docs.is_dir() else None,
-                                   **OPTIONS)
-        sys.modules.pop(staged.stem, None)
+        names = [staged.stem] + [p.name for p in packages]
+        _forget_modules(names)  # a build earlier in this process may have left stale copies
+        try:
+            fmu = FmuBuilder.build_FMU(staged, dest=out / f"{identifier}.fmu",
+                                       project_files=packages,
+                                       documentation_folder=docs if docs.is_dir() else None,
+                                       **OPTIONS)
+        finally:
+            _forget_modules(names)
     normalize_zip(Path(fmu))
     return Path(fmu)
 

@@ -150,8 +150,11 @@ class ControllerConfig:
             raise ValueError(f"{label}.{COORDINATES[int(index)]}{rest}") from None
         fuzzy = FuzzyMap(float(v["fuzzy.input_range"]), float(v["fuzzy.width"]),
                          float(v["fuzzy.output_range"]))
-        model = RobotDescription.from_parameters(
-            {k[len("model."):]: val for k, val in v.items() if k.startswith("model.")})
+        try:
+            model = RobotDescription.from_parameters(
+                {k[len("model."):]: val for k, val in v.items() if k.startswith("model.")})
+        except robot_mod.ParameterError as exc:
+            raise robot_mod.ParameterError(f"model.{exc}") from None
         return cls(mode=str(v["mode"]), gains=gains, fuzzy=fuzzy, model=model)
 
 
@@ -202,8 +205,8 @@ def describe(name: str) -> tuple[str, str]:
         "mode": ("", "Switching law: FSMC (fuzzy) or SMC (sign)"),
         "fuzzy.input_range": ("1/s", "Fuzzy input range: outer set centres at +-range"),
         "fuzzy.width": ("1/s", "Half-base width beta of the triangular input sets"),
-        "fuzzy.output_range": ("", "Fuzzy output range: outer singletons at +-range"),
+        "fuzzy.output_range": ("1", "Fuzzy output range: outer singletons at +-range"),
         "enabled": ("", "Disturbance switch: false gives zero outputs"),
-        "gain": ("", "Sign/gain on the profile: -1 is Eq. 19 (tau_d on the left-hand side)"),
+        "gain": ("1", "Sign/gain on the profile: -1 is Eq. 19 (tau_d on the left-hand side)"),
     }
     return fixed[name]

@@ -38,7 +38,7 @@ class Gains:
             if bad.any():
                 i = int(np.flatnonzero(bad)[0])
                 rule = ">= 0" if name == "g" else "> 0"
-                raise ValueError(f"{name}[{i}] = {values[i]!r}: gain must be finite and {rule}")
+                raise ValueError(f"{name}[{i}] = {float(values[i])!r}: gain must be finite and {rule}")
 
 
 def sliding_surface(e, e_dot, e_int, gains: Gains) -> np.ndarray:

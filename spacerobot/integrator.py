@@ -57,8 +57,8 @@ def check_state(x: np.ndarray, t: float) -> None:
     """Raise SimulationError if x is not finite or the pitch is at the Euler singularity."""
     if not np.all(np.isfinite(x)):
         bad = int(np.flatnonzero(~np.isfinite(x))[0])
-        raise SimulationError(f"state x[{bad}] = {x[bad]!r} is not finite at t = {t:.17g} s")
+        raise SimulationError(f"state x[{bad}] = {float(x[bad])!r} is not finite at t = {t:.17g} s")
     if abs(math.cos(x[4])) < SINGULARITY_COS:
         raise SimulationError(
-            f"pitch theta = {x[4]!r} rad at t = {t:.17g} s is at the Euler-angle singularity "
+            f"pitch theta = {float(x[4])!r} rad at t = {t:.17g} s is at the Euler-angle singularity "
             "(|cos theta| < 1e-6): the body-rate map of Eq. 2 is not invertible")

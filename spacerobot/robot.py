@@ -25,11 +25,12 @@ class ParameterError(ValueError):
     """A robot parameter is invalid; the message names the field, its value and the rule."""
 
 
-def _check_finite(name: str, values) -> None:
-    for i, v in enumerate(np.atleast_1d(np.asarray(values, dtype=float))):
+def _check_finite(names, values) -> None:
+    """Raise ParameterError naming the first non-finite value (names and values zip)."""
+    names = [names] if isinstance(names, str) else names
+    for name, v in zip(names, np.atleast_1d(np.asarray(values, dtype=float))):
         if not math.isfinite(v):
-            suffix = f"[{i}]" if np.ndim(values) else ""
-            raise ParameterError(f"{name}{suffix} = {v!r}: must be a finite number")
+            raise ParameterError(f"{name} = {float(v)!r}: must be a finite number")
 
 
 @dataclass(frozen=True)
@@ -63,8 +64,8 @@ class RigidBody:
         the triangle inequality I1 + I2 >= I3 (every real mass distribution does).
         """
         _check_finite(f"{name}.mass", self.mass)
-        _check_finite(f"{name}.inertia", self.inertia)
-        _check_finite(f"{name}.products", self.products)
+        _check_finite([f"{name}.{k}" for k in ("Ixx", "Iyy", "Izz")], self.inertia)
+        _check_finite([f"{name}.{k}" for k in ("Ixy", "Ixz", "Iyz")], self.products)
         if self.mass <= 0:
             raise ParameterError(f"{name}.mass = {self.mass!r}: must be > 0 kg")
         moments = np.linalg.eigvalsh(self.inertia_matrix())
@@ -130,12 +131,12 @@ class RobotDescription:
     def validate(self) -> None:
         """Raise ParameterError naming the first invalid field."""
         self.base.validate("base")
-        _check_finite("base.mount", self.mount)
+        _check_finite([f"base.mount_{a}" for a in "xyz"], self.mount)
         if not self.links:
             raise ParameterError("links: the robot needs at least one link")
         for i, link in enumerate(self.links, start=1):
             link.body.validate(f"link{i}")
-            _check_finite(f"link{i}.com", link.com)
+            _check_finite([f"link{i}.com_{a}" for a in "xyz"], link.com)
             link.dh.validate(f"link{i}")
 
     # -- flattening to named scalar parameters (used by the FMUs) --------------------------
@@ -229,8 +230,13 @@ def load(path: Path | str = NOMINAL_FILE) -> RobotDescription:
 
 
 def nominal() -> RobotDescription:
-    """The paper's robot (Tables 2 and 3), as read from ``data/robot.toml``."""
-    return load(NOMINAL_FILE)
+    """The paper's robot (Tables 2 and 3), as read from ``data/robot.toml`` at import."""
+    return _NOMINAL
+
+
+# Read once at import: an FMU's copy of this module stays cached under its unique name after
+# the host deletes the FMU's extraction folder, so nothing may be read from disk later.
+_NOMINAL = load(NOMINAL_FILE)
 
 
 def parametric_change(desc: RobotDescription | None = None) -> RobotDescription:

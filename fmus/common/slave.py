@@ -36,7 +36,7 @@ from pythonfmu.variables import Boolean, Real, String
 
 #: SI base-unit exponents of every unit the project uses (FMI 2.0 BaseUnit attributes).
 UNITS: dict[str, dict[str, int]] = {
-    "m": {"m": 1}, "rad": {"rad": 1}, "s": {"s": 1}, "kg": {"kg": 1},
+    "1": {}, "m": {"m": 1}, "rad": {"rad": 1}, "s": {"s": 1}, "kg": {"kg": 1},
     "m/s": {"m": 1, "s": -1}, "rad/s": {"rad": 1, "s": -1},
     "m/s2": {"m": 1, "s": -2}, "rad/s2": {"rad": 1, "s": -2},
     "1/s": {"s": -1}, "1/s2": {"s": -2},
@@ -218,14 +218,14 @@ class SpaceRobotSlave(Fmi2Slave):
         bad = ~np.isfinite(self.values[self._inputs])
         if bad.any():
             slot = int(self._inputs[np.flatnonzero(bad)[0]])
-            raise StepError(f"input {self._name_of_slot(slot)} = {self.values[slot]!r} "
+            raise StepError(f"input {self._name_of_slot(slot)} = {float(self.values[slot])!r} "
                             "is not finite")
 
     def _check_outputs(self) -> None:
         finite = np.isfinite(self.values)
         if not finite.all():
             slot = int(np.flatnonzero(~finite)[0])
-            raise StepError(f"{self._name_of_slot(slot)} = {self.values[slot]!r} is not finite")
+            raise StepError(f"{self._name_of_slot(slot)} = {float(self.values[slot])!r} is not finite")
 
     def _name_of_slot(self, slot: int) -> str:
         vr = next(vr for vr, s in self._slots.items() if s == slot)

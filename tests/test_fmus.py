@@ -1,0 +1,177 @@
+"""Each FMU as an FMU: built into a temporary folder, validated, run alone with fmpy."""
+from __future__ import annotations
+
+import hashlib
+import sys
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi2 import FMU2Slave
+from fmpy.validation import validate_fmu
+
+import build_fmus
+from spacerobot.config import CHANNELS, COORDINATES, Q_END, Q_START
+from spacerobot.disturbance import DisturbanceProfile
+
+pytestmark = pytest.mark.fmu
+NAMES = list(build_fmus.FMUS)
+
+
+def fmu(fmu_dir, name) -> str:
+    return str(fmu_dir / f"{name}.fmu")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_validates_with_zero_problems(fmu_dir, name):
+    assert validate_fmu(fmu(fmu_dir, name)) == []
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_variable_has_description_unit_and_start(fmu_dir, name):
+    with zipfile.ZipFile(fmu(fmu_dir, name)) as z:
+        root = ET.fromstring(z.read("modelDescription.xml"))
+    assert root.find("UnitDefinitions") is not None
+    assert root.find("DefaultExperiment").get("stepSize") == "0.001"
+    assert "generationDateAndTime" not in root.attrib
+    units = {u.get("name") for u in root.find("UnitDefinitions")}
+    for var in root.find("ModelVariables"):
+        assert var.get("description"), var.get("name")
+        real = var.find("Real")
+        if real is not None:
+            assert real.get("unit") in units, var.get("name")
+        if var.get("causality") in ("parameter", "input"):
+            assert list(var)[0].get("start") is not None, var.get("name")
+
+
+def test_model_structure_declares_the_real_feedthrough(fmu_dir):
+    md = {n: read_model_description(fmu(fmu_dir, n)) for n in ("Plant", "Controller")}
+    controller_inputs = {v.name for v in md["Controller"].modelVariables if v.causality == "input"}
+    for unknown in md["Controller"].outputs:
+        assert {d.name for d in unknown.dependencies} == controller_inputs
+    for unknown in md["Plant"].outputs:
+        assert unknown.dependencies == []
+    plant_inputs = {v.name for v in md["Plant"].modelVariables if v.causality == "input"}
+    for unknown in md["Plant"].initialUnknowns:
+        assert not {d.name for d in unknown.dependencies} & plant_inputs
+
+
+def test_build_is_reproducible(tmp_path, fmu_dir):
+    again = build_fmus.build_fmu("Controller", tmp_path)
+    digest = lambda p: hashlib.sha256(Path(p).read_bytes()).hexdigest()  # noqa: E731
+    assert digest(again) == digest(fmu(fmu_dir, "Controller"))
+
+
+def test_trajectory_alone(fmu_dir):
+    r = simulate_fmu(fmu(fmu_dir, "Trajectory"), stop_time=25.0, output_interval=0.5)
+    t = r["time"]
+    mid, end = np.flatnonzero(t == 10.0)[0], -1
+    for i, c in enumerate(COORDINATES):
+        assert r[f"q_des.{c}"][0] == Q_START[i]
+        assert r[f"q_des.{c}"][mid] == pytest.approx((Q_START[i] + Q_END[i]) / 2, abs=1e-15)
+        assert r[f"q_des.{c}"][end] == Q_END[i] and r[f"qd_des.{c}"][end] == 0
+
+
+def test_disturbance_alone(fmu_dir):
+    r = simulate_fmu(fmu(fmu_dir, "Disturbance"), stop_time=5.0, output_interval=0.25)
+    profile = DisturbanceProfile()
+    for k in range(len(r)):
+        expected = profile(r["time"][k])
+        got = np.array([r[f"d.{c}"][k] for c in CHANNELS])
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15)
+    off = simulate_fmu(fmu(fmu_dir, "Disturbance"), stop_time=1.0, start_values={"enabled": False})
+    assert all(not off[f"d.{c}"].any() for c in CHANNELS)
+
+
+@pytest.mark.parametrize("mode, switching", [("FSMC", 0.3), ("SMC", 1.0)])
+def test_controller_alone(fmu_dir, mode, switching):
+    # Same hand computation as tests/test_control.py: 128 kg x (0.15 + 0.6 + 0.1 f(0.3)).
+    r = simulate_fmu(fmu(fmu_dir, "Controller"), stop_time=1e-3, output_interval=1e-3,
+                     start_values={"q_des.x": 0.1, "mode": mode})
+    assert r["u.force_x"][0] == pytest.approx(128 * (0.75 + 0.1 * switching), rel=1e-13)
+    assert r["s.x"][0] == pytest.approx(0.3, rel=1e-15)
+
+
+def test_plant_alone_momentum_is_impulse(fmu_dir):
+    # A constant 128 N thrust on the 128 kg robot for 1 s, from rest: linear momentum grows by
+    # exactly F t = 128 N s (RK4 integrates a constant force exactly; 1e-9 relative leaves room
+    # for rounding over 1000 steps), and the kinetic energy equals the work F (x(1) - x(0)) of
+    # the force on its point of application, the base CoM (to RK4's accuracy, ~1e-12 here).
+    # The thrust does not pass through the system CoM, so the arm swings: T != p^2 / 2m.
+    signal = np.array([(0.0, 128.0), (1.0, 128.0)], dtype=[("time", float), ("u.force_x", float)])
+    r = simulate_fmu(fmu(fmu_dir, "Plant"), stop_time=1.0, output_interval=1e-3, input=signal,
+                     start_values={f"q0.{c}": 0.0 for c in COORDINATES})
+    assert r["momentum.x"][-1] == pytest.approx(128.0, rel=1e-9)
+    work = 128.0 * (r["q.x"][-1] - r["q.x"][0])
+    assert r["kinetic_energy"][-1] == pytest.approx(work, rel=1e-9)
+    assert r["kinetic_energy"][-1] > 128.0**2 / (2 * 128.0)
+
+
+class _Instance:
+    """A bare fmpy instance through initialization, for state tests."""
+
+    def __init__(self, path, name, start_values=None):
+        md = read_model_description(path)
+        self.vr = {v.name: v.valueReference for v in md.modelVariables}
+        self.outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
+                               modelIdentifier=name, instanceName=name)
+        self.slave.instantiate(loggingOn=True)
+        self.slave.setupExperiment(startTime=0.0)
+        self.slave.enterInitializationMode()
+        for key, value in (start_values or {}).items():
+            self.slave.setReal([self.vr[key]], [value])
+        self.slave.exitInitializationMode()
+        self.t = 0.0
+
+    def steps(self, n, h=1e-3, inputs=None):
+        rows = []
+        for _ in range(n):
+            for key, value in (inputs or {}).items():
+                self.slave.setReal([self.vr[key]], [value])
+            self.slave.doStep(self.t, h)
+            self.t += h
+            rows.append(self.slave.getReal(self.outputs))
+        return np.array(rows)
+
+
+@pytest.mark.parametrize("name, inputs", [
+    ("Plant", {"u.tau1": 0.3, "u.torque_y": -0.2, "u.force_z": 1.0}),
+    ("Controller", {"q_des.th2": 0.2, "q.x": 0.01, "qd.phi": 0.1}),
+    ("Trajectory", {}), ("Disturbance", {}),
+])
+def test_get_set_state_restores_the_same_bits(fmu_dir, name, inputs):
+    inst = _Instance(fmu(fmu_dir, name), name, {"qd0.th1": 0.5} if name == "Plant" else None)
+    inst.steps(10, inputs=inputs)
+    state = inst.slave.getFMUstate()
+    t_saved = inst.t
+    first = inst.steps(25, inputs=inputs)
+    inst.slave.setFMUstate(state)
+    inst.t = t_saved
+    second = inst.steps(25, inputs=inputs)
+    np.testing.assert_array_equal(first, second)
+    blob = inst.slave.serializeFMUstate(state)
+    restored = inst.slave.deSerializeFMUstate(blob)
+    inst.slave.setFMUstate(restored)
+    inst.t = t_saved
+    np.testing.assert_array_equal(first, inst.steps(25, inputs=inputs))
+    inst.slave.freeFMUstate(state)
+    inst.slave.terminate()
+    inst.slave.freeInstance()
+
+
+def test_fmus_in_one_process_use_their_own_core_copies(fmu_dir):
+    instances = [_Instance(fmu(fmu_dir, n), n) for n in ("Plant", "Controller")]
+    cores = {m: mod for m, mod in sys.modules.items()
+             if m.startswith("spacerobot_") and m.count(".") == 0}
+    owners = {m.split("_")[1] for m in cores}
+    assert {"plant", "controller"} <= owners
+    for name, module in cores.items():
+        # each copy lives inside the resources folder of its own FMU
+        assert Path(module.__file__).parent.name == name
+    for inst in instances:
+        inst.slave.terminate()
+        inst.slave.freeInstance()

@@ -1,0 +1,135 @@
+"""The system: the master's closed loop against the monolithic loop, recording, CLI, checks."""
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import cosim
+from cosim import cases
+from cosim.__main__ import main as cli
+from cosim.algorithm import CoSimulation
+from cosim.recorder import CsvRecorder, read_csv
+from cosim.ssd import SystemDescriptionError, read_system_description
+from spacerobot import config as cfg
+from spacerobot import robot
+from spacerobot.disturbance import DisturbanceProfile
+from spacerobot.simulation import Scenario, simulate
+
+pytestmark = pytest.mark.fmu
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def scenario(case: str) -> Scenario:
+    """The monolithic twin of a case, built from the same case table as the SSP files."""
+    mode, variant = case.split("-")
+    params = cases.case_parameters(case)
+    plant = dict(cfg.PlantConfig().to_parameters(), **params["Plant"])
+    return Scenario(plant=cfg.PlantConfig.from_parameters(plant),
+                    controller=cfg.ControllerConfig(mode=mode.upper()),
+                    disturbance=DisturbanceProfile(enabled=variant == "disturbance"))
+
+
+def stack(result: dict, component: str, group: str, names=cfg.COORDINATES) -> np.ndarray:
+    return np.column_stack([result[f"{component}.{group}.{n}"] for n in names])
+
+
+@pytest.mark.parametrize("case", ["fsmc-nominal", "smc-disturbance", "fsmc-parametric"])
+def test_master_equals_monolithic_loop(ssp, case):
+    # Same equations, same ordering, same step: agreement to 1e-9 is required; in fact the
+    # two give the same bits, since both evaluate identical float operations in the same order.
+    stop = 2.0
+    co = cosim.simulate(ssp, variant=case, stop=stop)
+    ref = simulate(scenario(case), stop=stop, step=1e-3)
+    np.testing.assert_array_equal(co["time"], ref["time"])
+    for comp, group, key, names in (("Plant", "q", "q", cfg.COORDINATES),
+                                    ("Plant", "qd", "qd", cfg.COORDINATES),
+                                    ("Controller", "u", "u", cfg.CHANNELS),
+                                    ("Controller", "s", "s", cfg.COORDINATES),
+                                    ("Plant", "ee", "ee", ("x", "y", "z"))):
+        diff = np.abs(stack(co, comp, group, names) - ref[key]).max()
+        assert diff <= 1e-9, (comp, group, diff)
+
+
+def test_feedthrough_orders_the_controller_last(ssp):
+    sim = CoSimulation(read_system_description(ssp))
+    order = sim.order
+    assert order.index("Controller") > max(order.index("Plant"), order.index("Trajectory"))
+
+
+def test_csv_recording_with_units_and_status(ssp, tmp_path):
+    rec = CsvRecorder(tmp_path / "run.csv")
+    CoSimulation(read_system_description(ssp), record=["Plant.q.th1", "Controller.u.tau1"]).run(
+        stop=0.1, recorder=rec)
+    header = (tmp_path / "run.csv").read_text().splitlines()[0]
+    assert header == "time [s],Plant.q.th1 [rad],Controller.u.tau1 [N.m]"
+    data = read_csv(tmp_path / "run.csv")
+    assert len(data["time"]) == 101 and data["time"][-1] == pytest.approx(0.1, abs=1e-15)
+    status = json.loads((tmp_path / "run.json").read_text())
+    assert status["complete"] and status["rows"] == 101
+    assert not (tmp_path / "run.csv.partial").exists()
+
+
+def test_cli_runs_a_variant_and_plots(ssp, tmp_path):
+    assert cli(["run", str(ssp), "--variant", "smc-nominal", "--stop", "0.05",
+                "--out", str(tmp_path), "--plot"]) == 0
+    assert (tmp_path / "smc-nominal.csv").is_file() and (tmp_path / "smc-nominal.png").is_file()
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--step", "0"], "step = 0.0: must be > 0 s"),
+    (["--stop", "-1"], "stop = -1.0: must be > start"),
+    (["--variant", "nope"], "no variant nope.ssd"),
+])
+def test_cli_rejects_bad_arguments(ssp, tmp_path, capsys, args, message):
+    assert cli(["run", str(ssp), "--out", str(tmp_path)] + args) == 2
+    assert message in capsys.readouterr().err
+
+
+def _edited_system(fmu_dir, tmp_path, edit) -> Path:
+    folder = tmp_path / "system"
+    shutil.copytree(cases.SYSTEM_DIR, folder)
+    resources = folder / "resources"
+    resources.mkdir()
+    for name in cases.COMPONENTS:
+        shutil.copy(fmu_dir / f"{name}.fmu", resources)
+    ssd = folder / "SystemStructure.ssd"
+    ssd.write_text(edit(ssd.read_text()))
+    return folder
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda s: s.replace("resources/Plant.fmu", "resources/Missing.fmu"),
+     "component Plant: FMU 'resources/Missing.fmu' not found"),
+    (lambda s: s.replace('endConnector="q.x"', 'endConnector="q.nope"', 1),
+     "Controller has no connector 'q.nope'"),
+    (lambda s: s.replace('endConnector="q.y"', 'endConnector="q.x"', 1),
+     "input Controller.q.x has two sources"),
+    (lambda s: s.replace('startElement="Plant" startConnector="q.x"',
+                         'startElement="Controller" startConnector="u.force_x"'),
+     "algebraic loop: direct feedthrough around Controller -> Controller"),
+])
+def test_inconsistent_systems_are_refused_before_running(fmu_dir, tmp_path, edit, message):
+    folder = _edited_system(fmu_dir, tmp_path, edit)
+    with pytest.raises(SystemDescriptionError, match=message):
+        CoSimulation(read_system_description(folder))
+
+
+def test_unknown_parameter_is_refused(fmu_dir, tmp_path):
+    folder = _edited_system(fmu_dir, tmp_path, lambda s: s)
+    ssv = folder / "parameters" / "fsmc-nominal" / "Controller.ssv"
+    ssv.write_text(ssv.read_text().replace('name="mode"', 'name="modus"'))
+    with pytest.raises(SystemDescriptionError, match="Controller: parameter set names 'modus'"):
+        CoSimulation(read_system_description(folder))
+
+
+def test_committed_system_files_equal_the_case_table():
+    rendered = cases.render()
+    on_disk = {p.relative_to(cases.SYSTEM_DIR).as_posix(): p.read_bytes()
+               for p in cases.SYSTEM_DIR.rglob("*") if p.is_file()}
+    assert on_disk == rendered, "run `python -m cosim.cases` and commit systems/"
