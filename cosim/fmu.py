@@ -20,6 +20,21 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FATAL = 4
 
+# fmpy's native logger proxy (which formats printf-style messages) keeps ONE Python logger for
+# the whole process, the last one registered. So every instance registers the same dispatcher
+# and tells itself apart by its componentEnvironment, an id into this table.
+_LOGS: dict[int, collections.deque] = {}
+
+
+def _dispatch(env, instance, status, category, message):
+    text = message.decode("utf-8", "replace") if message else ""
+    log = _LOGS.get(env or 0)
+    if log is not None:
+        log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] {text}")
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
+
 
 class FmiError(RuntimeError):
     """An FMI call returned a status worse than fmi2Warning."""
@@ -56,7 +71,9 @@ class FmuInstance:
                                modelIdentifier=cs.modelIdentifier, instanceName=self.name)
         self._fn = self.slave._functions
         self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks.logger = _LOGGER
+        self._callbacks.componentEnvironment = id(self)
+        _LOGS[id(self)] = self.log
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -69,10 +86,6 @@ class FmuInstance:
         except Exception as exc:
             raise FmiError(self.name, "fmi2Instantiate", FATAL, None, list(self.log)) from exc
         self.component = self.slave.component
-
-    def _on_log(self, env, instance, status, category, message):
-        text = message.decode("utf-8", "replace") if message else ""
-        self.log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] {text}")
 
     def _check(self, function: str, status: int) -> None:
         if status > 1:
@@ -128,9 +141,11 @@ class FmuInstance:
     def close(self) -> None:
         """Terminate and free the instance (skipped after fmi2Fatal, as the standard says)."""
         if self.slave is None or self.fatal:
+            _LOGS.pop(id(self), None)
             return
         try:
             self._fn["fmi2Terminate"](self.component)
         finally:
             self.slave.freeInstance()
             self.slave = None
+            _LOGS.pop(id(self), None)

@@ -53,12 +53,14 @@ def integrate(f, t: float, x: np.ndarray, u, step: float, max_step: float, param
     return x
 
 
-def check_state(x: np.ndarray, t: float) -> None:
-    """Raise SimulationError if x is not finite or the pitch is at the Euler singularity."""
+def check_state(x: np.ndarray, t: float, previous: np.ndarray | None = None) -> None:
+    """Raise SimulationError if x is not finite or the pitch is at (or, since ``previous``,
+    crossed) the Euler singularity theta = +-pi/2."""
     if not np.all(np.isfinite(x)):
         bad = int(np.flatnonzero(~np.isfinite(x))[0])
         raise SimulationError(f"state x[{bad}] = {float(x[bad])!r} is not finite at t = {t:.17g} s")
-    if abs(math.cos(x[4])) < SINGULARITY_COS:
+    crossed = previous is not None and math.cos(x[4]) * math.cos(previous[4]) <= 0.0
+    if crossed or abs(math.cos(x[4])) < SINGULARITY_COS:
         raise SimulationError(
             f"pitch theta = {float(x[4])!r} rad at t = {t:.17g} s is at the Euler-angle singularity "
-            "(|cos theta| < 1e-6): the body-rate map of Eq. 2 is not invertible")
+            "(|cos theta| < 1e-6 or crossed): the body-rate map of Eq. 2 is not invertible")

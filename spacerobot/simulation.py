@@ -58,7 +58,8 @@ def simulate(scenario: Scenario, stop: float, step: float = 1e-3, start: float =
         out["ee"][n] = plant_dyn.end_effector_position(q)
         if n == n_steps:
             break
+        x_prev = x
         x = integrate(plant_rhs, t, x, u + d, step, scenario.plant.max_step, plant_dyn)
-        check_state(x, t + step)
+        check_state(x, t + step, x_prev)
         e_int = integrate_error(e_int, q_des - q, step)
     return out

@@ -133,3 +133,42 @@ def test_committed_system_files_equal_the_case_table():
     on_disk = {p.relative_to(cases.SYSTEM_DIR).as_posix(): p.read_bytes()
                for p in cases.SYSTEM_DIR.rglob("*") if p.is_file()}
     assert on_disk == rendered, "run `python -m cosim.cases` and commit systems/"
+
+
+def _diverging_system(fmu_dir, tmp_path) -> Path:
+    """The nominal system with a 1e300 N m disturbance on joint 1: the plant blows up."""
+    folder = _edited_system(fmu_dir, tmp_path, lambda s: s)
+    ssv = folder / "parameters" / "fsmc-nominal" / "Disturbance.ssv"
+    text = ssv.read_text().replace('value="false"', 'value="true"')
+    extra = ('<ssv:Parameter name="amplitude.tau1"><ssv:Real value="1e300" /></ssv:Parameter>'
+             "</ssv:Parameters>")
+    ssv.write_text(text.replace("</ssv:Parameters>", extra))
+    return folder
+
+
+def test_failure_mid_run_keeps_the_rows_and_says_why(fmu_dir, tmp_path, capsys):
+    folder = _diverging_system(fmu_dir, tmp_path)
+    out = tmp_path / "out"
+    assert cli(["run", str(folder), "--stop", "1", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "simulation failed: Plant: fmi2DoStep at t = " in err and "not finite" in err
+    status = json.loads((out / "SystemStructure.json").read_text())
+    assert status["complete"] is False and status["failed_component"] == "Plant"
+    data = read_csv(out / "SystemStructure.csv")
+    assert len(data["time"]) == status["rows"] >= 2
+    assert data["time"][-1] == pytest.approx(status["time"], abs=1e-12)
+    assert np.isfinite(data["Plant.q.th1"]).all()
+
+
+def test_a_killed_run_leaves_no_file_under_the_final_name(ssp, tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(ssp), "--stop", "30",
+                             "--out", str(out)], cwd=ROOT)
+    partial = out / "SystemStructure.csv.partial"
+    for _ in range(600):
+        if partial.exists() and partial.stat().st_size > 100_000:
+            break
+        subprocess.run(["sleep", "0.05"])
+    proc.kill()
+    proc.wait()
+    assert partial.exists() and not (out / "SystemStructure.csv").exists()

@@ -75,11 +75,15 @@ class SpaceRobotSlave(Fmi2Slave):
         self.stop_time: float | None = None
         self.initialized = False
         self.failed = False
+        self._bad_outputs: str | None = None
         self.declare()
         self.values = np.array(self._start, dtype=float)
-        self._slot_of = np.zeros(len(self.vars), dtype=np.intp)
+        self._slot_of = np.full(len(self.vars), -1, dtype=np.intp)
+        self._is_parameter = np.zeros(len(self.values), dtype=bool)
         for vr, slot in self._slots.items():
             self._slot_of[vr] = slot
+            self._is_parameter[slot] = self.vars[vr].causality == Fmi2Causality.parameter
+        self._slot_cache: dict[tuple, tuple] = {}
         self._inputs = np.array(self._input_slots, dtype=np.intp)
         self._dirty = True
 
@@ -205,6 +209,8 @@ class SpaceRobotSlave(Fmi2Slave):
     def _check_step(self, t: float, h: float) -> None:
         if self.failed or not self.initialized:
             raise StepError("the FMU is not initialized (or its initialization failed)")
+        if self._bad_outputs:
+            raise StepError(self._bad_outputs)
         if not (math.isfinite(h) and h > 0):
             raise StepError(f"communicationStepSize = {h!r}: must be a finite number > 0 s")
         tol = TIME_EPS * max(1.0, abs(self.time))
@@ -232,21 +238,62 @@ class SpaceRobotSlave(Fmi2Slave):
         return self.vars[vr].name
 
     # -- batched access --------------------------------------------------------------------
+    def _slots_of(self, vrs) -> tuple[np.ndarray, bool]:
+        """Slots of Real value references, validated once per distinct list and cached;
+        the flag says whether any of them is a parameter."""
+        key = tuple(vrs)
+        hit = self._slot_cache.get(key)
+        if hit is None:
+            bad = [vr for vr in key if not 0 <= vr < len(self._slot_of) or self._slot_of[vr] < 0]
+            if bad:
+                self._refuse(f"value reference {bad[0]} is not a Real variable of "
+                             f"{self.modelName}")
+            slots = self._slot_of[list(key)]
+            hit = (slots, bool(self._is_parameter[slots].any()))
+            self._slot_cache[key] = hit
+        return hit
+
+    def _refuse(self, message: str):
+        """Log an fmi2Error message and raise (pythonfmu then returns fmi2Fatal)."""
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+        raise ValueError(message)
+
     def get_real(self, vrs):
         if self._dirty and self.feedthrough and self.initialized:
             self._dirty = False
             try:
                 self.compute_outputs()
                 self._check_outputs()
-            except Exception as exc:  # outputs stay as computed; the next doStep refuses
-                self.failed = True
-                self.log(f"{self.instance_name}: outputs at t = {self.time!r} are invalid: "
-                         f"{type(exc).__name__}: {exc}", Fmi2Status.error)
-        return self.values[self._slot_of[vrs]].tolist()
+                self._bad_outputs = None
+            except Exception as exc:  # outputs stay as computed; doStep refuses until fixed
+                self._bad_outputs = f"outputs at t = {self.time!r} are invalid: {exc}"
+                self.log(f"{self.instance_name}: {self._bad_outputs}", Fmi2Status.error)
+        return self.values[self._slots_of(vrs)[0]].tolist()
 
     def set_real(self, vrs, values):
-        self.values[self._slot_of[vrs]] = values
+        slots, has_parameters = self._slots_of(vrs)
+        if has_parameters and self.initialized:
+            keep = ~self._is_parameter[slots]
+            self._log_fixed([vr for vr, k in zip(vrs, keep) if not k])
+            slots, values = slots[keep], np.asarray(values)[keep]
+        self.values[slots] = values
         self._dirty = True
+        self._bad_outputs = None
+
+    def _log_fixed(self, vrs) -> None:
+        names = ", ".join(self.vars[vr].name for vr in vrs)
+        self.log(f"{self.instance_name}: {names}: fixed parameters cannot change after "
+                 "initialization; the new values are ignored", Fmi2Status.error)
+
+    def set_string(self, vrs, values):
+        if self.initialized:
+            return self._log_fixed(vrs)
+        super().set_string(vrs, values)
+
+    def set_boolean(self, vrs, values):
+        if self.initialized:
+            return self._log_fixed(vrs)
+        super().set_boolean(vrs, values)
 
     # -- FMU state -------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict:

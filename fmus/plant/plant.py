@@ -65,7 +65,7 @@ class Plant(SpaceRobotSlave):
         u = self.group("u") + self.group("d")
         x = integrate(plant_rhs, t, self.state, u, h, self.config.max_step, self.dynamics)
         try:
-            check_state(x, t + h)
+            check_state(x, t + h, self.state)
         except SimulationError as exc:
             raise StepError(str(exc)) from None
         self.state = x
