@@ -1,0 +1,58 @@
+"""Kinematics and actuation mapping against independent references (cosim/validate.py)."""
+import pytest
+
+from cosim import validate as v
+
+
+@pytest.fixture(scope="module")
+def kin():
+    return {c.name: c for c in v.check_kinematics(n=100)}
+
+
+def test_pinocchio_frames_match_dh_chain(kin):
+    """Every pinocchio pose (base body, joint frames 1..3, DH frames 1..3 = link frames, link
+    CoMs, end-effector frame) equals the oracle's DH chain of Eq. 3 / Table 3 on 100 random q.
+
+    Tolerance 1e-12 m (max abs entry of the 4x4 poses): a pose is a product of at most ~10
+    rotations with translations of ~3 m, so rounding is ~1e-15 m (measured 4e-16 m).
+    """
+    c = kin["pinocchio frames (base, joints, DH 1..3, CoMs, EE) vs DH chain"]
+    assert c.measured <= 1e-12, c
+
+
+def test_project_dh_chain_and_end_effector(kin):
+    """spacerobot.kinematics (frames, CoMs) and both end_effector_position functions agree
+    with the oracle's chain. Tolerance 1e-12 m, same reasoning as above."""
+    assert kin["spacerobot.kinematics vs oracle DH chain"].measured <= 1e-12
+    assert kin["end-effector position (dynamics, kinematics)"].measured <= 1e-12
+
+
+def test_eq3_closed_form_and_attitude(kin):
+    """The printed closed form of Eq. 3 is the product Rz Tz Tx Rx, and
+    attitude.rotation_matrix is Rz(psi) Ry(theta) Rx(phi). Tolerance 1e-12 (rounding only)."""
+    assert kin["Eq. 3 closed form = Rz Tz Tx Rx product"].measured <= 1e-12
+    assert kin["attitude.rotation_matrix = Rz(psi) Ry(theta) Rx(phi)"].measured <= 1e-12
+
+
+def test_body_rate_matrix_matches_rotation_derivative(kin):
+    """attitude.body_rate_matrix(euler) @ euler_rate equals vee(R^T dR/dt), dR/dt by complex
+    step (h = 1e-30) along eta + t eta_dot, on 100 random attitudes and rates.
+
+    Tolerance 1e-12 relative: the complex step is exact to rounding (measured 4e-16); a sign
+    or factor misprint of the kind Eq. 2 has would give O(1) errors.
+    """
+    c = kin["body_rate_matrix vs vee(R^T dR/dt) (complex step)"]
+    assert c.measured <= 1e-12, c
+
+
+def test_generalized_force_of_base_wrench():
+    """Q = generalized_force(q, u) equals (a) -rnea(q, 0, 0, fext) with the base force and body
+    torque as an external wrench on the base body in pinocchio, and (b) virtual power
+    Q . qd = f . v_CoM + tau_body . omega_body + tau_m . th_dot for random qd.
+
+    Tolerance 1e-10 relative: both are exact identities (measured ~4e-16); a missing E^T, or
+    E instead of E^T, gives O(1) errors.
+    """
+    checks = {c.name: c for c in v.check_generalized_force(n=100)}
+    assert checks["Q[0:6] vs pinocchio rnea with base wrench"].measured <= 1e-10
+    assert checks["virtual power Q.qd = f.v + tau.omega_b + tau_m.thd"].measured <= 1e-10
