@@ -22,7 +22,7 @@ build/SpaceRobot.ssp: $(STAMP) $(SOURCES)
 	$(PY) build_fmus.py
 
 run: build
-	$(PY) -m cosim run build/SpaceRobot.ssp --variant fsmc-nominal --out results --plot
+	$(PY) -m cosim.study --ssp build/SpaceRobot.ssp --out results
 
 test: build
 	$(PY) -m pytest

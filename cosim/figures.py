@@ -1,0 +1,269 @@
+"""The paper's figures (Fig. 3c, 6-11) drawn from the study's recorded runs.
+
+Each function takes the loaded runs, ``{case: {column: array}}`` (``cosim.recorder.read_csv``),
+writes one PNG atomically (temporary file + rename) and returns its path. Angles are plotted in
+rad, as the paper's Table 4 states them; positions in m, forces in N, torques in N m.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from spacerobot import robot  # noqa: E402
+from spacerobot.config import CHANNELS, COORDINATES  # noqa: E402
+from spacerobot.fuzzy import LABELS, FuzzyMap  # noqa: E402
+from spacerobot.kinematics import end_effector_position  # noqa: E402
+
+from . import paper  # noqa: E402
+
+SYMBOL = {"x": "x", "y": "y", "z": "z", "phi": r"$\phi$", "theta": r"$\theta$",
+          "psi": r"$\psi$", "th1": r"$\theta_1$", "th2": r"$\theta_2$", "th3": r"$\theta_3$"}
+CHANNEL_LABEL = {"force_x": "$F_x$", "force_y": "$F_y$", "force_z": "$F_z$",
+                 "torque_x": r"$\tau_{bx}$", "torque_y": r"$\tau_{by}$",
+                 "torque_z": r"$\tau_{bz}$", "tau1": r"$\tau_1$", "tau2": r"$\tau_2$",
+                 "tau3": r"$\tau_3$"}
+GROUPS = {"position": ("x", "y", "z"), "attitude": ("phi", "theta", "psi"),
+          "joints": ("th1", "th2", "th3")}
+COLORS = ("tab:blue", "tab:orange", "tab:green")
+DPI = 110
+
+
+def _save(fig, out: Path) -> Path:
+    out = Path(out)
+    tmp = out.with_name(out.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=DPI)
+    plt.close(fig)
+    os.replace(tmp, out)
+    return out
+
+
+def _finish(ax, ylabel: str, xlabel: str = "time t [s]", legend: bool = True):
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    if legend:
+        ax.legend(fontsize=8, loc="best")
+
+
+def fig3c_fuzzy_map(out: Path) -> Path:
+    """Fig. 3: input sets, output singletons and the overall input-output curve, with sgn."""
+    fmap = FuzzyMap()
+    s = np.linspace(-8, 8, 1601)
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    mu = fmap.memberships(s)
+    for k, label in enumerate(LABELS):
+        axes[0].plot(s, mu[:, k], label=label)
+    axes[0].set_title("(a) input membership functions of s")
+    _finish(axes[0], "membership degree [-]", "sliding surface s [1/s of the coordinate]")
+    axes[1].stem(fmap.output_centres, np.ones(7), basefmt=" ")
+    for c, label in zip(fmap.output_centres, LABELS):
+        axes[1].annotate(label, (c, 1.02), ha="center", fontsize=8)
+    axes[1].set_ylim(0, 1.15)
+    axes[1].set_title(r"(b) output singletons of $\Delta u$")
+    _finish(axes[1], "membership degree [-]", r"fuzzy output $\Delta u$ [-]", legend=False)
+    axes[2].plot(s, fmap(s), lw=2.2, label=r"fuzzy map $\Delta u(s)$")
+    axes[2].plot(s, s, "k:", lw=1, label="identity $s$")
+    axes[2].plot(s, np.sign(s), "r--", lw=1, label="sgn(s) (SMC)")
+    axes[2].set_title("(c) overall curve: identity on [-5, 5], saturated outside")
+    _finish(axes[2], r"$\Delta u$ [-]", "sliding surface s")
+    fig.suptitle("Fig. 3 - fuzzy logic controller of the FSMC (7 triangular sets, width 5/3, "
+                 "singletons, weighted average)")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _q(data, prefix, names):
+    return [data[f"{prefix}.{n}"] for n in names]
+
+
+def fig6_desired(data: dict, out: Path) -> Path:
+    """Fig. 6: desired base position and attitude, desired joint angles (quintic, 20 s)."""
+    t = data["time"]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    for ax, (group, names), unit in zip(axes, GROUPS.items(), ("m", "rad", "rad")):
+        for n, c in zip(names, COLORS):
+            ax.plot(t, data[f"Trajectory.q_des.{n}"], color=c, label=f"{SYMBOL[n]} desired")
+        ax.axvline(20.0, color="grey", lw=0.8, ls=":")
+        _finish(ax, f"desired {group} [{unit}]")
+    axes[0].set_title("(a) desired base position")
+    axes[1].set_title("(a) desired base attitude (roll, pitch, yaw)")
+    axes[2].set_title("(b) desired joint angles")
+    fig.suptitle("Fig. 6 - desired trajectories: fifth-order polynomials, t0 = 0, tf = 20 s "
+                 "(dotted), then hold")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def desired_end_effector(data: dict) -> np.ndarray:
+    """End-effector path of the desired coordinates (nominal robot, m), every stride-th sample,
+    and the stride."""
+    desc = robot.nominal()
+    q_des = np.column_stack(_q(data, "Trajectory.q_des", COORDINATES))
+    stride = max(1, len(q_des) // 1500)
+    return np.array([end_effector_position(desc, q) for q in q_des[::stride]]), stride
+
+
+def fig7_tracking(data: dict, out: Path, case: str) -> Path:
+    """Fig. 7: tracking of joints, base position, base attitude; 3D end-effector path."""
+    t = data["time"]
+    fig = plt.figure(figsize=(14, 10))
+    panels = (("joints", "(a) joint angles", "rad"), ("position", "(b) base position", "m"),
+              ("attitude", "(c) base attitude", "rad"))
+    for i, (group, title, unit) in enumerate(panels):
+        ax = fig.add_subplot(2, 2, i + 1)
+        for n, c in zip(GROUPS[group], COLORS):
+            ax.plot(t, data[f"Trajectory.q_des.{n}"], color=c, ls="--", lw=1,
+                    label=f"{SYMBOL[n]} desired")
+            ax.plot(t, data[f"Plant.q.{n}"], color=c, lw=1.6, label=f"{SYMBOL[n]} actual")
+        ax.set_title(title)
+        _finish(ax, f"{group} [{unit}]")
+        ax.legend(fontsize=7, ncol=3, loc="best")
+    ax = fig.add_subplot(2, 2, 4, projection="3d")
+    ee_des, stride = desired_end_effector(data)
+    ax.plot(*ee_des.T, "k--", lw=1, label="desired (FK of q_des)")
+    ax.plot(data["Plant.ee.x"], data["Plant.ee.y"], data["Plant.ee.z"], "tab:red", lw=1.5,
+            label="actual")
+    ax.scatter(*ee_des[0], color="k", s=15)
+    ax.text(*ee_des[0], " start", fontsize=8)
+    ax.scatter(*ee_des[-1], color="k", s=15)
+    ax.text(*ee_des[-1], " end", fontsize=8)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_zlabel("z [m]")
+    ax.set_title("(d) end-effector path, inertial frame")
+    ax.legend(fontsize=8)
+    fig.suptitle(f"Fig. 7 - trajectory tracking with the fitted initial deviation ({case})")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def _bound_of(channel: str) -> float:
+    for _, channels, bound, _ in paper.STEADY_STATE_BOUNDS:
+        if channel in channels:
+            return bound
+    raise KeyError(channel)
+
+
+def fig8_actuation(data: dict, out: Path, case: str) -> Path:
+    """Fig. 8: joint torques, base thrust, base torques; full range and zoom on the bounds."""
+    t = data["time"]
+    fig, axes = plt.subplots(2, 3, figsize=(15, 7.5), sharex=True)
+    panels = ((("tau1", "tau2", "tau3"), "(a) joint torques", "N m"),
+              (("force_x", "force_y", "force_z"), "(b) base thrust forces (inertial)", "N"),
+              (("torque_x", "torque_y", "torque_z"), "(c) base torques (body frame)", "N m"))
+    for col, (channels, title, unit) in enumerate(panels):
+        bound = _bound_of(channels[0])
+        for row in range(2):
+            ax = axes[row, col]
+            for ch, c in zip(channels, COLORS):
+                ax.plot(t, data[f"Controller.u.{ch}"], color=c, lw=1.1, label=CHANNEL_LABEL[ch])
+            for sgn in (1, -1):
+                ax.axhline(sgn * bound, color="k", ls="--", lw=0.8,
+                           label=f"paper bound +-{bound:g} {unit}" if sgn > 0 else None)
+            if row == 1:
+                ax.set_ylim(-1.6 * bound, 1.6 * bound)
+                ax.set_title(f"{title}: zoom on the paper's +-{bound:g} {unit}")
+                _finish(ax, f"[{unit}]", legend=False)
+            else:
+                ax.set_title(f"{title}: full range")
+                _finish(ax, f"[{unit}]", xlabel="")
+    fig.suptitle(f"Fig. 8 - actuation ({case}): large at first because of the initial "
+                 "deviation, then within the paper's bounds")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def fig9_sliding(data: dict, out: Path, case: str) -> Path:
+    """Fig. 9: sliding surfaces of base position and attitude, and of the joints."""
+    t = data["time"]
+    fig, axes = plt.subplots(2, 2, figsize=(13, 7.5), sharex=True)
+    groups = ((GROUPS["position"] + GROUPS["attitude"], "(a) base position and attitude"),
+              (GROUPS["joints"], "(b) manipulator joints"))
+    colors = COLORS + ("tab:red", "tab:purple", "tab:brown")
+    for col, (names, title) in enumerate(groups):
+        for n, c in zip(names, colors):
+            s = data[f"Controller.s.{n}"]
+            axes[0, col].plot(t, s, color=c, lw=1.2, label=f"$s$ of {SYMBOL[n]}")
+            axes[1, col].semilogy(t, np.maximum(np.abs(s), 1e-12), color=c, lw=1.0,
+                                  label=f"$|s|$ of {SYMBOL[n]}")
+        axes[0, col].set_title(f"{title}: s = de/dt + Kp e + Ki int e")
+        _finish(axes[0, col], "s [m/s or rad/s]", xlabel="")
+        axes[1, col].set_title(f"{title}: |s|, log scale")
+        _finish(axes[1, col], "|s| [m/s or rad/s]")
+    fig.suptitle(f"Fig. 9 - sliding surfaces ({case}): converge to the origin and stay there")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def fig10_disturbance(data: dict, out: Path, case: str, other: dict | None = None,
+                      other_case: str | None = None) -> Path:
+    """Fig. 10: errors and actuation with the disturbance (``other``: dashed comparison)."""
+    t = data["time"]
+    fig, axes = plt.subplots(2, 3, figsize=(15, 8), sharex=True)
+    panels = ((GROUPS["joints"], "(a) joint angle errors", "rad"),
+              (GROUPS["position"], "(b) base position errors", "m"),
+              (GROUPS["attitude"], "(b') base attitude errors", "rad"))
+    for ax, (names, title, unit) in zip(axes[0], panels):
+        for n, c in zip(names, COLORS):
+            e = data[f"Trajectory.q_des.{n}"] - data[f"Plant.q.{n}"]
+            ax.plot(t, e, color=c, lw=1.3, label=f"$e$ {SYMBOL[n]} {case.split('-')[0].upper()}")
+            if other is not None:
+                e2 = other[f"Trajectory.q_des.{n}"] - other[f"Plant.q.{n}"]
+                ax.plot(t, e2, color=c, lw=0.9, ls="--",
+                        label=f"$e$ {SYMBOL[n]} {other_case.split('-')[0].upper()}")
+        ax.set_title(title)
+        _finish(ax, f"error e = q_des - q [{unit}]", xlabel="")
+        ax.legend(fontsize=7, ncol=2)
+    panels = ((("tau1", "tau2", "tau3"), "(c) joint torques", "N m"),
+              (("force_x", "force_y", "force_z"), "(d) base thrust forces", "N"),
+              (("torque_x", "torque_y", "torque_z"), "(d) base torques", "N m"))
+    for ax, (channels, title, unit) in zip(axes[1], panels):
+        bound = _bound_of(channels[0])
+        for ch, c in zip(channels, COLORS):
+            ax.plot(t, data[f"Controller.u.{ch}"], color=c, lw=1.1, label=CHANNEL_LABEL[ch])
+        ax.axhline(bound, color="k", ls="--", lw=0.8, label=f"paper bound +-{bound:g}")
+        ax.axhline(-bound, color="k", ls="--", lw=0.8)
+        ax.set_ylim(-2.0 * bound, 2.0 * bound)
+        ax.set_title(f"{title} ({case.split('-')[0].upper()}), zoom")
+        _finish(ax, f"[{unit}]")
+    fig.suptitle(f"Fig. 10 - tracking errors and actuation with the external disturbance ({case}"
+                 + (f"; dashed: {other_case}" if other is not None else "") + ")")
+    fig.tight_layout()
+    return _save(fig, out)
+
+
+def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
+                      zoom: tuple[float, float] | None = None) -> Path:
+    """Fig. 11: every actuation channel, FSMC against SMC (SMC drawn first, behind)."""
+    t = fsmc["time"]
+    fig, axes = plt.subplots(3, 3, figsize=(15, 9.5), sharex=True)
+    units = {"force": "N", "torque": "N m", "tau": "N m"}
+    keep = t >= (zoom[0] if zoom else t[0])
+    keep &= t <= (zoom[1] if zoom else t[-1])
+    settled = t >= min(2.0, t[-1] / 2)
+    for k, (ax, ch) in enumerate(zip(axes.T.flat, CHANNELS)):
+        unit = units[ch.split("_")[0].rstrip("123")]
+        us, uf = smc[f"Controller.u.{ch}"], fsmc[f"Controller.u.{ch}"]
+        x = (t - zoom[0]) * 1e3 if zoom else t
+        style = dict(drawstyle="steps-post", marker=".", ms=3) if zoom else {}
+        ax.plot(x[keep], us[keep], color="tab:red", lw=0.5, alpha=0.7, label="SMC (sgn)",
+                **style)
+        ax.plot(x[keep], uf[keep], color="tab:blue", lw=1.6, label="FSMC (fuzzy)",
+                **({"drawstyle": "steps-post"} if zoom else {}))
+        lim = 1.15 * max(np.max(np.abs(us[settled & keep])), np.max(np.abs(uf[settled & keep])))
+        ax.set_ylim(-lim, lim)
+        ax.set_title(f"{CHANNEL_LABEL[ch]} ({ch})")
+        xlabel = f"time t - {zoom[0]:g} s [ms]" if zoom else "time t [s]"
+        _finish(ax, f"[{unit}]", xlabel=xlabel if k % 3 == 2 else "", legend=False)
+    axes[0, 0].legend(fontsize=8, loc="upper right")
+    span = f", t in [{zoom[0]:g}, {zoom[1]:g}] s" if zoom else ""
+    fig.suptitle(f"Fig. 11 - control signals, FSMC against SMC ({condition}{span}); y range "
+                 f"fitted to t >= {t[settled][0]:g} s, so the initial transient is clipped")
+    fig.tight_layout()
+    return _save(fig, out)
