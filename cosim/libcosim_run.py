@@ -167,44 +167,59 @@ def run_jacobi(ssp: Path | str, case: str, stop: float, step: float,
     (not what libcosim does): u(t0) is then the control of the true initial state, which
     isolates the part of the difference due to the one-step delay alone.
     """
-    from .algorithm import check_against_models
-    from .fmu import FmuInstance
-    from .ssd import SystemDescriptionError, read_system_description
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from .ssd import read_system_description
 
     system = read_system_description(ssp, case)
-    fmus = {name: FmuInstance(name, comp.source) for name, comp in system.components.items()}
-    problems = check_against_models(system, fmus)
-    if problems:
-        raise SystemDescriptionError(problems)
     h_ns, stop_ns = to_ns(step, "step"), to_ns(stop, "stop")
     n_steps = stop_ns // h_ns
-    names = {n: [v.name for v in f.model.modelVariables if v.causality == "output"
-                 and v.type == "Real"] for n, f in fmus.items()}
-    outputs = {n: np.zeros(len(v)) for n, v in names.items()}
-    out_vrs = {n: fmus[n].value_references(v) for n, v in names.items()}
-    links = [(c.end_element, fmus[c.end_element].value_references([c.end_connector]),
+    models = {n: read_model_description(str(c.source)) for n, c in system.components.items()}
+    variables = {n: {v.name: v for v in md.modelVariables} for n, md in models.items()}
+    names = {n: [v.name for v in md.modelVariables if v.causality == "output"
+                 and v.type == "Real"] for n, md in models.items()}
+    out_vrs = {n: [variables[n][v].valueReference for v in names[n]] for n in models}
+    outputs = {n: [0.0] * len(v) for n, v in names.items()}
+    links = [(c.end_element, variables[c.end_element][c.end_connector].valueReference,
               c.start_element, names[c.start_element].index(c.start_connector))
              for c in system.connections]
     rows = {n: np.empty((n_steps + 1, len(v))) for n, v in names.items()}
+    fmus, folders = {}, []
 
     def get_all():
         for n, f in fmus.items():
-            f.get_reals(out_vrs[n], outputs[n])
+            outputs[n] = f.getReal(out_vrs[n])
 
     def transfer():
         for target, vr, source, i in links:
-            fmus[target].set_reals(vr, outputs[source][i:i + 1].copy())
+            fmus[target].setReal([vr], [outputs[source][i]])
 
     try:
-        for n, f in fmus.items():
+        for n, comp in system.components.items():
+            folders.append(extract(str(comp.source)))
+            f = FMU2Slave(guid=models[n].guid, unzipDirectory=folders[-1], instanceName=n,
+                          modelIdentifier=models[n].coSimulation.modelIdentifier)
             f.instantiate()
-            f.set_start_values(system.components[n].parameters)
-            f.setup(0.0, None)
+            fmus[n] = f
+            for pname, value in comp.parameters.items():  # as libcosim: before setup
+                vr = [variables[n][pname].valueReference]
+                kind = variables[n][pname].type
+                if kind == "Real":
+                    f.setReal(vr, [float(value)])
+                elif kind == "Boolean":
+                    f.setBoolean(vr, [bool(value)])
+                elif kind == "String":
+                    f.setString(vr, [str(value)])
+                else:
+                    f.setInteger(vr, [int(value)])
+            f.setupExperiment(startTime=0.0)
+            f.enterInitializationMode()
         for _ in range(len(fmus)):
             get_all()
             transfer()
         for f in fmus.values():
-            f.call("fmi2ExitInitializationMode")
+            f.exitInitializationMode()
         for _ in range(2 if settle else 1):
             get_all()
             transfer()
@@ -213,14 +228,17 @@ def run_jacobi(ssp: Path | str, case: str, stop: float, step: float,
         for k in range(n_steps):
             t, t_next = (k * h_ns) / NS, ((k + 1) * h_ns) / NS
             for f in fmus.values():
-                f.do_step(t, t_next - t)
+                f.doStep(currentCommunicationPoint=t, communicationStepSize=t_next - t)
             get_all()
             transfer()
             for n in fmus:
                 rows[n][k + 1] = outputs[n]
     finally:
         for f in fmus.values():
-            f.close()
+            f.terminate()
+            f.freeInstance()
+        for folder in folders:
+            shutil.rmtree(folder, ignore_errors=True)
     out = {"time": np.arange(n_steps + 1) * step}
     for n, v in names.items():
         out.update({f"{n}.{name}": rows[n][:, i] for i, name in enumerate(v)})

@@ -1,0 +1,57 @@
+"""The packed SSP in a second FMI tool, libcosim (libcosimpy), against our master.
+
+libcosim's fixed-step algorithm is a Jacobi scheme (all FMUs step, then outputs are transferred;
+src/cosim/algorithm/fixed_step_algorithm.cpp) and its start-up leaves the Controller's first
+output at rnea(0, 0, 0) = 0 (cosim/libcosim_run.py docstring); our master is Gauss-Seidel by
+feedthrough. So: libcosim must equal a replay of its schedule with fmpy exactly, and differ
+from our master by a first-order amount that halves with the step.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("libcosimpy")
+
+import cosim  # noqa: E402
+from cosim import cases  # noqa: E402
+from cosim.libcosim_run import GROUPS, compare, run_jacobi, run_libcosim  # noqa: E402
+from spacerobot import config as cfg  # noqa: E402
+
+pytestmark = pytest.mark.fmu
+CASE = "fsmc-disturbance"  # all four FMUs active, String and Boolean parameters from the .ssv
+STOP = 1.0
+
+
+def test_libcosim_runs_the_ssp_unchanged_and_differs_from_our_master_at_first_order(ssp):
+    lc = run_libcosim(ssp, CASE, STOP, 1e-3)
+    ours = cosim.simulate(ssp, variant=CASE, stop=STOP, step=1e-3)
+    assert set(lc) == set(ours)  # every output of every FMU, same keys
+    np.testing.assert_allclose(lc["time"], ours["time"], rtol=0, atol=1e-15)
+
+    # The parameter sets were applied (libcosim only warns when one fails): the plant starts
+    # at the case's q0 and the disturbance is on (the Controller's mode: see the bounds below,
+    # SMC's u would differ by tens of N).
+    q0 = cfg.Q_START + cases.INITIAL_DEVIATION
+    np.testing.assert_array_equal([lc[f"Plant.q.{c}"][0] for c in cfg.COORDINATES], q0)
+    # Sources without inputs agree to rounding (libcosim's time is t = n h_ns / 1e9 s).
+    for comp in ("Trajectory", "Disturbance"):
+        for key in (k for k in lc if k.startswith(comp + ".")):
+            np.testing.assert_allclose(lc[key], ours[key], rtol=0, atol=1e-15, err_msg=key)
+    assert np.abs(lc["Disturbance.d.torque_x"]).max() > 0.1
+
+    # The difference is exactly libcosim's schedule: replayed with fmpy it gives the same bits.
+    replay = run_jacobi(ssp, CASE, STOP, 1e-3)
+    for key in lc:
+        np.testing.assert_array_equal(lc[key], replay[key], err_msg=key)
+
+    # ... and it is first order in h: halving the step halves it (observed ratio 2.00 in every
+    # group; [1.8, 2.2] allows for the second-order remainder), and at h = 1 ms its size is that
+    # of one step of control delay: observed q 5e-5, qd 7e-4, u 0.77, s 1.4e-3 (bounds 2x).
+    d1 = compare(lc, ours)
+    d2 = compare(run_libcosim(ssp, CASE, STOP, 5e-4),
+                 cosim.simulate(ssp, variant=CASE, stop=STOP, step=5e-4))
+    bounds = {"q": 1e-4, "qd": 1.5e-3, "u": 1.6, "s": 3e-3}
+    for group in GROUPS:
+        assert 0 < d1[group] <= bounds[group], (group, d1[group])
+        assert 1.8 <= d1[group] / d2[group] <= 2.2, (group, d1[group], d2[group])
