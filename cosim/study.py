@@ -338,10 +338,10 @@ def report_markdown(res: dict, statuses: dict, wall_runs: float, paths: dict, ar
           f"*is* better, agrees with ours to {abs(ratio('smc-nominal')[5] - 1) * 100:.0f} %.",
           "",
           f"**FSMC disturbance** — {_ratio_summary(res, 'fsmc-disturbance')}. Direction "
-          "agrees (the disturbance raises every ITAE: ours ×"
+          "agrees: the disturbance raises the ITAE (ours ×"
           f"{dist_growth.min():.2f}–{dist_growth.max():.0f}, paper ×"
           f"{paper_dist_growth.min():.2f}–{paper_dist_growth.max():.0f}, largest on θ3 in "
-          "both); magnitude does not. The FSMC is a linear law inside |s| ≤ 5, so a sinusoidal"
+          "both); the magnitude does not agree. The FSMC is a linear law inside |s| ≤ 5, so a sinusoidal"
           " disturbance acceleration a_d = H⁻¹τ_d of frequency ω leaves a persistent error of "
           "amplitude |a_d| / (|jω + Ks + G| · |jω + Kp + Ki/(jω)|), never zero, which the "
           "ITAE weights with t: the result grows roughly with T² and depends strongly on the "
