@@ -55,11 +55,11 @@ def _job(args):
 
 def continuous_k(stop: float, gains: Gains = Gains(), dt: float = 1e-4) -> float:
     """K(T) = int_0^T t |g(t)| dt of the ideal continuous-time error ODE (module docstring)."""
-    from scipy.linalg import expm
     kp, ki, a = gains.kp[0], gains.ki[0], gains.ks[0] + gains.g[0]
     A = np.array([[0.0, 1.0, 0.0], [-ki, -kp, 1.0], [0.0, 0.0, -a]])
     n = int(round(stop / dt))
-    step = expm(A * dt)
+    lam, vec = np.linalg.eig(A)  # distinct real eigenvalues for the paper's gains
+    step = np.real(vec @ np.diag(np.exp(lam * dt)) @ np.linalg.inv(vec))
     x = np.array([0.0, 1.0, kp])
     g = np.empty(n + 1)
     for k in range(n + 1):
