@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus systems -type f -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test clean
+.PHONY: setup build run test bench validate clean
 
 setup: $(STAMP)
 
@@ -26,6 +26,12 @@ run: build
 
 test: build
 	$(PY) -m pytest
+
+bench: build
+	$(PY) -m cosim.bench --ssp build/SpaceRobot.ssp --out results/bench.json
+
+validate: build
+	$(PY) -m cosim.validate --out results/validation
 
 clean:
 	rm -rf build results

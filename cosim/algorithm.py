@@ -29,12 +29,22 @@ from .ssd import Component, SystemDescription, SystemDescriptionError
 class _Inputs:
     """A batch of inputs of one FMU and where in the output vector their values come from."""
 
-    vrs: object
+    names: list[str]
     source: np.ndarray  # indices into CoSimulation.outputs
 
-    def set(self, fmu: FmuInstance, outputs: np.ndarray) -> None:
-        if len(self.source):
-            fmu.set_reals(self.vrs, np.ascontiguousarray(outputs[self.source]))
+    def __post_init__(self):
+        self.buffer = np.zeros(len(self.names))
+        self.transfer = None
+
+    def prepare(self, fmu: FmuInstance) -> None:
+        """Bind to an instantiated FMU (call once per run)."""
+        self.transfer = fmu.real_transfer("fmi2SetReal", self.names, self.buffer) \
+            if self.names else None
+
+    def set(self, outputs: np.ndarray) -> None:
+        if self.transfer is not None:
+            np.take(outputs, self.source, out=self.buffer)
+            self.transfer()
 
 
 def feedthrough_inputs(fmu: FmuInstance) -> set[str]:
@@ -124,7 +134,7 @@ class CoSimulation:
             fmu, first = self.fmus[name], len(self.columns)
             self.columns += [f"{name}.{v}" for v in wanted[name]]
             self.units += [fmu.variables[v].unit or _declared_unit(fmu, v) for v in wanted[name]]
-            self._out[name] = (fmu.value_references(wanted[name]), slice(first, len(self.columns)))
+            self._out[name] = (wanted[name], slice(first, len(self.columns)))
         self.outputs = np.zeros(len(self.columns))
         self._record_index = np.arange(len(self.columns)) if record is None else np.array(
             [self.columns.index(r) for r in record], dtype=np.intp)
@@ -154,7 +164,8 @@ class CoSimulation:
         index = {c: i for i, c in enumerate(self.columns)}
         source = np.array([index[f"{c.start_element}.{c.start_connector}"] for c in connections],
                           dtype=np.intp)
-        return _Inputs(fmu.value_references([c.end_connector for c in connections]), source)
+        fmu.value_references([c.end_connector for c in connections])  # KeyError names unknowns
+        return _Inputs([c.end_connector for c in connections], source)
 
     # -- running ---------------------------------------------------------------------------
     def initialize(self, start: float, stop: float) -> None:
@@ -166,22 +177,36 @@ class CoSimulation:
             fmu.set_start_values(self.system.components[name].parameters)
         for name in self.order:
             self.fmus[name].call("fmi2ExitInitializationMode")
+        self._bind()
+
+    def _bind(self) -> None:
+        """Prepare the per-step calls: per FMU in order, set its feedthrough inputs then read
+        its outputs into its slice of ``self.outputs``; then every remaining input."""
+        self._phase1, self._phase2 = [], []
+        for name in self.order:
+            fmu, early = self.fmus[name], self._early[name]
+            early.prepare(fmu)
+            names, where = self._out[name]
+            self._phase1.append((early, fmu.real_transfer("fmi2GetReal", names,
+                                                          self.outputs[where])))
+        for name in self.order:
+            self._late[name].prepare(self.fmus[name])
+            self._phase2.append(self._late[name])
+        self._steppers = [self.fmus[name].do_step for name in self.order]
 
     def exchange(self) -> None:
         """Steps 1 and 2 of the module docstring at the current communication point."""
-        for name in self.order:
-            fmu = self.fmus[name]
-            self._early[name].set(fmu, self.outputs)
-            vrs, where = self._out[name]
-            view = self.outputs[where]
-            fmu.get_reals(vrs, view)
-        for name in self.order:
-            self._late[name].set(self.fmus[name], self.outputs)
+        outputs = self.outputs
+        for early, read in self._phase1:
+            early.set(outputs)
+            read()
+        for late in self._phase2:
+            late.set(outputs)
 
     def do_step(self, t: float, h: float) -> None:
         """Step 4: advance every FMU from t over h."""
-        for name in self.order:
-            self.fmus[name].do_step(t, h)
+        for step in self._steppers:
+            step(t, h)
 
     def run(self, stop: float | None = None, step: float | None = None,
             start: float | None = None, recorder=None,

@@ -123,20 +123,29 @@ class FmuInstance:
             else:
                 self.call("fmi2SetString", vr, 1, (ctypes.c_char_p * 1)(str(value).encode()))
 
-    def get_reals(self, vrs: ctypes.Array, out: np.ndarray) -> None:
-        """fmi2GetReal into the contiguous float64 array ``out`` (len(vrs) values)."""
-        self._check("fmi2GetReal", self._fn["fmi2GetReal"](
-            self.component, vrs, len(vrs), out.ctypes.data_as(POINTER(c_double))))
+    def real_transfer(self, function: str, names, buffer: np.ndarray):
+        """A no-argument function calling fmi2GetReal or fmi2SetReal for ``names`` with the
+        contiguous float64 ``buffer`` (which must outlive it). Value references, the C pointer
+        and the call are prepared once: this runs several times per communication step."""
+        if not (buffer.flags.c_contiguous and buffer.dtype == np.float64):
+            raise TypeError("buffer must be a contiguous float64 array")
+        c_function, component = self._fn[function], self.component
+        vrs, n = self.value_references(names), len(names)
+        pointer = buffer.ctypes.data_as(POINTER(c_double))
+        check = self._check
 
-    def set_reals(self, vrs: ctypes.Array, values: np.ndarray) -> None:
-        """fmi2SetReal from the contiguous float64 array ``values``."""
-        self._check("fmi2SetReal", self._fn["fmi2SetReal"](
-            self.component, vrs, len(vrs), values.ctypes.data_as(POINTER(c_double))))
+        def transfer():
+            status = c_function(component, vrs, n, pointer)
+            if status > 1:
+                check(function, status)
+        return transfer
 
     def do_step(self, t: float, h: float) -> None:
         """fmi2DoStep from t over h (s)."""
         self.time = t
-        self._check("fmi2DoStep", self._fn["fmi2DoStep"](self.component, t, h, 1))
+        status = self._fn["fmi2DoStep"](self.component, t, h, 1)
+        if status > 1:
+            self._check("fmi2DoStep", status)
 
     def close(self) -> None:
         """Terminate and free the instance (skipped after fmi2Fatal, as the standard says)."""

@@ -8,6 +8,8 @@ Singular at theta = +-pi/2.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -45,12 +47,20 @@ def body_rate_matrix(euler) -> np.ndarray:
                      [0.0, -sf, cf * ct]])
 
 
-def body_torque_from_generalized(euler, q_euler) -> np.ndarray:
-    """Physical base torque (N m, body frame) whose generalized force on the Euler coordinates
-    is ``q_euler``: Q = E^T tau_body, so tau_body = E^-T Q."""
-    return np.linalg.solve(body_rate_matrix(euler).T, q_euler)
-
-
 def generalized_from_body_torque(euler, tau_body) -> np.ndarray:
-    """Generalized force on (phi, theta, psi) of a body-frame torque (N m) about the base CoM."""
-    return body_rate_matrix(euler).T @ tau_body
+    """Generalized force E^T tau_body on (phi, theta, psi) of a body-frame torque (N m) about
+    the base CoM (written out: this runs at every integrator stage)."""
+    phi, theta = float(euler[0]), float(euler[1])
+    sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+    tx, ty, tz = (float(v) for v in tau_body)
+    return np.array([tx, cf * ty - sf * tz, -st * tx + sf * ct * ty + cf * ct * tz])
+
+
+def body_torque_from_generalized(euler, q_euler) -> np.ndarray:
+    """Physical base torque tau_body = E^-T Q (N m, body frame) whose generalized force on the
+    Euler coordinates is ``q_euler``, with E^-1 = [[1, sf tt, cf tt], [0, cf, -sf],
+    [0, sf/ct, cf/ct]] (tt = tan theta)."""
+    phi, theta = float(euler[0]), float(euler[1])
+    sf, cf, tt, ct = math.sin(phi), math.cos(phi), math.tan(theta), math.cos(theta)
+    qf, qt, qp = (float(v) for v in q_euler)
+    return np.array([qf, sf * tt * qf + cf * qt + sf / ct * qp, cf * tt * qf - sf * qt + cf / ct * qp])

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .attitude import body_rate_matrix
+from .attitude import body_torque_from_generalized, generalized_from_body_torque
 from .robot import RobotDescription
 
 N_BASE = 6
@@ -65,14 +65,14 @@ def build_model(desc: RobotDescription) -> tuple[pin.Model, int]:
 def generalized_force(q, u) -> np.ndarray:
     """Generalized force Q (paper order) of the physical actuation u (see module docstring)."""
     out = np.array(u, dtype=float)
-    out[3:6] = body_rate_matrix(q[3:6]).T @ out[3:6]
+    out[3:6] = generalized_from_body_torque(q[3:5], out[3:6])
     return out
 
 
 def actuation(q, generalized) -> np.ndarray:
     """Physical actuation u whose generalized force is ``generalized`` (inverse of the above)."""
     out = np.array(generalized, dtype=float)
-    out[3:6] = np.linalg.solve(body_rate_matrix(q[3:6]).T, out[3:6])
+    out[3:6] = body_torque_from_generalized(q[3:5], out[3:6])
     return out
 
 

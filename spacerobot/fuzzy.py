@@ -29,6 +29,9 @@ class FuzzyMap:
 
     def __post_init__(self):
         self.validate()
+        centres = np.linspace(-self.input_range, self.input_range, self.n_sets)
+        singletons = np.linspace(-self.output_range, self.output_range, self.n_sets)
+        object.__setattr__(self, "_centres", (centres, singletons))
 
     def validate(self) -> None:
         """Raise ValueError naming the parameter that makes the map undefined."""
@@ -47,23 +50,39 @@ class FuzzyMap:
     @property
     def input_centres(self) -> np.ndarray:
         """Centres of the input sets NL..PL."""
-        return np.linspace(-self.input_range, self.input_range, self.n_sets)
+        return self._centres[0]
 
     @property
     def output_centres(self) -> np.ndarray:
         """Output singletons NL..PL."""
-        return np.linspace(-self.output_range, self.output_range, self.n_sets)
+        return self._centres[1]
 
     def memberships(self, s) -> np.ndarray:
         """Membership degrees mu_k(s), shape s.shape + (n_sets,)."""
-        s = np.asarray(s, dtype=float)[..., None]
         c = self.input_centres
-        mu = np.clip(1.0 - np.abs(s - c) / self.width, 0.0, 1.0)
-        mu[..., 0] = np.where(s[..., 0] <= c[0], 1.0, mu[..., 0])
-        mu[..., -1] = np.where(s[..., 0] >= c[-1], 1.0, mu[..., -1])
+        s = np.asarray(s, dtype=float)[..., None]
+        mu = np.abs(s - c)
+        mu *= -1.0 / self.width
+        mu += 1.0
+        np.clip(mu, 0.0, 1.0, out=mu)
+        mu[..., 0][s[..., 0] <= c[0]] = 1.0  # shoulders
+        mu[..., -1][s[..., 0] >= c[-1]] = 1.0
         return mu
+
+    @property
+    def is_partition(self) -> bool:
+        """True if the width equals the set spacing: the memberships then sum to 1 everywhere
+        and the weighted average is exactly linear interpolation between the singletons."""
+        spacing = 2.0 * self.input_range / (self.n_sets - 1)
+        return abs(self.width - spacing) <= 1e-12 * spacing
 
     def __call__(self, s) -> np.ndarray:
         """Defuzzified output du(s), elementwise, same shape as s."""
+        if self.is_partition:  # same numbers as the general formula, 10x faster
+            return np.interp(s, self.input_centres, self.output_centres)
+        return self.weighted_average(s)
+
+    def weighted_average(self, s) -> np.ndarray:
+        """The general zero-order Sugeno output sum(mu_k c_k) / sum(mu_k)."""
         mu = self.memberships(s)
         return (mu @ self.output_centres) / mu.sum(axis=-1)

@@ -29,6 +29,14 @@ def test_matches_scikit_fuzzy():
         assert f(s) == pytest.approx(expected, abs=1e-9)
 
 
+def test_fast_path_equals_the_weighted_average():
+    # The paper's map takes the interpolation path; it must equal the general Sugeno formula.
+    # 1e-14: both are a convex combination of two singletons, rounded differently.
+    f = FuzzyMap()
+    assert f.is_partition and not FuzzyMap(width=2.0).is_partition
+    np.testing.assert_allclose(f(S), f.weighted_average(S), rtol=0, atol=1e-14)
+
+
 def test_memberships_partition_unity_and_labels():
     mu = FuzzyMap().memberships(S)
     np.testing.assert_allclose(mu.sum(axis=-1), 1.0, atol=1e-12)

@@ -85,6 +85,9 @@ class SpaceRobotSlave(Fmi2Slave):
             self._is_parameter[slot] = self.vars[vr].causality == Fmi2Causality.parameter
         self._slot_cache: dict[tuple, tuple] = {}
         self._inputs = np.array(self._input_slots, dtype=np.intp)
+        self._outputs = np.array([self._slots[vr] for vr, v in self.vars.items()
+                                  if v.causality == Fmi2Causality.output], dtype=np.intp)
+        self._views = {g: self.values[sl] for g, sl in self._groups.items()}
         self._dirty = True
 
     # -- declaration -----------------------------------------------------------------------
@@ -130,8 +133,9 @@ class SpaceRobotSlave(Fmi2Slave):
         self.register_variable(var, nested=False)
 
     def group(self, name: str) -> np.ndarray:
-        """Writable numpy view of a declared group."""
-        return self.values[self._groups[name]]
+        """Writable numpy view of a declared group (``self.values`` is only ever changed in
+        place, so the view stays valid)."""
+        return self._views[name]
 
     def discrete(self, name: str):
         """Value of a String or Boolean parameter."""
@@ -221,17 +225,20 @@ class SpaceRobotSlave(Fmi2Slave):
             raise StepError(f"step to {t + h!r} s passes the stop time {self.stop_time!r} s")
 
     def _check_inputs(self) -> None:
-        bad = ~np.isfinite(self.values[self._inputs])
-        if bad.any():
-            slot = int(self._inputs[np.flatnonzero(bad)[0]])
-            raise StepError(f"input {self._name_of_slot(slot)} = {float(self.values[slot])!r} "
-                            "is not finite")
+        self._check_finite(self._inputs, "input ")
 
     def _check_outputs(self) -> None:
-        finite = np.isfinite(self.values)
-        if not finite.all():
-            slot = int(np.flatnonzero(~finite)[0])
-            raise StepError(f"{self._name_of_slot(slot)} = {float(self.values[slot])!r} is not finite")
+        self._check_finite(self._outputs, "")
+
+    def _check_finite(self, slots: np.ndarray, what: str) -> None:
+        values = self.values[slots]
+        if math.isfinite(values.sum()):  # fast path: NaN and inf propagate into the sum
+            return
+        bad = ~np.isfinite(values)
+        if bad.any():
+            slot = int(slots[np.flatnonzero(bad)[0]])
+            raise StepError(f"{what}{self._name_of_slot(slot)} = {float(self.values[slot])!r} "
+                            "is not finite")
 
     def _name_of_slot(self, slot: int) -> str:
         vr = next(vr for vr, s in self._slots.items() if s == slot)

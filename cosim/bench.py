@@ -1,0 +1,272 @@
+"""Benchmark: what the co-simulation costs on top of the physics.
+
+    python -m cosim.bench [--ssp build/SpaceRobot.ssp] [--out results/bench.json] [--quick]
+
+In one invocation, on this machine, for the nominal FSMC case (20 s simulated, 1 ms step):
+
+1. physics floor: ``spacerobot.simulation.simulate``, the same core calls with no FMI;
+2. our master running the FMUs through fmpy (recording every output in memory);
+3. libcosim (libcosimpy) running the same .ssp (if libcosimpy is installed);
+
+then a breakdown of the master's time per FMU and call kind, per-call times of the dynamics
+(pinocchio against the paper's Lagrangian formulation), the six-case study end to end, memory
+against run length, and communication step against wall time and accuracy. Prints tables and
+writes ``results/bench.json``. Numbers, not assertions: nothing here fails on slowness.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from spacerobot import config as cfg
+from spacerobot import robot
+from spacerobot.dynamics import RobotDynamics
+from spacerobot.simulation import Scenario, simulate
+
+from .algorithm import CoSimulation
+from .cases import INITIAL_DEVIATION
+from .recorder import CsvRecorder, MemoryRecorder, atomic_write_text
+from .ssd import read_system_description
+
+ROOT = Path(__file__).resolve().parent.parent
+CASE = "fsmc-nominal"
+
+
+def _wall(f, *args, **kwargs) -> tuple[float, object]:
+    tic = time.perf_counter()
+    result = f(*args, **kwargs)
+    return time.perf_counter() - tic, result
+
+
+def nominal_scenario() -> Scenario:
+    """The FSMC-nominal case as a monolithic scenario (the same numbers as the SSP's)."""
+    return Scenario(plant=cfg.PlantConfig(q0=cfg.Q_START + INITIAL_DEVIATION))
+
+
+# -- 1-3: the three ways of running ---------------------------------------------------------
+def floor(stop: float, step: float) -> float:
+    """Wall seconds of the monolithic loop."""
+    return _wall(simulate, nominal_scenario(), stop, step)[0]
+
+
+def master(ssp: Path, stop: float, step: float) -> float:
+    """Wall seconds of our master (set-up, run, recording to memory, free)."""
+    def run():
+        sim = CoSimulation(read_system_description(ssp, CASE))
+        sim.run(stop=stop, step=step, recorder=MemoryRecorder())
+    return _wall(run)[0]
+
+
+def libcosim(ssp: Path, stop: float, step: float) -> float | None:
+    """Wall seconds of libcosim on the same .ssp, or None if libcosimpy is missing."""
+    try:
+        from .libcosim_run import run_libcosim
+    except ImportError:
+        return None
+    try:
+        return _wall(run_libcosim, ssp, CASE, stop, step)[0]
+    except ImportError:
+        return None
+
+
+# -- 4: where the master's time goes ---------------------------------------------------------
+class TimedCoSimulation(CoSimulation):
+    """The master with a stopwatch around every FMI call, per FMU and call kind."""
+
+    def _bind(self) -> None:
+        super()._bind()
+        self.times: dict[tuple[str, str], float] = defaultdict(float)
+        clock = time.perf_counter
+        names = list(self.order)
+
+        def timed(f, key):
+            def wrapper(*args):
+                tic = clock()
+                f(*args)
+                self.times[key] += clock() - tic
+            return wrapper
+
+        for i, name in enumerate(names):
+            early, read = self._phase1[i]
+            if early.transfer is not None:
+                early.transfer = timed(early.transfer, (name, "set"))
+            self._phase1[i] = (early, timed(read, (name, "get")))
+            late = self._phase2[i]
+            if late.transfer is not None:
+                late.transfer = timed(late.transfer, (name, "set"))
+            self._steppers[i] = timed(self._steppers[i], (name, "doStep"))
+
+
+def breakdown(ssp: Path, stop: float, step: float) -> dict:
+    """Seconds per (FMU, call kind) and the master's own overhead, for one run."""
+    sim = TimedCoSimulation(read_system_description(ssp, CASE))
+    wall, _ = _wall(sim.run, stop=stop, step=step, recorder=MemoryRecorder())
+    calls = {f"{k[0]}.{k[1]}": v for k, v in sorted(sim.times.items())}
+    return {"wall_s": wall, "calls_s": calls, "overhead_s": wall - sum(calls.values())}
+
+
+# -- 5: the dynamics, call by call ----------------------------------------------------------
+def per_call(repeats: int = 2000) -> dict:
+    """Microseconds per call: mass matrix, bias forces, forward dynamics; pinocchio against the
+    paper's Lagrangian formulation (tests/lagrangian_oracle.py, complex-step Christoffel)."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    import lagrangian_oracle as oracle
+
+    desc = robot.nominal()
+    dyn = RobotDynamics(desc)
+    rng = np.random.default_rng(0)
+    q, qd, tau = rng.normal(size=9) * 0.3, rng.normal(size=9), rng.normal(size=9)
+
+    def lagrange_fd():
+        h = oracle.mass_matrix(desc, q)
+        return np.linalg.solve(h, tau - oracle.christoffel_c(desc, q, qd) @ qd)
+
+    runtime = {"mass_matrix": lambda: dyn.mass_matrix(q),
+               "bias_forces": lambda: dyn.bias_forces(q, qd),
+               "forward_dynamics": lambda: dyn.forward_dynamics(q, qd, tau)}
+    lagrange = {"mass_matrix": lambda: oracle.mass_matrix(desc, q),
+                "bias_forces": lambda: oracle.christoffel_c(desc, q, qd) @ qd,
+                "forward_dynamics": lagrange_fd}
+    out = {}
+    for key in runtime:
+        out[key] = {"pinocchio_us": _per_call_us(runtime[key], repeats),
+                    "lagrangian_us": _per_call_us(lagrange[key], max(20, repeats // 100))}
+    return out
+
+
+def _per_call_us(f, repeats: int) -> float:
+    f()
+    tic = time.perf_counter()
+    for _ in range(repeats):
+        f()
+    return (time.perf_counter() - tic) / repeats * 1e6
+
+
+# -- 6: the six-case study -------------------------------------------------------------------
+def study(ssp: Path) -> float:
+    """Wall seconds of ``python -m cosim.study`` (six cases, default horizon, all cores)."""
+    with tempfile.TemporaryDirectory() as out:
+        tic = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "cosim.study", "--ssp", str(ssp), "--out", out,
+                        "--no-progress"], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - tic
+
+
+# -- 7: memory against run length -------------------------------------------------------------
+_MEMORY_CHILD = """
+import resource, sys
+from cosim.algorithm import CoSimulation
+from cosim.recorder import CsvRecorder
+from cosim.ssd import read_system_description
+sim = CoSimulation(read_system_description(sys.argv[1], "fsmc-nominal"))
+sim.run(stop=float(sys.argv[2]), recorder=CsvRecorder(sys.argv[3]))
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def memory(ssp: Path, stops=(2.0, 20.0)) -> dict:
+    """Peak resident memory (MiB) of a CSV-recording run for each horizon, in fresh processes."""
+    out = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for stop in stops:
+            proc = subprocess.run([sys.executable, "-c", _MEMORY_CHILD, str(ssp), str(stop),
+                                   os.path.join(tmp, "m.csv")], check=True, cwd=ROOT,
+                                  capture_output=True, text=True)
+            out[f"{stop:g}s"] = int(proc.stdout.split()[-1]) / 1024
+    return out
+
+
+# -- 8: accuracy against cost ----------------------------------------------------------------
+def step_study(ssp: Path, stop: float, steps_ms=(0.1, 0.5, 1, 2, 5, 10)) -> list[dict]:
+    """Wall time, final-state and ITAE deviation from the finest step, per step size."""
+    keys = [f"Plant.q.{c}" for c in cfg.COORDINATES]
+    des = [f"Trajectory.q_des.{c}" for c in cfg.COORDINATES]
+    runs = {}
+    for h in steps_ms:
+        sim = CoSimulation(read_system_description(ssp, CASE), record=keys + des)
+        wall, rec = _wall(sim.run, stop=stop, step=h * 1e-3, recorder=MemoryRecorder())
+        r = rec.result()
+        e = np.column_stack([r[d] - r[k] for d, k in zip(des, keys)])
+        itae = np.trapezoid(r["time"][:, None] * np.abs(e), r["time"], axis=0)
+        runs[h] = (wall, np.array([r[k][-1] for k in keys]), itae)
+    ref = runs[min(steps_ms)]
+    return [{"step_ms": h, "wall_s": w, "final_state_dev": float(np.abs(x - ref[1]).max()),
+             "itae_rel_dev": float(np.abs(i / ref[2] - 1).max())}
+            for h, (w, x, i) in runs.items()]
+
+
+# -- report ----------------------------------------------------------------------------------
+def _table(rows, header) -> str:
+    widths = [max(len(str(h)), *(len(str(r[i])) for r in rows)) for i, h in enumerate(header)]
+    line = lambda cells: "  ".join(str(c).rjust(w) for c, w in zip(cells, widths))  # noqa: E731
+    return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m cosim.bench", description=__doc__.split("\n")[0])
+    parser.add_argument("--ssp", type=Path, default=ROOT / "build" / "SpaceRobot.ssp")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench.json")
+    parser.add_argument("--stop", type=float, default=20.0, help="simulated seconds per run")
+    parser.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
+    parser.add_argument("--quick", action="store_true",
+                        help="skip the study, memory and step-size sections")
+    args = parser.parse_args(argv)
+    stop, step, n = args.stop, args.step, int(round(args.stop / args.step))
+    res: dict = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]},
+                 "stop_s": stop, "step_s": step}
+    res["floor_s"] = floor(stop, step)
+    res["master_s"] = master(args.ssp, stop, step)
+    res["libcosim_s"] = libcosim(args.ssp, stop, step)
+    rows = []
+    for label, key in (("physics floor (no FMI)", "floor_s"), ("our master (fmpy)", "master_s"),
+                       ("libcosim", "libcosim_s")):
+        wall = res[key]
+        if wall is None:
+            rows.append([label, "n/a", "", "", ""])
+            continue
+        rows.append([label, f"{wall:.2f}", f"{stop / wall:.1f}", f"{wall / n * 1e6:.0f}",
+                     f"{wall / res['floor_s']:.2f}"])
+    print(f"\n{stop:g} s simulated at {step * 1e3:g} ms ({n} steps), case {CASE}\n")
+    print(_table(rows, ["run", "wall [s]", "real-time factor", "us/step", "x floor"]))
+
+    res["breakdown"] = breakdown(args.ssp, stop, step)
+    b = res["breakdown"]
+    rows = [[k, f"{v:.3f}", f"{v / n * 1e6:.1f}"] for k, v in b["calls_s"].items()]
+    rows.append(["master overhead", f"{b['overhead_s']:.3f}", f"{b['overhead_s'] / n * 1e6:.1f}"])
+    print(f"\nmaster time per FMU call kind (instrumented run, {b['wall_s']:.2f} s wall)\n")
+    print(_table(rows, ["FMU.call", "total [s]", "us/step"]))
+
+    res["per_call"] = per_call()
+    rows = [[k, f"{v['pinocchio_us']:.1f}", f"{v['lagrangian_us']:.0f}",
+             f"{v['lagrangian_us'] / v['pinocchio_us']:.0f}"] for k, v in res["per_call"].items()]
+    print("\ndynamics per call\n")
+    print(_table(rows, ["quantity", "pinocchio [us]", "Lagrangian [us]", "ratio"]))
+
+    if not args.quick:
+        res["study_s"] = study(args.ssp)
+        print(f"\nsix-case study end to end (python -m cosim.study): {res['study_s']:.1f} s")
+        res["memory_mib"] = memory(args.ssp)
+        print("peak memory of a CSV-recording run: "
+              + ", ".join(f"{k}: {v:.0f} MiB" for k, v in res["memory_mib"].items()))
+        res["step_study"] = step_study(args.ssp, stop)
+        rows = [[r["step_ms"], f"{r['wall_s']:.2f}", f"{r['final_state_dev']:.2e}",
+                 f"{r['itae_rel_dev']:.2e}"] for r in res["step_study"]]
+        print("\naccuracy against cost (deviation from the 0.1 ms run)\n")
+        print(_table(rows, ["step [ms]", "wall [s]", "max |q(T) - q_ref(T)|", "max ITAE rel. dev."]))
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(args.out, json.dumps(res, indent=2) + "\n")
+    print(f"\n-> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
