@@ -10,6 +10,7 @@ FMUs' model descriptions live in ``cosim.algorithm``.
 from __future__ import annotations
 
 import atexit
+import dataclasses
 import shutil
 import tempfile
 import zipfile
@@ -222,3 +223,21 @@ def _check_connections(components: dict, connections) -> list[str]:
                             f"{sources[key]} and {c}")
         sources[key] = c
     return problems
+
+
+def with_parameters(system: SystemDescription, values: dict) -> SystemDescription:
+    """A copy of ``system`` with parameter values overridden, given as
+    ``{"Component.variable": value}`` (applied after the component's own parameter sets)."""
+    components = dict(system.components)
+    problems = []
+    for key, value in values.items():
+        name, _, variable = key.partition(".")
+        comp = components.get(name)
+        if comp is None or not variable:
+            problems.append(f"parameter {key!r}: no component {name!r} in {system.name}")
+            continue
+        components[name] = dataclasses.replace(comp, parameters={**comp.parameters,
+                                                                 variable: value})
+    if problems:
+        raise SystemDescriptionError(problems)
+    return dataclasses.replace(system, components=components)

@@ -172,3 +172,14 @@ def test_a_killed_run_leaves_no_file_under_the_final_name(ssp, tmp_path):
     proc.kill()
     proc.wait()
     assert partial.exists() and not (out / "SystemStructure.csv").exists()
+
+
+def test_parameter_overrides_reach_the_fmus(ssp):
+    from cosim.ssd import with_parameters
+    base = read_system_description(ssp)
+    changed = with_parameters(base, {"Controller.mode": "SMC", "Plant.q0.x": 0.5})
+    assert base.components["Plant"].parameters["q0.x"] != 0.5
+    r = CoSimulation(changed, record=["Plant.q.x"]).run(stop=0.01, recorder=cosim.MemoryRecorder())
+    assert r.result()["Plant.q.x"][0] == 0.5
+    with pytest.raises(SystemDescriptionError, match="no component 'Nope'"):
+        with_parameters(base, {"Nope.x": 1.0})
