@@ -43,6 +43,23 @@ def _save(fig, out: Path) -> Path:
     return out
 
 
+def envelope(x: np.ndarray, y: np.ndarray, bins: int = 1500) -> tuple[np.ndarray, np.ndarray]:
+    """Min-max decimation for drawing: per bin of consecutive samples its min and its max, in
+    time order. At figure resolution (a bin is narrower than a pixel) a chattering signal
+    looks the same as with every sample, and draws 10x faster."""
+    n = len(x) // bins
+    if n < 4:
+        return x, y
+    m = n * bins
+    yb = y[:m].reshape(bins, n)
+    lo, hi = yb.argmin(axis=1), yb.argmax(axis=1)
+    first, second = np.minimum(lo, hi), np.maximum(lo, hi)
+    base = np.arange(bins) * n
+    idx = np.column_stack((base + first, base + second)).ravel()
+    idx = np.concatenate((idx, np.arange(m, len(x))))
+    return x[idx], y[idx]
+
+
 def _finish(ax, ylabel: str, xlabel: str = "time t [s]", legend: bool = True):
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -252,8 +269,8 @@ def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
         us, uf = smc[f"Controller.u.{ch}"], fsmc[f"Controller.u.{ch}"]
         x = (t - zoom[0]) * 1e3 if zoom else t
         style = dict(drawstyle="steps-post", marker=".", ms=3) if zoom else {}
-        ax.plot(x[keep], us[keep], color="tab:red", lw=0.5, alpha=0.7, label="SMC (sgn)",
-                **style)
+        xs, ys = (x[keep], us[keep]) if zoom else envelope(x[keep], us[keep])
+        ax.plot(xs, ys, color="tab:red", lw=0.5, alpha=0.7, label="SMC (sgn)", **style)
         ax.plot(x[keep], uf[keep], color="tab:blue", lw=1.6, label="FSMC (fuzzy)",
                 **({"drawstyle": "steps-post"} if zoom else {}))
         lim = 1.15 * max(np.max(np.abs(us[settled & keep])), np.max(np.abs(uf[settled & keep])))

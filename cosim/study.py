@@ -18,6 +18,8 @@ Every file is written to a temporary name and renamed, so a reader never sees ha
 from __future__ import annotations
 
 import argparse
+import functools
+import multiprocessing
 import json
 import os
 import sys
@@ -213,25 +215,44 @@ def chattering_markdown(res: dict, level: int = 1) -> str:
     return "\n".join(out)
 
 
-def make_figures(runs: dict, out: Path) -> dict[str, Path]:
+def _figure_jobs(runs: dict, out: Path) -> dict[str, tuple]:
+    """Every figure as (function, args), so they can be drawn in parallel."""
     nominal = runs["fsmc-nominal"]
     stop = nominal["time"][-1]
     zoom = (min(10.0, stop / 2), min(10.0, stop / 2) + 20 * (nominal["time"][1] - nominal["time"][0]))
     return {
-        "fig3c": figures.fig3c_fuzzy_map(out / "fig3c_fuzzy_map.png"),
-        "fig6": figures.fig6_desired(nominal, out / "fig6_desired.png"),
-        "fig7": figures.fig7_tracking(nominal, out / "fig7_tracking.png", "fsmc-nominal"),
-        "fig8": figures.fig8_actuation(nominal, out / "fig8_actuation.png", "fsmc-nominal"),
-        "fig9": figures.fig9_sliding(nominal, out / "fig9_sliding.png", "fsmc-nominal"),
-        "fig10": figures.fig10_disturbance(runs["fsmc-disturbance"], out / "fig10_disturbance.png",
-                                           "fsmc-disturbance", runs["smc-disturbance"],
-                                           "smc-disturbance"),
-        "fig11": figures.fig11_fsmc_vs_smc(nominal, runs["smc-nominal"],
-                                           out / "fig11_fsmc_vs_smc.png", "nominal"),
-        "fig11zoom": figures.fig11_fsmc_vs_smc(nominal, runs["smc-nominal"],
-                                               out / "fig11_fsmc_vs_smc_zoom.png", "nominal",
-                                               zoom=zoom),
+        "fig3c": (figures.fig3c_fuzzy_map, out / "fig3c_fuzzy_map.png"),
+        "fig6": (figures.fig6_desired, nominal, out / "fig6_desired.png"),
+        "fig7": (figures.fig7_tracking, nominal, out / "fig7_tracking.png", "fsmc-nominal"),
+        "fig8": (figures.fig8_actuation, nominal, out / "fig8_actuation.png", "fsmc-nominal"),
+        "fig9": (figures.fig9_sliding, nominal, out / "fig9_sliding.png", "fsmc-nominal"),
+        "fig10": (figures.fig10_disturbance, runs["fsmc-disturbance"],
+                  out / "fig10_disturbance.png", "fsmc-disturbance", runs["smc-disturbance"],
+                  "smc-disturbance"),
+        "fig11": (figures.fig11_fsmc_vs_smc, nominal, runs["smc-nominal"],
+                  out / "fig11_fsmc_vs_smc.png", "nominal"),
+        "fig11zoom": (functools.partial(figures.fig11_fsmc_vs_smc, zoom=zoom), nominal,
+                      runs["smc-nominal"], out / "fig11_fsmc_vs_smc_zoom.png", "nominal"),
     }
+
+
+_FIGURES: dict = {}  # the jobs, inherited by forked workers (no pickling of the runs)
+
+
+def _draw(name: str) -> Path:
+    f, *args = _FIGURES[name]
+    return f(*args)
+
+
+def make_figures(runs: dict, out: Path, jobs: int = 1) -> dict[str, Path]:
+    """Draw every figure, on ``jobs`` forked processes (matplotlib is the slow part)."""
+    _FIGURES.clear()
+    _FIGURES.update(_figure_jobs(runs, out))
+    names = sorted(_FIGURES, key=lambda n: n != "fig11")  # the slowest first
+    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return {name: _draw(name) for name in names}
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        return dict(zip(names, pool.map(_draw, names)))
 
 
 # -- report -------------------------------------------------------------------------------
@@ -426,7 +447,7 @@ def write_outputs(out: Path, statuses: dict, wall_runs: float, args, tic: float)
     atomic_write(out / "steady_state.md", steady_md)
     chatter_md = chattering_markdown(res)
     atomic_write(out / "chattering.md", chatter_md)
-    paths = make_figures(runs, out)
+    paths = make_figures(runs, out, args.jobs)
     paths.update(itae_md_text=itae_markdown(res, 3), steady_md_text=steady_markdown(res, 3),
                  chatter_md_text=chattering_markdown(res, 3))
     wall = time.perf_counter() - tic
