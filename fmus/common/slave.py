@@ -132,6 +132,16 @@ class SpaceRobotSlave(Fmi2Slave):
                   setter=lambda v: self._discrete.__setitem__(name, kind(v)))
         self.register_variable(var, nested=False)
 
+    def add_parameters(self, values: dict, describe) -> None:
+        """Register parameters from ``{name: start}``: floats as Real, str as String, bool as
+        Boolean; ``describe(name)`` gives ``(unit, description)``."""
+        for name, value in values.items():
+            unit, text = describe(name)
+            if isinstance(value, (bool, str)):
+                self.add_discrete(name, type(value), text, value)
+            else:
+                self.add_real(name, Fmi2Causality.parameter, unit, text, value)
+
     def group(self, name: str) -> np.ndarray:
         """Writable numpy view of a declared group (``self.values`` is only ever changed in
         place, so the view stays valid)."""

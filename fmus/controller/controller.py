@@ -21,12 +21,7 @@ class Controller(SpaceRobotSlave):
     feedthrough = True
 
     def declare(self):
-        for name, value in cfg.ControllerConfig().to_parameters().items():
-            unit, text = cfg.describe(name)
-            if isinstance(value, str):
-                self.add_discrete(name, str, text, value)
-            else:
-                self.add_real(name, C.parameter, unit, text, value)
+        self.add_parameters(cfg.ControllerConfig().to_parameters(), cfg.describe)
         rates = [u + "/s" for u in cfg.COORDINATE_UNITS]
         for group, units, what in (("q", cfg.COORDINATE_UNITS, "Measured"),
                                    ("qd", rates, "Measured rate of"),

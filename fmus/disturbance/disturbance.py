@@ -14,12 +14,7 @@ class Disturbance(SpaceRobotSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
 
     def declare(self):
-        for name, value in cfg.disturbance_parameters(DisturbanceProfile()).items():
-            unit, text = cfg.describe(name)
-            if isinstance(value, bool):
-                self.add_discrete(name, bool, text, value)
-            else:
-                self.add_real(name, C.parameter, unit, text, value)
+        self.add_parameters(cfg.disturbance_parameters(DisturbanceProfile()), cfg.describe)
         self.add_group("d", cfg.CHANNELS, C.output, cfg.CHANNEL_UNITS,
                        [f"Disturbance on the {m}" for m in cfg.CHANNEL_MEANING])
 

@@ -23,9 +23,7 @@ class Plant(SpaceRobotSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
 
     def declare(self):
-        for name, value in cfg.PlantConfig().to_parameters().items():
-            unit, text = cfg.describe(name)
-            self.add_real(name, C.parameter, unit, text, value)
+        self.add_parameters(cfg.PlantConfig().to_parameters(), cfg.describe)
         for group, what in (("u", "Actuation"), ("d", "Disturbance")):
             self.add_group(group, cfg.CHANNELS, C.input, cfg.CHANNEL_UNITS,
                            [f"{what}: {m}" for m in cfg.CHANNEL_MEANING])

@@ -14,9 +14,7 @@ class Trajectory(SpaceRobotSlave):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
 
     def declare(self):
-        for name, value in cfg.TrajectoryConfig().to_parameters().items():
-            unit, text = cfg.describe(name)
-            self.add_real(name, C.parameter, unit, text, value)
+        self.add_parameters(cfg.TrajectoryConfig().to_parameters(), cfg.describe)
         for group, suffix, what in (("q_des", "", "Desired"), ("qd_des", "/s", "Desired rate of"),
                                     ("qdd_des", "/s2", "Desired acceleration of")):
             self.add_group(group, cfg.COORDINATES, C.output,
