@@ -50,9 +50,9 @@ def body_rate_matrix(euler) -> np.ndarray:
 def generalized_from_body_torque(euler, tau_body) -> np.ndarray:
     """Generalized force E^T tau_body on (phi, theta, psi) of a body-frame torque (N m) about
     the base CoM (written out: this runs at every integrator stage)."""
-    phi, theta = float(euler[0]), float(euler[1])
+    phi, theta = euler[0], euler[1]
     sf, cf, st, ct = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
-    tx, ty, tz = (float(v) for v in tau_body)
+    tx, ty, tz = tau_body.tolist() if isinstance(tau_body, np.ndarray) else tau_body
     return np.array([tx, cf * ty - sf * tz, -st * tx + sf * ct * ty + cf * ct * tz])
 
 

@@ -26,17 +26,25 @@ def plant_rhs(t: float, x: np.ndarray, u: np.ndarray, dyn: RobotDynamics) -> np.
     """dx/dt = [qd, qdd] of the free-flying robot under physical actuation u (see dynamics)."""
     n = dyn.nq
     q, qd = x[:n], x[n:]
-    qdd = dyn.forward_dynamics(q, qd, generalized_force(q, u))
-    return np.concatenate((qd, qdd))
+    dx = np.empty(2 * n)
+    dx[:n] = qd
+    dx[n:] = dyn.forward_dynamics(q, qd, generalized_force(q, u))
+    return dx
 
 
 def rk4_step(f, t: float, x: np.ndarray, u, h: float, params) -> np.ndarray:
     """One classical RK4 step of size h (s) from (t, x) with input u held."""
+    half = 0.5 * h
     k1 = f(t, x, u, params)
-    k2 = f(t + 0.5 * h, x + 0.5 * h * k1, u, params)
-    k3 = f(t + 0.5 * h, x + 0.5 * h * k2, u, params)
+    k2 = f(t + half, x + half * k1, u, params)
+    k3 = f(t + half, x + half * k2, u, params)
     k4 = f(t + h, x + h * k3, u, params)
-    return x + (h / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
+    k2 += k3
+    k2 *= 2.0
+    k2 += k1
+    k2 += k4
+    k2 *= h / 6.0
+    return x + k2
 
 
 def substeps(step: float, max_step: float) -> int:
