@@ -23,12 +23,9 @@ difference in every trajectory that halves with h (``--study``).
 
 Initialization: ``fixed_step_algorithm::impl::initialize`` iterates ``do_iteration`` (set and get
 in Initialization Mode) and then calls ``fmi2ExitInitializationMode`` on all simulators in
-parallel. Our FMUs compute their outputs only in ``fmi2ExitInitializationMode``
-(fmus/common/slave.py), so in Initialization Mode the Plant reports q = 0 and the Trajectory
-q_des = 0; the Controller leaves Initialization Mode with those inputs and its first output
-u(t0) is rnea(0, 0, 0) = 0 instead of the control of the real initial state. The Plant therefore
-integrates its first step with u = 0, one more O(h) perturbation; the row t0 of Controller.u/s
-in libcosim is that start-up value (reported separately as "t0" by ``compare``).
+parallel. Our FMUs compute their outputs in Initialization Mode from what is set so far
+(fmus/common/slave.py), so libcosim's first control is u(t0) of the real initial state, as ours;
+the one-step delay starts at the second step.
 
 Time in libcosim is an integer number of nanoseconds: h must be a whole number of ns.
 """
@@ -151,8 +148,7 @@ def run_libcosim(ssp: Path | str, case: str = "fsmc-nominal", stop: float = 30.0
     return dict(sorted(out.items(), key=lambda kv: (kv[0] != "time", kv[0])))
 
 
-def run_jacobi(ssp: Path | str, case: str, stop: float, step: float,
-               settle: bool = False) -> dict[str, np.ndarray]:
+def run_jacobi(ssp: Path | str, case: str, stop: float, step: float) -> dict[str, np.ndarray]:
     """libcosim's schedule replayed with fmpy, to prove where the difference comes from.
 
     The steps of ``fixed_step_algorithm::impl::initialize`` and ``do_step`` in that order: apply
@@ -162,10 +158,6 @@ def run_jacobi(ssp: Path | str, case: str, stop: float, step: float,
     (with the inputs transferred after the previous step), get every output, transfer. Times
     are libcosim's: t_n = (n h_ns) / 1e9 and the step passed to fmi2DoStep is t_n+1 - t_n in
     double (``to_double_duration`` in include/cosim/time.hpp).
-
-    ``settle=True`` adds one more get-and-transfer round after fmi2ExitInitializationMode
-    (not what libcosim does): u(t0) is then the control of the true initial state, which
-    isolates the part of the difference due to the one-step delay alone.
     """
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
@@ -220,9 +212,8 @@ def run_jacobi(ssp: Path | str, case: str, stop: float, step: float,
             transfer()
         for f in fmus.values():
             f.exitInitializationMode()
-        for _ in range(2 if settle else 1):
-            get_all()
-            transfer()
+        get_all()
+        transfer()
         for n in fmus:
             rows[n][0] = outputs[n]
         for k in range(n_steps):
@@ -253,7 +244,7 @@ def run_master(ssp: Path | str, case: str, stop: float, step: float) -> dict[str
 
 def compare(a: dict, b: dict, skip_first: bool = True) -> dict[str, float]:
     """Largest |a - b| per variable group (over all time rows, or from t1 if ``skip_first``:
-    libcosim's t0 row of the Controller is its start-up value, see the module docstring).
+    the t0 rows are initial values, reported apart).
     ``u_mean`` is the mean |difference| of u over time and channels: under SMC, u switches
     with sgn(s), a one-step shift of a switch is a jump of the full switching amplitude, so the
     largest difference of u does not shrink with h but its time average does."""

@@ -51,7 +51,11 @@ def test_model_structure_declares_the_real_feedthrough(fmu_dir):
     md = {n: read_model_description(fmu(fmu_dir, n)) for n in ("Plant", "Controller")}
     controller_inputs = {v.name for v in md["Controller"].modelVariables if v.causality == "input"}
     for unknown in md["Controller"].outputs:
-        assert {d.name for d in unknown.dependencies} == controller_inputs
+        deps = {d.name for d in unknown.dependencies}
+        if unknown.variable.name.startswith("u."):  # u uses every input, s not qdd_des
+            assert deps == controller_inputs
+        else:
+            assert deps == {n for n in controller_inputs if not n.startswith("qdd_des.")}
     for unknown in md["Plant"].outputs:
         assert unknown.dependencies == []
     plant_inputs = {v.name for v in md["Plant"].modelVariables if v.causality == "input"}
@@ -175,3 +179,31 @@ def test_fmus_in_one_process_use_their_own_core_copies(fmu_dir):
     for inst in instances:
         inst.slave.terminate()
         inst.slave.freeInstance()
+
+
+def _in_initialization_mode(path, name, inputs: dict, output: str) -> tuple[float, float]:
+    """Set ``inputs`` in Initialization Mode; read ``output`` there and after leaving it."""
+    md = read_model_description(path)
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=name,
+                      instanceName="init")
+    slave.instantiate(loggingOn=True)
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.setReal([vr[k] for k in inputs], list(inputs.values()))
+    during = slave.getReal([vr[output]])[0]
+    slave.exitInitializationMode()
+    after = slave.getReal([vr[output]])[0]
+    slave.terminate()
+    slave.freeInstance()
+    return during, after
+
+
+def test_outputs_are_computed_in_initialization_mode(fmu_dir):
+    # InitialUnknowns declares the outputs computable from the parameters (and the inputs, for
+    # the Controller) in Initialization Mode; a host such as libcosim reads them there.
+    assert _in_initialization_mode(fmu(fmu_dir, "Plant"), "Plant", {"q0.x": 0.5},
+                                   "q.x") == (0.5, 0.5)
+    during, after = _in_initialization_mode(fmu(fmu_dir, "Controller"), "Controller",
+                                            {"q_des.x": 0.1}, "u.force_x")
+    assert during == after == pytest.approx(128 * 0.78, rel=1e-13)

@@ -1,10 +1,10 @@
 """The packed SSP in a second FMI tool, libcosim (libcosimpy), against our master.
 
 libcosim's fixed-step algorithm is a Jacobi scheme (all FMUs step, then outputs are transferred;
-src/cosim/algorithm/fixed_step_algorithm.cpp) and its start-up leaves the Controller's first
-output at rnea(0, 0, 0) = 0 (cosim/libcosim_run.py docstring); our master is Gauss-Seidel by
-feedthrough. So: libcosim must equal a replay of its schedule with fmpy exactly, and differ
-from our master by a first-order amount that halves with the step.
+src/cosim/algorithm/fixed_step_algorithm.cpp): from the second step on, the plant integrates the
+control of the previous communication point. Our master is Gauss-Seidel by feedthrough. So:
+libcosim must equal a replay of its schedule with fmpy exactly, and differ from our master by a
+first-order amount that halves with the step.
 """
 from __future__ import annotations
 
@@ -47,11 +47,11 @@ def test_libcosim_runs_the_ssp_unchanged_and_differs_from_our_master_at_first_or
 
     # ... and it is first order in h: halving the step halves it (observed ratio 2.00 in every
     # group; [1.8, 2.2] allows for the second-order remainder), and at h = 1 ms its size is that
-    # of one step of control delay: observed q 5e-5, qd 7e-4, u 0.77, s 1.4e-3 (bounds 2x).
+    # of one step of control delay: observed q 1.1e-4, qd 2.9e-4, u 0.38, s 7.0e-4 (bounds 2x).
     d1 = compare(lc, ours)
     d2 = compare(run_libcosim(ssp, CASE, STOP, 5e-4),
                  cosim.simulate(ssp, variant=CASE, stop=STOP, step=5e-4))
-    bounds = {"q": 1e-4, "qd": 1.5e-3, "u": 1.6, "s": 3e-3}
+    bounds = {"q": 2.5e-4, "qd": 6e-4, "u": 0.8, "s": 1.5e-3}
     for group in GROUPS:
         assert 0 < d1[group] <= bounds[group], (group, d1[group])
         assert 1.8 <= d1[group] / d2[group] <= 2.2, (group, d1[group], d2[group])

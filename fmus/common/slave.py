@@ -76,6 +76,9 @@ class SpaceRobotSlave(Fmi2Slave):
         self.initialized = False
         self.failed = False
         self._bad_outputs: str | None = None
+        self._in_initialization = False
+        #: output group -> input groups it depends on (default: all inputs if feedthrough)
+        self.output_dependencies: dict[str, tuple[str, ...]] = {}
         self.declare()
         self.values = np.array(self._start, dtype=float)
         self._slot_of = np.full(len(self.vars), -1, dtype=np.intp)
@@ -182,7 +185,22 @@ class SpaceRobotSlave(Fmi2Slave):
         self.time = float(start_time)
         self.stop_time = None if stop_time is None else float(stop_time)
 
+    def enter_initialization_mode(self):
+        self._in_initialization = True
+
+    def _initial_outputs(self) -> None:
+        """Outputs in Initialization Mode, from the parameters (and inputs) set so far, as
+        InitialUnknowns promises. Parameters may still be incomplete: then the start values
+        stay and a warning says why (the real check comes at exitInitializationMode)."""
+        try:
+            self.configure()
+            self.compute_outputs()
+        except Exception as exc:
+            self.log(f"{self.instance_name}: outputs not computable yet in Initialization "
+                     f"Mode: {exc}", Fmi2Status.warning)
+
     def exit_initialization_mode(self):
+        self._in_initialization = False
         try:
             self.configure()
             self.compute_outputs()
@@ -276,7 +294,9 @@ class SpaceRobotSlave(Fmi2Slave):
         raise ValueError(message)
 
     def get_real(self, vrs):
-        if self._dirty and self.feedthrough and self.initialized:
+        if self._in_initialization:
+            self._initial_outputs()
+        elif self._dirty and self.feedthrough and self.initialized:
             self._dirty = False
             try:
                 self.compute_outputs()
@@ -364,16 +384,27 @@ class SpaceRobotSlave(Fmi2Slave):
         outputs = by_causality[Fmi2Causality.output]
         inputs = by_causality[Fmi2Causality.input]
         parameters = by_causality[Fmi2Causality.parameter]
-        run_deps = inputs if self.feedthrough else []
-        init_deps = parameters + run_deps
         if not outputs:
             return
-        for tag, deps in (("Outputs", run_deps), ("InitialUnknowns", init_deps)):
+        for tag, with_parameters in (("Outputs", False), ("InitialUnknowns", True)):
             node = SubElement(structure, tag)
             for vr in outputs:
+                deps = (parameters if with_parameters else []) + self._input_dependencies(vr,
+                                                                                          inputs)
                 SubElement(node, "Unknown", {
                     "index": str(index[vr]),
                     "dependencies": " ".join(str(index[d]) for d in deps)})
+
+    def _group_of(self, vr: int) -> str | None:
+        slot = self._slots.get(vr)
+        return next((g for g, sl in self._groups.items() if sl.start <= slot < sl.stop), None)
+
+    def _input_dependencies(self, output_vr: int, inputs: list[int]) -> list[int]:
+        """Inputs an output depends on at the same instant (``output_dependencies``)."""
+        if not self.feedthrough:
+            return []
+        groups = self.output_dependencies.get(self._group_of(output_vr))
+        return inputs if groups is None else [vr for vr in inputs if self._group_of(vr) in groups]
 
 
 def _causality_kwargs(causality: Fmi2Causality) -> dict:

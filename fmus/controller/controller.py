@@ -36,6 +36,7 @@ class Controller(SpaceRobotSlave):
         self.add_group("s", cfg.COORDINATES, C.output, rates,
                        [f"Sliding surface of the {m}" for m in cfg.COORDINATE_MEANING])
         self.e_int = np.zeros(9)
+        self.output_dependencies = {"s": ("q", "qd", "q_des", "qd_des")}
 
     def configure(self):
         c = cfg.ControllerConfig.from_parameters(self.parameters())
