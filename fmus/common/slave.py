@@ -340,6 +340,12 @@ class SpaceRobotSlave(Fmi2Slave):
                 "dirty": self._dirty, "internal": self.internal_state()}
 
     def _set_fmu_state(self, state: dict):
+        try:
+            self._restore(state)
+        except Exception as exc:
+            self._refuse(f"fmi2SetFMUstate: not a state of this FMU ({type(exc).__name__}: {exc})")
+
+    def _restore(self, state: dict) -> None:
         self.values[:] = state["values"]
         self._discrete.update(state["discrete"])
         self.time, self.stop_time = state["time"], state["stop_time"]
