@@ -3,7 +3,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
-SOURCES := $(shell find spacerobot fmus systems -type f -not -path '*__pycache__*') build_fmus.py
+SOURCES := $(shell find spacerobot fmus systems -type f \( -name '*.py' -o -name '*.toml' -o -name '*.ssd' -o -name '*.ssv' \) -not -path '*__pycache__*') build_fmus.py
 
 .PHONY: setup build run test bench validate clean
 
