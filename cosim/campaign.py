@@ -705,10 +705,27 @@ def _run_dask(campaign, out, tasks, scheduler, jobs, bar) -> None:
 def run(campaign: Campaign, out: Path | str, scheduler: str | None = None,
         jobs: int | None = None, progress: bool = True, retry_failed: bool = False,
         analyse_results: bool = True) -> dict:
-    """Run (or resume) a campaign into ``out``; returns counts and throughput."""
-    from tqdm import tqdm
+    """Run (or resume) a campaign into ``out``; returns counts and throughput. One runner per
+    folder at a time (an flock on ``out/.lock``)."""
+    import fcntl
     out = Path(out)
     jobs = jobs or os.cpu_count() or 1
+    out.mkdir(parents=True, exist_ok=True)
+    lock = open(out / ".lock", "w")  # released by the OS however this process ends
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.close()
+        raise CampaignError([f"{out}: another campaign runner is using this folder"]) from None
+    try:
+        return _run_locked(campaign, out, scheduler, jobs, progress, retry_failed,
+                           analyse_results)
+    finally:
+        lock.close()
+
+
+def _run_locked(campaign, out, scheduler, jobs, progress, retry_failed, analyse_results):
+    from tqdm import tqdm
     samples = _prepare(campaign, out)
     done = finished_rows(out)
     if retry_failed and done:

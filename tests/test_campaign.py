@@ -250,3 +250,14 @@ def test_failed_sample_is_a_row_not_a_crash(tmp_path, ssp):
                     camp.window, camp.cutoff)
     assert row["status"] == "failed" and "base.inertia" in row["error"], row
     assert np.isnan(row.get("itae.x", np.nan))
+
+
+def test_one_runner_per_folder(tmp_path, ssp):
+    import fcntl
+    camp = C.load(write_campaign(tmp_path, ssp, samples=1, stop=0.2), ssp)
+    out = tmp_path / "out"
+    out.mkdir()
+    with open(out / ".lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX)
+        with pytest.raises(C.CampaignError, match="another campaign runner"):
+            C.run(camp, out, jobs=1, progress=False)
