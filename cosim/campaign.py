@@ -846,7 +846,8 @@ def plots(campaign: Campaign, table, out: Path) -> list[Path]:
         for ax, name, unit in zip(axes.flat, names, units):
             col = f"{family}.{name}"
             data = [ok.loc[ok["mode"] == m, col].to_numpy(float) for m in campaign.modes]
-            ax.boxplot(data, tick_labels=list(campaign.modes))
+            ax.boxplot(data)
+            ax.set_xticks(range(1, len(data) + 1), list(campaign.modes))  # matplotlib >= 3.8
             ax.set_title(f"{name} [{unit}]")
             ax.grid(alpha=0.3)
         fig.suptitle(f"{campaign.name}: {what}, {n} samples, T = {campaign.stop:g} s")
