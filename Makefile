@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus systems -type f \( -name '*.py' -o -name '*.toml' -o -name '*.ssd' -o -name '*.ssv' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate clean
+.PHONY: setup build run test bench validate campaign clean
 
 setup: $(STAMP)
 
@@ -29,6 +29,9 @@ test: build
 
 bench: build
 	$(PY) -m cosim.bench --ssp build/SpaceRobot.ssp --out results/bench.json
+
+campaign: build
+	$(PY) -m cosim.campaign run campaigns/example.toml --out results/campaign
 
 validate: build
 	$(PY) -m cosim.validate --out results/validation

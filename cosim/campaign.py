@@ -29,7 +29,6 @@ import itertools
 import json
 import math
 import os
-import shutil
 import sys
 import tempfile
 import time
@@ -546,26 +545,20 @@ def compute_metrics(data: dict, compute, window: float | None, cutoff: float) ->
 def run_one(ssp, variant, params: dict, stop: float, step: float, compute, window, cutoff,
             record: list[str] | None = None) -> dict:
     """One co-simulation with ``params`` applied; returns ``status``, ``error``, ``wall`` and
-    the metric columns (NaN if it failed). FMUs are extracted into a scratch folder removed
-    afterwards (CoSimulation alone leaves one temporary folder per FMU and run)."""
+    the metric columns (NaN if it failed)."""
     from .algorithm import CoSimulation
     from .recorder import MemoryRecorder
     from .ssd import with_parameters
     tic = time.perf_counter()
-    scratch = Path(tempfile.mkdtemp(prefix="cosim-run-"))
     try:
         sim = CoSimulation(with_parameters(_system(ssp, variant), params),
                            record=record or RECORD)
-        for name, fmu in sim.fmus.items():
-            fmu.instantiate = (lambda f=fmu, d=scratch / name: type(f).instantiate(f, d))
         data = sim.run(stop=stop, step=step, start=0.0, recorder=MemoryRecorder()).result()
         row = {"status": "ok", "error": "", **compute_metrics(data, compute, window, cutoff)}
         if record:
             row["data"] = data
     except Exception as exc:  # noqa: BLE001 - a failed sample is a result, not a crash
         row = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"[:4000]}
-    finally:
-        shutil.rmtree(scratch, ignore_errors=True)
     row["wall"] = time.perf_counter() - tic
     return row
 

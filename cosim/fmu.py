@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import collections
 import ctypes
+import shutil
+import tempfile
 from ctypes import POINTER, byref, c_double
 from pathlib import Path
 
@@ -61,11 +63,15 @@ class FmuInstance:
         self.time: float | None = None
         self.fatal = False
         self.slave: FMU2Slave | None = None
+        self._scratch: Path | None = None
 
     # -- set-up ----------------------------------------------------------------------------
     def instantiate(self, unzip_dir: Path | None = None) -> None:
-        """Extract, load and instantiate (loggingOn = true, messages kept in ``self.log``)."""
-        folder = extract(str(self.path), unzipdir=None if unzip_dir is None else str(unzip_dir))
+        """Extract (into ``unzip_dir``, or a temporary folder removed by ``close``), load and
+        instantiate (loggingOn = true, messages kept in ``self.log``)."""
+        if unzip_dir is None:
+            unzip_dir = self._scratch = Path(tempfile.mkdtemp(prefix=f"fmu_{self.name}_"))
+        folder = extract(str(self.path), unzipdir=str(unzip_dir))
         cs = self.model.coSimulation
         self.slave = FMU2Slave(guid=self.model.guid, unzipDirectory=folder,
                                modelIdentifier=cs.modelIdentifier, instanceName=self.name)
@@ -148,13 +154,17 @@ class FmuInstance:
             self._check("fmi2DoStep", status)
 
     def close(self) -> None:
-        """Terminate and free the instance (skipped after fmi2Fatal, as the standard says)."""
-        if self.slave is None or self.fatal:
-            _LOGS.pop(id(self), None)
-            return
+        """Terminate and free the instance (skipped after fmi2Fatal, as the standard says) and
+        remove its extraction folder."""
         try:
-            self._fn["fmi2Terminate"](self.component)
-        finally:
-            self.slave.freeInstance()
+            if self.slave is not None and not self.fatal:
+                try:
+                    self._fn["fmi2Terminate"](self.component)
+                finally:
+                    self.slave.freeInstance()
             self.slave = None
+        finally:
             _LOGS.pop(id(self), None)
+            if self._scratch is not None:
+                shutil.rmtree(self._scratch, ignore_errors=True)
+                self._scratch = None

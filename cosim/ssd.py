@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import atexit
 import dataclasses
+import functools
 import shutil
 import tempfile
 import zipfile
@@ -91,6 +92,13 @@ class SystemDescription:
 
 
 def _extract(ssp: Path) -> Path:
+    """Extract an .ssp once per process and content (path, size, mtime); removed at exit."""
+    stat = ssp.stat()
+    return _extract_cached(ssp.resolve(), stat.st_size, stat.st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=16)
+def _extract_cached(ssp: Path, size: int, mtime_ns: int) -> Path:
     folder = Path(tempfile.mkdtemp(prefix="ssp_"))
     atexit.register(shutil.rmtree, folder, True)
     with zipfile.ZipFile(ssp) as z:

@@ -183,3 +183,11 @@ def test_parameter_overrides_reach_the_fmus(ssp):
     assert r.result()["Plant.q.x"][0] == 0.5
     with pytest.raises(SystemDescriptionError, match="no component 'Nope'"):
         with_parameters(base, {"Nope.x": 1.0})
+
+
+def test_runs_leave_no_extraction_folders(ssp):
+    import tempfile
+    before = set(Path(tempfile.gettempdir()).glob("fmu_*"))
+    for _ in range(2):
+        CoSimulation(read_system_description(ssp)).run(stop=0.01)
+    assert set(Path(tempfile.gettempdir()).glob("fmu_*")) == before
