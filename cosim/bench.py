@@ -58,10 +58,21 @@ def floor(stop: float, step: float) -> float:
     return _wall(simulate, nominal_scenario(), stop, step)[0]
 
 
+#: What the floor records, so the master is timed doing the same work.
+FLOOR_RECORD = ([f"Plant.{g}.{c}" for g in ("q", "qd") for c in cfg.COORDINATES]
+                + [f"Trajectory.{g}.{c}" for g in ("q_des", "qd_des", "qdd_des")
+                   for c in cfg.COORDINATES]
+                + [f"Controller.u.{c}" for c in cfg.CHANNELS]
+                + [f"Disturbance.d.{c}" for c in cfg.CHANNELS]
+                + [f"Controller.s.{c}" for c in cfg.COORDINATES]
+                + [f"Plant.ee.{a}" for a in "xyz"])
+
+
 def master(ssp: Path, stop: float, step: float) -> float:
-    """Wall seconds of our master (set-up, run, recording to memory, free)."""
+    """Wall seconds of our master (set-up, run, recording the floor's variables to memory,
+    free)."""
     def run():
-        sim = CoSimulation(read_system_description(ssp, CASE))
+        sim = CoSimulation(read_system_description(ssp, CASE), record=FLOOR_RECORD)
         sim.run(stop=stop, step=step, recorder=MemoryRecorder())
     return _wall(run)[0]
 
@@ -108,7 +119,7 @@ class TimedCoSimulation(CoSimulation):
 
 def breakdown(ssp: Path, stop: float, step: float) -> dict:
     """Seconds per (FMU, call kind) and the master's own overhead, for one run."""
-    sim = TimedCoSimulation(read_system_description(ssp, CASE))
+    sim = TimedCoSimulation(read_system_description(ssp, CASE), record=FLOOR_RECORD)
     wall, _ = _wall(sim.run, stop=stop, step=step, recorder=MemoryRecorder())
     calls = {f"{k[0]}.{k[1]}": v for k, v in sorted(sim.times.items())}
     return {"wall_s": wall, "calls_s": calls, "overhead_s": wall - sum(calls.values())}

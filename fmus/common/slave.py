@@ -69,6 +69,7 @@ class SpaceRobotSlave(Fmi2Slave):
         self._slots: dict[int, int] = {}  # value reference -> slot in self.values
         self._groups: dict[str, slice] = {}
         self._input_slots: list[int] = []
+        self._derived_slots: list[int] = []
         self._discrete: dict[str, Any] = {}  # String and Boolean values by name
         self.time = 0.0
         self._clock = [0.0, 0.0, 0]  # base time, step size, steps since base
@@ -87,9 +88,13 @@ class SpaceRobotSlave(Fmi2Slave):
             self._slot_of[vr] = slot
             self._is_parameter[slot] = self.vars[vr].causality == Fmi2Causality.parameter
         self._slot_cache: dict[tuple, tuple] = {}
-        self._inputs = np.array(self._input_slots, dtype=np.intp)
-        self._outputs = np.array([self._slots[vr] for vr, v in self.vars.items()
-                                  if v.causality == Fmi2Causality.output], dtype=np.intp)
+        self._inputs = _block(self.values, self._input_slots)
+        self._outputs = _block(self.values, [
+            self._slots[vr] for vr, v in self.vars.items()
+            if v.causality == Fmi2Causality.output and self._slots[vr] not in self._derived_slots])
+        self._is_derived = np.zeros(len(self.values), dtype=bool)
+        self._is_derived[self._derived_slots] = True
+        self._derived_stale = True
         self._views = {g: self.values[sl] for g, sl in self._groups.items()}
         self._dirty = True
 
@@ -99,8 +104,9 @@ class SpaceRobotSlave(Fmi2Slave):
         raise NotImplementedError
 
     def add_real(self, name: str, causality: Fmi2Causality, unit: str, description: str,
-                 start: float = 0.0) -> int:
-        """Register one Real; return its slot in ``self.values``."""
+                 start: float = 0.0, derived: bool = False) -> int:
+        """Register one Real; return its slot in ``self.values``. A ``derived`` output is
+        computed by ``compute_derived`` only when a host reads it."""
         if unit and unit not in UNITS:
             raise KeyError(f"unit {unit!r} of {name} is not in UNITS")
         slot = len(self._start)
@@ -114,15 +120,18 @@ class SpaceRobotSlave(Fmi2Slave):
         self._units[var.value_reference] = unit
         if causality == Fmi2Causality.input:
             self._input_slots.append(slot)
+        if derived:
+            self._derived_slots.append(slot)
         return slot
 
     def add_group(self, group: str, names: Sequence[str], causality: Fmi2Causality,
-                  units: Sequence[str], descriptions: Sequence[str], start=None) -> None:
+                  units: Sequence[str], descriptions: Sequence[str], start=None,
+                  derived: bool = False) -> None:
         """Register Reals ``group.<name>`` in consecutive slots; ``self.group(group)`` views them."""
         start = np.zeros(len(names)) if start is None else np.broadcast_to(start, (len(names),))
         first = len(self._start)
         for n, u, d, s in zip(names, units, descriptions, start):
-            self.add_real(f"{group}.{n}", causality, u, d, s)
+            self.add_real(f"{group}.{n}", causality, u, d, s, derived)
         self._groups[group] = slice(first, len(self._start))
 
     def add_discrete(self, name: str, kind: type, description: str, start) -> None:
@@ -170,6 +179,9 @@ class SpaceRobotSlave(Fmi2Slave):
     def compute_outputs(self) -> None:
         """Write the outputs at ``self.time`` from the state and (if feedthrough) the inputs."""
 
+    def compute_derived(self) -> None:
+        """Write the ``derived`` outputs (diagnostics) from the state (subclass, optional)."""
+
     def advance(self, t: float, h: float) -> None:
         """Advance the internal state from t to t + h; commit only if nothing raises."""
 
@@ -192,6 +204,7 @@ class SpaceRobotSlave(Fmi2Slave):
         """Outputs in Initialization Mode, from the parameters (and inputs) set so far, as
         InitialUnknowns promises. Parameters may still be incomplete: then the start values
         stay and a warning says why (the real check comes at exitInitializationMode)."""
+        self._derived_stale = True
         try:
             self.configure()
             self.compute_outputs()
@@ -210,6 +223,7 @@ class SpaceRobotSlave(Fmi2Slave):
             raise
         self.initialized = True
         self._dirty = False
+        self._derived_stale = True
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         try:
@@ -217,6 +231,7 @@ class SpaceRobotSlave(Fmi2Slave):
             self._check_inputs()
             self.advance(current_time, step_size)
             self.time = self._next_time(current_time, step_size)
+            self._derived_stale = True
             if self.feedthrough:  # outputs wait for the inputs of the new instant
                 self._dirty = True
             else:
@@ -258,9 +273,9 @@ class SpaceRobotSlave(Fmi2Slave):
     def _check_outputs(self) -> None:
         self._check_finite(self._outputs, "")
 
-    def _check_finite(self, slots: np.ndarray, what: str) -> None:
-        values = self.values[slots]
-        if math.isfinite(values.sum()):  # fast path: NaN and inf propagate into the sum
+    def _check_finite(self, block: tuple, what: str) -> None:
+        values, slots = block[0] if block[0] is not None else self.values[block[1]], block[1]
+        if not len(slots) or math.isfinite(values.sum()):  # NaN and inf propagate into the sum
             return
         bad = ~np.isfinite(values)
         if bad.any():
@@ -273,9 +288,9 @@ class SpaceRobotSlave(Fmi2Slave):
         return self.vars[vr].name
 
     # -- batched access --------------------------------------------------------------------
-    def _slots_of(self, vrs) -> tuple[np.ndarray, bool]:
+    def _slots_of(self, vrs) -> tuple[np.ndarray, bool, bool]:
         """Slots of Real value references, validated once per distinct list and cached;
-        the flag says whether any of them is a parameter."""
+        the flags say whether any of them is a parameter, or a derived output."""
         key = tuple(vrs)
         hit = self._slot_cache.get(key)
         if hit is None:
@@ -284,7 +299,8 @@ class SpaceRobotSlave(Fmi2Slave):
                 self._refuse(f"value reference {bad[0]} is not a Real variable of "
                              f"{self.modelName}")
             slots = self._slot_of[list(key)]
-            hit = (slots, bool(self._is_parameter[slots].any()))
+            hit = (slots, bool(self._is_parameter[slots].any()),
+                   bool(self._is_derived[slots].any()))
             self._slot_cache[key] = hit
         return hit
 
@@ -305,10 +321,18 @@ class SpaceRobotSlave(Fmi2Slave):
             except Exception as exc:  # outputs stay as computed; doStep refuses until fixed
                 self._bad_outputs = f"outputs at t = {self.time!r} are invalid: {exc}"
                 self.log(f"{self.instance_name}: {self._bad_outputs}", Fmi2Status.error)
-        return self.values[self._slots_of(vrs)[0]].tolist()
+        slots, _, derived = self._slots_of(vrs)
+        if derived and self._derived_stale and (self.initialized or self._in_initialization):
+            try:
+                self.compute_derived()
+                self._derived_stale = False
+            except Exception as exc:
+                self.log(f"{self.instance_name}: diagnostics at t = {self.time!r} are invalid: "
+                         f"{exc}", Fmi2Status.error)
+        return self.values[slots].tolist()
 
     def set_real(self, vrs, values):
-        slots, has_parameters = self._slots_of(vrs)
+        slots, has_parameters, _ = self._slots_of(vrs)
         if has_parameters and self.initialized:
             keep = ~self._is_parameter[slots]
             self._log_fixed([vr for vr, k in zip(vrs, keep) if not k])
@@ -355,6 +379,7 @@ class SpaceRobotSlave(Fmi2Slave):
         if self.initialized:
             self.configure()
         self.restore_internal_state(state["internal"])
+        self._derived_stale = True
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict) -> bytes:
@@ -411,6 +436,14 @@ class SpaceRobotSlave(Fmi2Slave):
             return []
         groups = self.output_dependencies.get(self._group_of(output_vr))
         return inputs if groups is None else [vr for vr in inputs if self._group_of(vr) in groups]
+
+
+def _block(values: np.ndarray, slots: list[int]) -> tuple[np.ndarray | None, np.ndarray]:
+    """(view or None, slot indices): a view when the slots are consecutive (the usual case),
+    which spares a copy at every check."""
+    slots = np.array(slots, dtype=np.intp)
+    consecutive = len(slots) and np.array_equal(slots, np.arange(slots[0], slots[0] + len(slots)))
+    return (values[slots[0]:slots[0] + len(slots)] if consecutive else None), slots
 
 
 def _causality_kwargs(causality: Fmi2Causality) -> dict:

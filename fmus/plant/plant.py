@@ -32,14 +32,16 @@ class Plant(SpaceRobotSlave):
         self.add_group("qd", cfg.COORDINATES, C.output, [f"{u}/s" for u in cfg.COORDINATE_UNITS],
                        [f"Rate of the {m}" for m in cfg.COORDINATE_MEANING])
         self.add_group("ee", XYZ, C.output, ("m",) * 3,
-                       [f"End-effector position {a} (inertial frame)" for a in XYZ])
+                       [f"End-effector position {a} (inertial frame)" for a in XYZ],
+                       derived=True)
         self.add_group("momentum", XYZ, C.output, ("kg.m/s",) * 3,
-                       [f"Total linear momentum {a} (inertial frame)" for a in XYZ])
+                       [f"Total linear momentum {a} (inertial frame)" for a in XYZ],
+                       derived=True)
         self.add_group("angular_momentum", XYZ, C.output, ("kg.m2/s",) * 3,
                        [f"Angular momentum about the system CoM, {a} (inertial frame)"
-                        for a in XYZ])
+                        for a in XYZ], derived=True)
         self.kinetic_energy_slot = self.add_real("kinetic_energy", C.output, "J",
-                                                "Total kinetic energy")
+                                                "Total kinetic energy", derived=True)
         self.state = None
 
     def configure(self):
@@ -50,9 +52,11 @@ class Plant(SpaceRobotSlave):
             check_state(self.state, self.time)
 
     def compute_outputs(self):
+        self.group("q")[:] = self.state[:9]
+        self.group("qd")[:] = self.state[9:]
+
+    def compute_derived(self):
         q, qd = self.state[:9], self.state[9:]
-        self.group("q")[:] = q
-        self.group("qd")[:] = qd
         self.group("ee")[:] = self.dynamics.end_effector_position(q)
         linear, angular = self.dynamics.momentum(q, qd)
         self.group("momentum")[:] = linear
