@@ -22,7 +22,7 @@ from typing import Callable
 import numpy as np
 
 from .fmu import FmiError, FmuInstance
-from .ssd import Component, SystemDescription, SystemDescriptionError
+from .ssd import SystemDescription, SystemDescriptionError
 
 
 @dataclass

@@ -34,7 +34,7 @@ from spacerobot.simulation import Scenario, simulate
 
 from .algorithm import CoSimulation
 from .cases import INITIAL_DEVIATION
-from .recorder import CsvRecorder, MemoryRecorder, atomic_write_text
+from .recorder import MemoryRecorder, atomic_write_text
 from .ssd import read_system_description
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from spacerobot.config import CHANNELS, COORDINATES, COORDINATE_UNITS, Q_START
+from spacerobot.config import CHANNELS, COORDINATES, COORDINATE_UNITS
 
 from . import figures, metrics, paper
 from .algorithm import CoSimulation, check_run_arguments

@@ -17,7 +17,6 @@ from cosim.algorithm import CoSimulation
 from cosim.recorder import CsvRecorder, read_csv
 from cosim.ssd import SystemDescriptionError, read_system_description
 from spacerobot import config as cfg
-from spacerobot import robot
 from spacerobot.disturbance import DisturbanceProfile
 from spacerobot.simulation import Scenario, simulate
 

@@ -1,7 +1,6 @@
 """The robot description: Table 2/3 values, validation messages, parameter round trip."""
 import math
 
-import numpy as np
 import pytest
 
 from spacerobot import robot
