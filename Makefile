@@ -31,7 +31,7 @@ bench: build
 	$(PY) -m cosim.bench --ssp build/SpaceRobot.ssp --out results/bench.json
 
 campaign: build
-	$(PY) -m cosim.campaign run campaigns/example.toml --out results/campaign
+	$(PY) -m cosim.campaign run campaigns/example.toml --out results/campaign --if-changed restart
 
 validate: build
 	$(PY) -m cosim.validate --out results/validation

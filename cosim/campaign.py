@@ -613,8 +613,10 @@ def atomic_text(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _prepare(campaign: Campaign, out: Path):
-    """Create ``out``, check or write the manifest, write samples.csv; return the samples."""
+def _prepare(campaign: Campaign, out: Path, if_changed: str = "refuse"):
+    """Create ``out``, check or write the manifest, write samples.csv; return the samples.
+    If ``out`` holds another campaign (or rows of another .ssp): ``if_changed="refuse"`` raises,
+    ``"restart"`` discards those rows and starts over."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "rows").mkdir(exist_ok=True)
     sha = hashlib.sha256(campaign.ssp.read_bytes()).hexdigest()
@@ -625,10 +627,15 @@ def _prepare(campaign: Campaign, out: Path):
         old = json.loads(mpath.read_text())["fingerprint"]
         new = json.loads(json.dumps(manifest["fingerprint"]))
         diff = sorted(k for k in old.keys() | new.keys() if old.get(k) != new.get(k))
-        if diff:
+        if diff and if_changed != "restart":
             raise CampaignError([f"{out} holds rows of a different campaign (differs in: "
-                                 f"{', '.join(diff)}); use another --out or delete that folder"])
-    else:
+                                 f"{', '.join(diff)}); use another --out, delete that folder, "
+                                 "or pass --if-changed restart"])
+        if diff:
+            for row in (out / "rows").glob("*.parquet"):
+                row.unlink()
+            mpath.unlink()
+    if not mpath.exists():
         atomic_text(mpath, json.dumps(manifest, indent=2) + "\n")
     samples = draw_samples(campaign)
     atomic_text(out / "samples.csv", samples.to_csv(index=False))
@@ -697,9 +704,9 @@ def _run_dask(campaign, out, tasks, scheduler, jobs, bar) -> None:
 
 def run(campaign: Campaign, out: Path | str, scheduler: str | None = None,
         jobs: int | None = None, progress: bool = True, retry_failed: bool = False,
-        analyse_results: bool = True) -> dict:
+        analyse_results: bool = True, if_changed: str = "refuse") -> dict:
     """Run (or resume) a campaign into ``out``; returns counts and throughput. One runner per
-    folder at a time (an flock on ``out/.lock``)."""
+    folder at a time (an flock on ``out/.lock``). ``if_changed``: see ``_prepare``."""
     import fcntl
     out = Path(out)
     jobs = jobs or os.cpu_count() or 1
@@ -712,14 +719,15 @@ def run(campaign: Campaign, out: Path | str, scheduler: str | None = None,
         raise CampaignError([f"{out}: another campaign runner is using this folder"]) from None
     try:
         return _run_locked(campaign, out, scheduler, jobs, progress, retry_failed,
-                           analyse_results)
+                           analyse_results, if_changed)
     finally:
         lock.close()
 
 
-def _run_locked(campaign, out, scheduler, jobs, progress, retry_failed, analyse_results):
+def _run_locked(campaign, out, scheduler, jobs, progress, retry_failed, analyse_results,
+                if_changed):
     from tqdm import tqdm
-    samples = _prepare(campaign, out)
+    samples = _prepare(campaign, out, if_changed)
     done = finished_rows(out)
     if retry_failed and done:
         table = read_rows(out)
@@ -932,6 +940,9 @@ def main(argv: list[str] | None = None) -> int:
             p.add_argument("--retry-failed", action="store_true",
                            help="recompute the stored runs whose status is not ok")
             p.add_argument("--no-progress", action="store_true")
+            p.add_argument("--if-changed", choices=("refuse", "restart"), default="refuse",
+                           help="when --out holds rows of another campaign or .ssp: refuse "
+                                "(default) or discard them and start over")
         if name == "rerun":
             p.add_argument("sample", type=int)
             p.add_argument("--mode", action="append", choices=MODES,
@@ -949,7 +960,7 @@ def main(argv: list[str] | None = None) -> int:
             print(draw_samples(campaign).to_csv(index=False), end="")
         elif args.command == "run":
             run(campaign, args.out, args.scheduler, args.jobs, not args.no_progress,
-                args.retry_failed)
+                args.retry_failed, if_changed=args.if_changed)
         elif args.command == "analyse":
             print(json.dumps(analyse(campaign, args.out), indent=2))
         else:

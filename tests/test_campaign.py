@@ -223,6 +223,10 @@ def test_resume_after_kill(tmp_path, ssp):
     stored = a[(a["sample"] == top["sample"]) & (a["mode"] == "SMC")].iloc[0]
     assert again["itae.th2"] == stored["itae.th2"] == top["value"]
 
+    # ... and the other campaign may take the folder over when asked to
+    stats = C.run(other, killed, jobs=1, progress=False, if_changed="restart")
+    assert stats["computed"] == 12 and len(_rows(killed)) == 12
+
 
 @pytest.mark.slow
 def test_dask_cluster_matches_local_pool(tmp_path, ssp):
