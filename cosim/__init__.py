@@ -1,8 +1,20 @@
 """Co-simulation master for the space-robot FMUs (and any FMI 2.0 CS system in an SSP).
 
-Modules: ``ssd`` (system description), ``fmu`` (one FMU instance), ``algorithm`` (the stepping
-master), ``recorder`` (CSV / memory), ``cases`` (the paper's six cases as SSP files),
-``__main__`` (command line). Typical use::
+The master (small modules with one concept each):
+    ``ssd``        reading an SSP system description into typed dataclasses
+    ``fmu``        one FMU instance (fmpy underneath, batched transfers, errors)
+    ``algorithm``  the fixed-step stepping loop, ordered by direct feedthrough
+    ``recorder``   where rows go: CSV (streaming, atomic) or memory
+    ``__main__``   the command line, ``python -m cosim run ...``
+The paper's system and study:
+    ``cases``      the wiring and the six cases, written as SSP files (systems/SpaceRobot/)
+    ``study``      ``python -m cosim.study``: the six cases, tables, figures, report
+    ``metrics``, ``figures``, ``paper`` (Table 4), ``fit`` (the initial deviation)
+Evidence and tools:
+    ``validate`` (physics checks), ``bench`` (performance), ``libcosim_run`` (second engine),
+    ``crosscheck`` (FMI cross-check files), ``campaign`` (sampling campaigns, local or Dask)
+
+Typical use::
 
     from cosim import simulate
     result = simulate("build/SpaceRobot.ssp", variant="smc-nominal", stop=30)

@@ -32,7 +32,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--step", type=float, help="communication step [s] (default: the SSD's)")
     run.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     run.add_argument("--record", nargs="*", help="Component.variable names (default: all outputs)")
-    run.add_argument("--plot", action="store_true", help="also draw the tracking figure")
+    run.add_argument("--plot", action="store_true",
+                     help="also draw the tracking figure (Fig. 7; needs the Plant and "
+                          "Trajectory outputs recorded)")
     return parser
 
 
@@ -57,9 +59,9 @@ def run(args) -> int:
     print(f"{name}: {stop - start:g} s simulated in {time.perf_counter() - tic:.2f} s wall -> "
           f"{recorder.path}")
     if args.plot:
-        from .plots import tracking_figure
-        png = tracking_figure(recorder.path, args.out / f"{name}.png",
-                              f"{system.name}: tracking ({name})")
+        from .figures import fig7_tracking
+        from .recorder import read_csv
+        png = fig7_tracking(read_csv(recorder.path), args.out / f"{name}.png", name)
         print(f"figure -> {png}")
     return 0
 
