@@ -30,10 +30,10 @@ import numpy as np
 from spacerobot import config as cfg
 from spacerobot import robot
 from spacerobot.dynamics import RobotDynamics
-from spacerobot.simulation import Scenario, simulate
+from spacerobot.simulation import simulate
 
 from .algorithm import CoSimulation
-from .cases import INITIAL_DEVIATION
+from .cases import scenario
 from .recorder import MemoryRecorder, atomic_write_text
 from .ssd import read_system_description
 
@@ -47,15 +47,10 @@ def _wall(f, *args, **kwargs) -> tuple[float, object]:
     return time.perf_counter() - tic, result
 
 
-def nominal_scenario() -> Scenario:
-    """The FSMC-nominal case as a monolithic scenario (the same numbers as the SSP's)."""
-    return Scenario(plant=cfg.PlantConfig(q0=cfg.Q_START + INITIAL_DEVIATION))
-
-
 # -- 1-3: the three ways of running ---------------------------------------------------------
 def floor(stop: float, step: float) -> float:
     """Wall seconds of the monolithic loop."""
-    return _wall(simulate, nominal_scenario(), stop, step)[0]
+    return _wall(simulate, scenario(CASE), stop, step)[0]
 
 
 #: What the floor records, so the master is timed doing the same work.

@@ -20,6 +20,8 @@ import numpy as np
 
 from spacerobot import config as cfg
 from spacerobot import robot
+from spacerobot.disturbance import DisturbanceProfile
+from spacerobot.simulation import Scenario
 
 SYSTEM_DIR = Path(__file__).resolve().parent.parent / "systems" / "SpaceRobot"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -90,6 +92,24 @@ def case_parameters(case: str, deviation=INITIAL_DEVIATION) -> dict[str, dict]:
         "Controller": {"mode": mode.upper()},
         "Disturbance": {"enabled": variant == "disturbance"},
     }
+
+
+def scenario(case: str, deviation=INITIAL_DEVIATION) -> Scenario:
+    """The monolithic twin of one case (``spacerobot.simulation``): each block's FMU defaults
+    overridden by the case's parameter sets, exactly as a master applies the .ssv files."""
+    params = case_parameters(case, deviation)
+
+    def merged(defaults: dict, block: str) -> dict:
+        return {**defaults, **params[block]}
+
+    return Scenario(
+        plant=cfg.PlantConfig.from_parameters(merged(cfg.PlantConfig().to_parameters(), "Plant")),
+        trajectory=cfg.TrajectoryConfig.from_parameters(
+            merged(cfg.TrajectoryConfig().to_parameters(), "Trajectory")),
+        controller=cfg.ControllerConfig.from_parameters(
+            merged(cfg.ControllerConfig().to_parameters(), "Controller")),
+        disturbance=cfg.disturbance_from_parameters(
+            merged(cfg.disturbance_parameters(DisturbanceProfile()), "Disturbance")))
 
 
 def _q(prefix: str, tag: str) -> str:

@@ -24,23 +24,13 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from spacerobot.config import COORDINATES, Q_START, ControllerConfig, PlantConfig
+from spacerobot.config import COORDINATES
 from spacerobot.control import Gains
-from spacerobot import robot
-from spacerobot.disturbance import DisturbanceProfile
-from spacerobot.simulation import Scenario, simulate
+from spacerobot.simulation import simulate
 
 from . import paper
+from .cases import scenario
 from .metrics import itae
-
-
-def scenario(case: str, deviation) -> Scenario:
-    """The monolithic twin of one SSP case with the given initial deviation."""
-    mode, variant = case.split("-")
-    plant_robot = robot.parametric_change() if variant == "parametric" else robot.nominal()
-    return Scenario(plant=PlantConfig(robot=plant_robot, q0=Q_START + np.asarray(deviation)),
-                    controller=ControllerConfig(mode=mode.upper()),
-                    disturbance=DisturbanceProfile(enabled=variant == "disturbance"))
 
 
 def case_itae(case: str, deviation, stop: float, step: float) -> np.ndarray:

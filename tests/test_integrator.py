@@ -3,12 +3,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cosim.cases import INITIAL_DEVIATION
+from cosim.cases import scenario
 from spacerobot import robot
-from spacerobot.config import PlantConfig, Q_START
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.integrator import SimulationError, check_state, plant_rhs, substeps
-from spacerobot.simulation import Scenario, simulate
+from spacerobot.simulation import simulate
 
 
 @pytest.mark.slow
@@ -17,7 +16,7 @@ def test_default_rk4_is_within_1e8_rad_of_dop853_over_the_20s_run():
     # with max_step = 1 ms) records the plant's held inputs; the same plant is then integrated
     # through the same held inputs by DOP853 at rtol = atol = 1e-13. Requirement: < 1e-8 rad.
     # Measured: about 2e-14 (RK4's local error h^5 q^(5) ~ 1e-15 per step with this slow motion).
-    run = simulate(Scenario(plant=PlantConfig(q0=Q_START + INITIAL_DEVIATION)), stop=20.0)
+    run = simulate(scenario("fsmc-nominal"), stop=20.0)
     dyn = RobotDynamics(robot.nominal())
     x = np.concatenate((run["q"][0], run["qd"][0]))
     h, worst = 1e-3, 0.0

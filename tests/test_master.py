@@ -17,21 +17,10 @@ from cosim.algorithm import CoSimulation
 from cosim.recorder import CsvRecorder, read_csv
 from cosim.ssd import SystemDescriptionError, read_system_description
 from spacerobot import config as cfg
-from spacerobot.disturbance import DisturbanceProfile
-from spacerobot.simulation import Scenario, simulate
+from spacerobot.simulation import simulate
 
 pytestmark = pytest.mark.fmu
 ROOT = Path(__file__).resolve().parent.parent
-
-
-def scenario(case: str) -> Scenario:
-    """The monolithic twin of a case, built from the same case table as the SSP files."""
-    mode, variant = case.split("-")
-    params = cases.case_parameters(case)
-    plant = dict(cfg.PlantConfig().to_parameters(), **params["Plant"])
-    return Scenario(plant=cfg.PlantConfig.from_parameters(plant),
-                    controller=cfg.ControllerConfig(mode=mode.upper()),
-                    disturbance=DisturbanceProfile(enabled=variant == "disturbance"))
 
 
 def stack(result: dict, component: str, group: str, names=cfg.COORDINATES) -> np.ndarray:
@@ -44,7 +33,7 @@ def test_master_equals_monolithic_loop(ssp, case):
     # two give the same bits, since both evaluate identical float operations in the same order.
     stop = 2.0
     co = cosim.simulate(ssp, variant=case, stop=stop)
-    ref = simulate(scenario(case), stop=stop, step=1e-3)
+    ref = simulate(cases.scenario(case), stop=stop, step=1e-3)
     np.testing.assert_array_equal(co["time"], ref["time"])
     for comp, group, key, names in (("Plant", "q", "q", cfg.COORDINATES),
                                     ("Plant", "qd", "qd", cfg.COORDINATES),

@@ -14,7 +14,8 @@ import pytest
 import build_fmus
 from cosim import metrics, paper, study
 from cosim.cases import CASES, INITIAL_DEVIATION
-from cosim.fit import case_itae, scenario
+from cosim.cases import scenario
+from cosim.fit import case_itae
 from cosim.recorder import read_csv
 from spacerobot.config import CHANNELS, COORDINATES
 from spacerobot.simulation import simulate
