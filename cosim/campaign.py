@@ -42,6 +42,7 @@ from spacerobot.config import CHANNEL_UNITS, CHANNELS, COORDINATE_UNITS, COORDIN
 from spacerobot.control import MODES
 
 from . import metrics as M
+from .ssd import ProblemsError
 
 DISTRIBUTIONS = ("uniform", "log-uniform", "normal", "grid")
 SCALES = ("absolute", "relative", "offset")
@@ -67,12 +68,10 @@ METRICS_KEYS = {"compute", "window", "cutoff"}
 RESULTS_KEYS = {"worst_by", "worst_count", "scatter"}
 
 
-class CampaignError(ValueError):
-    """One or more problems in a campaign file; ``problems`` lists them, each naming its key."""
+class CampaignError(ProblemsError):
+    """Problems in a campaign file, each naming its key."""
 
-    def __init__(self, problems: list[str]):
-        self.problems = list(problems)
-        super().__init__("invalid campaign:\n  " + "\n  ".join(self.problems))
+    heading = "invalid campaign"
 
 
 # -- the campaign description -------------------------------------------------------------

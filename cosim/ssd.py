@@ -26,12 +26,20 @@ OSP = "{https://opensimulationplatform.com/SSP/OSPAnnotations}"
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
 
 
-class SystemDescriptionError(ValueError):
-    """One or more problems in a system description; ``problems`` lists them."""
+class ProblemsError(ValueError):
+    """One or more problems found in an input file; ``problems`` lists them, one line each."""
+
+    heading = "invalid input"
 
     def __init__(self, problems: list[str]):
         self.problems = list(problems)
-        super().__init__("invalid system description:\n  " + "\n  ".join(self.problems))
+        super().__init__(f"{self.heading}:\n  " + "\n  ".join(self.problems))
+
+
+class SystemDescriptionError(ProblemsError):
+    """Problems in a system description (SSD, SSV, or against the FMUs)."""
+
+    heading = "invalid system description"
 
 
 @dataclass(frozen=True)
