@@ -32,19 +32,19 @@ class _Inputs:
     names: list[str]
     source: np.ndarray  # indices into CoSimulation.outputs
 
-    def __post_init__(self):
-        self.buffer = np.zeros(len(self.names))
-        self.transfer = None
+    def bind(self, fmu: FmuInstance, outputs: np.ndarray):
+        """A no-argument function that gathers the batch from ``outputs`` and sets it on the
+        instantiated ``fmu`` (None if the batch is empty). Call once per run."""
+        if not self.names:
+            return None
+        buffer = np.zeros(len(self.names))
+        transfer = fmu.real_transfer("fmi2SetReal", self.names, buffer)
+        take, source = np.take, self.source
 
-    def prepare(self, fmu: FmuInstance) -> None:
-        """Bind to an instantiated FMU (call once per run)."""
-        self.transfer = fmu.real_transfer("fmi2SetReal", self.names, self.buffer) \
-            if self.names else None
-
-    def set(self, outputs: np.ndarray) -> None:
-        if self.transfer is not None:
-            np.take(outputs, self.source, out=self.buffer)
-            self.transfer()
+        def push():
+            take(outputs, source, out=buffer)
+            transfer()
+        return push
 
 
 def feedthrough_inputs(fmu: FmuInstance) -> set[str]:
@@ -180,32 +180,32 @@ class CoSimulation:
         self._bind()
 
     def _bind(self) -> None:
-        """Prepare the per-step calls: per FMU in order, set its feedthrough inputs then read
-        its outputs into its slice of ``self.outputs``; then every remaining input."""
-        self._phase1, self._phase2 = [], []
+        """Prepare the per-step calls, in order: per FMU (feedthrough order) set its
+        feedthrough inputs, then read its outputs into its slice of ``self.outputs``; then set
+        every remaining input. ``self.calls`` lists them as (FMU, kind, function)."""
+        self.calls = []
         for name in self.order:
-            fmu, early = self.fmus[name], self._early[name]
-            early.prepare(fmu)
+            fmu = self.fmus[name]
+            push = self._early[name].bind(fmu, self.outputs)
+            if push is not None:
+                self.calls.append((name, "set", push))
             names, where = self._out[name]
-            self._phase1.append((early, fmu.real_transfer("fmi2GetReal", names,
-                                                          self.outputs[where])))
+            self.calls.append((name, "get", fmu.real_transfer("fmi2GetReal", names,
+                                                               self.outputs[where])))
         for name in self.order:
-            self._late[name].prepare(self.fmus[name])
-            self._phase2.append(self._late[name])
-        self._steppers = [self.fmus[name].do_step for name in self.order]
+            push = self._late[name].bind(self.fmus[name], self.outputs)
+            if push is not None:
+                self.calls.append((name, "set", push))
+        self.steppers = [(name, self.fmus[name].stepper()) for name in self.order]
 
     def exchange(self) -> None:
         """Steps 1 and 2 of the module docstring at the current communication point."""
-        outputs = self.outputs
-        for early, read in self._phase1:
-            early.set(outputs)
-            read()
-        for late in self._phase2:
-            late.set(outputs)
+        for _, _, call in self.calls:
+            call()
 
     def do_step(self, t: float, h: float) -> None:
         """Step 4: advance every FMU from t over h."""
-        for step in self._steppers:
+        for _, step in self.steppers:
             step(t, h)
 
     def run(self, stop: float | None = None, step: float | None = None,
@@ -226,20 +226,28 @@ class CoSimulation:
         if recorder is not None:
             recorder.open(self.record_columns, self.record_units)
         status = {"complete": False, "start": start, "stop": stop, "step": step}
-        n = 0
+        n, t = 0, start
         try:
             self.initialize(start, stop)
+            calls = [call for _, _, call in self.calls]
+            steppers = [step_ for _, step_ in self.steppers]
+            outputs, index = self.outputs, self._record_index
+            record = None if recorder is None else recorder.record
             for n in range(n_steps + 1):
                 t = start + n * step
-                self.exchange()
-                if recorder is not None:
-                    recorder.record(t, self.outputs[self._record_index])
+                for call in calls:
+                    call()
+                if record is not None:
+                    record(t, outputs[index])
                 if progress is not None:
                     progress(n, n_steps)
                 if n < n_steps:
-                    self.do_step(t, step)
+                    for step_ in steppers:
+                        step_(t, step)
             status["complete"] = True
         except FmiError as exc:
+            if exc.time is None or exc.function != "fmi2DoStep":
+                exc.time = t  # the communication point at which the call failed
             status.update(failed_component=exc.component, function=exc.function,
                           time=exc.time, message=str(exc))
             raise

@@ -92,7 +92,6 @@ class TimedCoSimulation(CoSimulation):
         super()._bind()
         self.times: dict[tuple[str, str], float] = defaultdict(float)
         clock = time.perf_counter
-        names = list(self.order)
 
         def timed(f, key):
             def wrapper(*args):
@@ -101,15 +100,8 @@ class TimedCoSimulation(CoSimulation):
                 self.times[key] += clock() - tic
             return wrapper
 
-        for i, name in enumerate(names):
-            early, read = self._phase1[i]
-            if early.transfer is not None:
-                early.transfer = timed(early.transfer, (name, "set"))
-            self._phase1[i] = (early, timed(read, (name, "get")))
-            late = self._phase2[i]
-            if late.transfer is not None:
-                late.transfer = timed(late.transfer, (name, "set"))
-            self._steppers[i] = timed(self._steppers[i], (name, "doStep"))
+        self.calls = [(n, kind, timed(f, (n, kind))) for n, kind, f in self.calls]
+        self.steppers = [(n, timed(f, (n, "doStep"))) for n, f in self.steppers]
 
 
 def breakdown(ssp: Path, stop: float, step: float) -> dict:

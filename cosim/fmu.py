@@ -43,12 +43,16 @@ class FmiError(RuntimeError):
 
     def __init__(self, component: str, function: str, status: int, time: float | None,
                  messages: list[str]):
+        super().__init__(component, function, status, time)
         self.component, self.function, self.status = component, function, status
         self.time, self.messages = time, messages
-        when = "" if time is None else f" at t = {time:.9g} s"
-        log = "".join(f"\n    {m}" for m in messages[-5:]) or "\n    (the FMU logged nothing)"
-        super().__init__(f"{component}: {function}{when} returned "
-                         f"fmi2{STATUS[status] if 0 <= status < 6 else status}; FMU log:{log}")
+
+    def __str__(self) -> str:
+        when = "" if self.time is None else f" at t = {self.time:.9g} s"
+        log = ("".join(f"\n    {m}" for m in self.messages[-5:])
+               or "\n    (the FMU logged nothing)")
+        status = STATUS[self.status] if 0 <= self.status < 6 else self.status
+        return f"{self.component}: {self.function}{when} returned fmi2{status}; FMU log:{log}"
 
 
 class FmuInstance:
@@ -148,10 +152,18 @@ class FmuInstance:
 
     def do_step(self, t: float, h: float) -> None:
         """fmi2DoStep from t over h (s)."""
-        self.time = t
-        status = self._fn["fmi2DoStep"](self.component, t, h, 1)
-        if status > 1:
-            self._check("fmi2DoStep", status)
+        self.stepper()(t, h)
+
+    def stepper(self):
+        """A function ``step(t, h)`` calling fmi2DoStep, bound once (the per-step hot path)."""
+        c_function, component = self._fn["fmi2DoStep"], self.component
+
+        def step(t: float, h: float) -> None:
+            status = c_function(component, t, h, 1)
+            if status > 1:
+                self.time = t
+                self._check("fmi2DoStep", status)
+        return step
 
     def close(self) -> None:
         """Terminate and free the instance (skipped after fmi2Fatal, as the standard says) and

@@ -1,10 +1,10 @@
 """Recorders: where the master puts the values of each communication point.
 
-A recorder has three methods: ``open(columns, units)``, ``record(t, row)`` and
-``close(status)``. ``CsvRecorder`` streams to disk (memory stays flat in the run length) and is
-atomic: rows go to ``<name>.partial`` which is renamed to the final name when the run ends, and a
-sidecar ``<name>.json`` tells whether the run completed, and if not, which FMU failed when and
-why. ``MemoryRecorder`` keeps numpy arrays, for tests and the library API.
+A recorder has three methods: ``open(columns, units)``, ``record(t, row)`` (``row`` is a fresh
+array the recorder may keep) and ``close(status)``. ``CsvRecorder`` streams to disk (memory stays
+flat in the run length) and is atomic: rows go to ``<name>.partial`` which is renamed to the
+final name when the run ends, and a sidecar ``<name>.json`` tells whether the run completed, and
+if not, which FMU failed when and why. ``MemoryRecorder`` keeps numpy arrays, for tests and the library API.
 """
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ class MemoryRecorder:
 
     def record(self, t: float, row: np.ndarray) -> None:
         self._time.append(t)
-        self._rows.append(row.copy())
+        self._rows.append(row)  # the master hands over a fresh array each step
 
     def close(self, status: dict) -> None:
         self.status = status
