@@ -1,7 +1,7 @@
 """The paper's study end to end: six co-simulations, Table 4, bounds, chattering, figures, report.
 
     python -m cosim.study --ssp build/SpaceRobot.ssp --out results [--stop 30] [--step 1e-3]
-                          [--jobs N] [--window 10]
+                          [--jobs N] [--window 10] [--deviation D1 ... D9]
 
 Runs the six cases (cosim.cases.CASES) through the co-simulation master, each in its own
 process (one tqdm bar per run), then from the recorded CSVs writes, under ``--out``:
@@ -29,13 +29,13 @@ from pathlib import Path
 
 import numpy as np
 
-from spacerobot.config import CHANNELS, COORDINATES, COORDINATE_UNITS
+from spacerobot.config import CHANNELS, COORDINATES, COORDINATE_UNITS, Q_START
 
 from . import figures, metrics, paper
 from .algorithm import CoSimulation, check_run_arguments
 from .cases import CASES
 from .recorder import CsvRecorder, read_csv
-from .ssd import read_system_description
+from .ssd import read_system_description, with_parameters
 
 #: What each case's CSV holds (besides time).
 RECORD = ([f"Plant.q.{c}" for c in COORDINATES] + [f"Plant.qd.{c}" for c in COORDINATES]
@@ -54,11 +54,19 @@ def atomic_write(path: Path, text: str) -> Path:
 
 
 # -- running ------------------------------------------------------------------------------
+def deviation_overrides(deviation) -> dict:
+    """Parameter values that start the plant at Q_START + ``deviation`` (paper order, m, rad)."""
+    return {f"Plant.q0.{c}": float(q) for c, q in zip(COORDINATES, Q_START + np.asarray(deviation))}
+
+
 def run_case(ssp: str, case: str, out: str, stop: float, step: float, position: int = 0,
-             bar: bool = True) -> dict:
-    """Run one case through the master into ``out/<case>.csv``; return its status and wall time."""
+             bar: bool = True, deviation=None) -> dict:
+    """Run one case through the master into ``out/<case>.csv``; return its status and wall time.
+    ``deviation`` (9 values) overrides the case's initial deviation."""
     from tqdm import tqdm
     system = read_system_description(ssp, case)
+    if deviation is not None:
+        system = with_parameters(system, deviation_overrides(deviation))
     sim = CoSimulation(system, record=RECORD)
     recorder = CsvRecorder(Path(out) / f"{case}.csv")
     n_steps = int(round(stop / step))
@@ -80,11 +88,13 @@ def run_case(ssp: str, case: str, out: str, stop: float, step: float, position: 
     return {"case": case, "csv": str(recorder.path), "wall": wall, **status}
 
 
-def run_all(ssp: Path, out: Path, stop: float, step: float, jobs: int, bar: bool = True) -> dict:
+def run_all(ssp: Path, out: Path, stop: float, step: float, jobs: int, bar: bool = True,
+            deviation=None) -> dict:
     """Run every case in a process pool of ``jobs`` workers; ``{case: status}``."""
     out.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {case: pool.submit(run_case, str(ssp), case, str(out), stop, step, i, bar)
+        futures = {case: pool.submit(run_case, str(ssp), case, str(out), stop, step, i, bar,
+                                     deviation)
                    for i, case in enumerate(CASES)}
         return {case: f.result() for case, f in futures.items()}
 
@@ -101,7 +111,7 @@ def analyse(runs: dict[str, dict], window: float) -> dict:
         res["peak"][case] = metrics.steady_state_peak(t, u, window)
         res["tv"][case] = metrics.total_variation_rate(t, u)
         res["hf"][case] = metrics.high_frequency_share(t, u, 10.0)
-        res["deviation"][case] = -e[0]  # q(0) - q_des(0)
+        res["deviation"][case] = 0.0 - e[0]  # q(0) - q_des(0), and no -0
         # max |e_i| over the steady-state window relative to |e_i(0)|: < 1 means convergence
         res["settled"][case] = np.max(np.abs(e[metrics.window(t, window)]), axis=0) / np.maximum(
             np.abs(e[0]), 1e-300)
@@ -468,6 +478,9 @@ def main(argv=None) -> int:
                         help="parallel processes (default: number of cores)")
     parser.add_argument("--window", type=float, default=10.0,
                         help="steady-state window: the last WINDOW s (default 10)")
+    parser.add_argument("--deviation", type=float, nargs=9, metavar="D",
+                        help="initial deviation q(0) - q_des(0), paper order x y z phi theta "
+                             "psi th1 th2 th3 [m, rad] (default: the fitted one of the SSP)")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bars")
     parser.add_argument("--analyse-only", action="store_true",
                         help="skip the runs, re-analyse the CSVs already in --out")
@@ -489,7 +502,7 @@ def main(argv=None) -> int:
         statuses = {c: {"wall": float("nan")} for c in CASES}
     else:
         statuses = run_all(args.ssp, args.out, args.stop, args.step, args.jobs,
-                           bar=not args.no_progress)
+                           bar=not args.no_progress, deviation=args.deviation)
         failed = [c for c, s in statuses.items() if not s.get("complete")]
         if failed:
             print(f"error: runs did not complete: {', '.join(failed)}", file=sys.stderr)

@@ -154,3 +154,14 @@ def test_smc_steady_state_chatters_beyond_the_bounds(long_runs):
     r = long_runs["smc-nominal"]
     peak = dict(zip(CHANNELS, metrics.steady_state_peak(r["t"], r["u"], 10.0)))
     assert max(peak[c] for c in ("force_x", "force_y", "force_z")) > 1.0
+
+
+def test_deviation_is_a_parameter_of_the_study(ssp, tmp_path):
+    deviation = [0.1, 0, 0, 0, 0, 0, 0, 0, -0.2]
+    status = study.run_case(str(ssp), "smc-parametric", str(tmp_path), stop=0.01, step=1e-3,
+                            bar=False, deviation=deviation)
+    assert status["complete"]
+    data = read_csv(tmp_path / "smc-parametric.csv")
+    start = np.array([data[f"Plant.q.{c}"][0] - data[f"Trajectory.q_des.{c}"][0]
+                      for c in COORDINATES])
+    np.testing.assert_allclose(start, deviation, atol=1e-15)
