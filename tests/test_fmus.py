@@ -9,11 +9,11 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description, simulate_fmu
-from fmpy.fmi2 import FMU2Slave
+from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 import build_fmus
+from fmu_helpers import Fmu
 from spacerobot.config import CHANNELS, COORDINATES, Q_END, Q_START
 from spacerobot.disturbance import DisturbanceProfile
 
@@ -114,61 +114,33 @@ def test_plant_alone_momentum_is_impulse(fmu_dir):
     assert r["kinetic_energy"][-1] > 128.0**2 / (2 * 128.0)
 
 
-class _Instance:
-    """A bare fmpy instance through initialization, for state tests."""
-
-    def __init__(self, path, name, start_values=None):
-        md = read_model_description(path)
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.outputs = [v.valueReference for v in md.modelVariables if v.causality == "output"]
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
-                               modelIdentifier=name, instanceName=name)
-        self.slave.instantiate(loggingOn=True)
-        self.slave.setupExperiment(startTime=0.0)
-        self.slave.enterInitializationMode()
-        for key, value in (start_values or {}).items():
-            self.slave.setReal([self.vr[key]], [value])
-        self.slave.exitInitializationMode()
-        self.t = 0.0
-
-    def steps(self, n, h=1e-3, inputs=None):
-        rows = []
-        for _ in range(n):
-            for key, value in (inputs or {}).items():
-                self.slave.setReal([self.vr[key]], [value])
-            self.slave.doStep(self.t, h)
-            self.t += h
-            rows.append(self.slave.getReal(self.outputs))
-        return np.array(rows)
-
-
 @pytest.mark.parametrize("name, inputs", [
     ("Plant", {"u.tau1": 0.3, "u.torque_y": -0.2, "u.force_z": 1.0}),
     ("Controller", {"q_des.th2": 0.2, "q.x": 0.01, "qd.phi": 0.1}),
     ("Trajectory", {}), ("Disturbance", {}),
 ])
-def test_get_set_state_restores_the_same_bits(fmu_dir, name, inputs):
-    inst = _Instance(fmu(fmu_dir, name), name, {"qd0.th1": 0.5} if name == "Plant" else None)
-    inst.steps(10, inputs=inputs)
-    state = inst.slave.getFMUstate()
-    t_saved = inst.t
-    first = inst.steps(25, inputs=inputs)
-    inst.slave.setFMUstate(state)
-    inst.t = t_saved
-    second = inst.steps(25, inputs=inputs)
-    np.testing.assert_array_equal(first, second)
-    blob = inst.slave.serializeFMUstate(state)
-    restored = inst.slave.deSerializeFMUstate(blob)
-    inst.slave.setFMUstate(restored)
-    inst.t = t_saved
-    np.testing.assert_array_equal(first, inst.steps(25, inputs=inputs))
-    inst.slave.freeFMUstate(state)
-    inst.slave.terminate()
-    inst.slave.freeInstance()
+def test_get_set_state_restores_the_same_bits(fmu_dir, tmp_path, name, inputs):
+    f = Fmu(fmu_dir, name, tmp_path)
+    slave = f.instance()
+    f.initialize(slave, {"qd0.th1": 0.5} if name == "Plant" else None)
+    f.steps(slave, 0, 10, inputs)
+    state = slave.getFMUstate()
+    first = f.steps(slave, 10, 25, inputs)
+    slave.setFMUstate(state)
+    np.testing.assert_array_equal(first, f.steps(slave, 10, 25, inputs))
+    restored = slave.deSerializeFMUstate(slave.serializeFMUstate(state))
+    slave.setFMUstate(restored)
+    np.testing.assert_array_equal(first, f.steps(slave, 10, 25, inputs))
+    slave.freeFMUstate(state)
+    Fmu.close(slave)
 
 
-def test_fmus_in_one_process_use_their_own_core_copies(fmu_dir):
-    instances = [_Instance(fmu(fmu_dir, n), n) for n in ("Plant", "Controller")]
+def test_fmus_in_one_process_use_their_own_core_copies(fmu_dir, tmp_path):
+    slaves = []
+    for name in ("Plant", "Controller"):
+        f = Fmu(fmu_dir, name, tmp_path)
+        slaves.append(f.instance())
+        f.initialize(slaves[-1])
     cores = {m: mod for m, mod in sys.modules.items()
              if m.startswith("spacerobot_") and m.count(".") == 0}
     owners = {m.split("_")[1] for m in cores}
@@ -176,34 +148,27 @@ def test_fmus_in_one_process_use_their_own_core_copies(fmu_dir):
     for name, module in cores.items():
         # each copy lives inside the resources folder of its own FMU
         assert Path(module.__file__).parent.name == name
-    for inst in instances:
-        inst.slave.terminate()
-        inst.slave.freeInstance()
+    Fmu.close(*slaves)
 
 
-def _in_initialization_mode(path, name, inputs: dict, output: str) -> tuple[float, float]:
+def _in_initialization_mode(f: Fmu, inputs: dict, output: str) -> tuple[float, float]:
     """Set ``inputs`` in Initialization Mode; read ``output`` there and after leaving it."""
-    md = read_model_description(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=name,
-                      instanceName="init")
-    slave.instantiate(loggingOn=True)
+    slave = f.instance("init")
     slave.setupExperiment(startTime=0.0)
     slave.enterInitializationMode()
-    slave.setReal([vr[k] for k in inputs], list(inputs.values()))
-    during = slave.getReal([vr[output]])[0]
+    f.set(slave, inputs)
+    during = slave.getReal([f.vr[output]])[0]
     slave.exitInitializationMode()
-    after = slave.getReal([vr[output]])[0]
-    slave.terminate()
-    slave.freeInstance()
+    after = slave.getReal([f.vr[output]])[0]
+    Fmu.close(slave)
     return during, after
 
 
-def test_outputs_are_computed_in_initialization_mode(fmu_dir):
+def test_outputs_are_computed_in_initialization_mode(fmu_dir, tmp_path):
     # InitialUnknowns declares the outputs computable from the parameters (and the inputs, for
     # the Controller) in Initialization Mode; a host such as libcosim reads them there.
-    assert _in_initialization_mode(fmu(fmu_dir, "Plant"), "Plant", {"q0.x": 0.5},
-                                   "q.x") == (0.5, 0.5)
-    during, after = _in_initialization_mode(fmu(fmu_dir, "Controller"), "Controller",
+    plant = Fmu(fmu_dir, "Plant", tmp_path)
+    assert _in_initialization_mode(plant, {"q0.x": 0.5}, "q.x") == (0.5, 0.5)
+    during, after = _in_initialization_mode(Fmu(fmu_dir, "Controller", tmp_path),
                                             {"q_des.x": 0.1}, "u.force_x")
     assert during == after == pytest.approx(128 * 0.78, rel=1e-13)

@@ -12,48 +12,22 @@ import sys
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 
+import fmu_helpers
 from spacerobot.config import COORDINATES
 
 pytestmark = pytest.mark.fmu
-H = 1e-3
 PLANT_INPUTS = {"u.tau1": 0.3, "u.torque_y": -0.2, "u.force_z": 1.0, "d.tau2": 0.05}
 CONTROLLER_INPUTS = {"q_des.th2": 0.2, "q.x": 0.01, "qd.phi": 0.1, "qdd_des.th1": 0.02}
 
 
-class Fmu:
-    """One extracted FMU: instantiate as many instances as wanted from one folder."""
-
-    def __init__(self, fmu_dir, name, tmp_path):
-        path = str(fmu_dir / f"{name}.fmu")
-        self.name = name
-        self.md = read_model_description(path)
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.outputs = [v.valueReference for v in self.md.modelVariables
-                        if v.causality == "output"]
-        self.folder = extract(path, unzipdir=str(tmp_path / name))
-
-    def instance(self, instance_name=None) -> FMU2Slave:
-        slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.folder,
-                          modelIdentifier=self.name, instanceName=instance_name or self.name)
-        slave.instantiate(loggingOn=True)
-        return slave
-
-    def initialize(self, slave, parameters=None) -> None:
-        slave.setupExperiment(startTime=0.0)
-        slave.enterInitializationMode()
-        for key, value in (parameters or {}).items():
-            slave.setReal([self.vr[key]], [value])
-        slave.exitInitializationMode()
+class Fmu(fmu_helpers.Fmu):
+    """The shared helper, with inputs that change from step to step."""
 
     def step(self, slave, k, inputs=None) -> np.ndarray:
-        """Set the inputs, step from k h over h, return the outputs (float64 array)."""
-        for key, value in (inputs or {}).items():
-            slave.setReal([self.vr[key]], [value * (1 + 0.01 * k)])
-        slave.doStep(currentCommunicationPoint=k * H, communicationStepSize=H)
-        return np.array(slave.getReal(self.outputs))
+        """Set the inputs scaled by (1 + 0.01 k), step from k H over H, return the outputs."""
+        scaled = {key: value * (1 + 0.01 * k) for key, value in (inputs or {}).items()}
+        return super().step(slave, k, scaled)
 
     def run(self, slave, n, inputs=None, parameters=None) -> np.ndarray:
         self.initialize(slave, parameters)
