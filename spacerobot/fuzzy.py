@@ -32,6 +32,8 @@ class FuzzyMap:
         centres = np.linspace(-self.input_range, self.input_range, self.n_sets)
         singletons = np.linspace(-self.output_range, self.output_range, self.n_sets)
         object.__setattr__(self, "_centres", (centres, singletons))
+        object.__setattr__(self, "is_partition",
+                           abs(self.width - self.spacing) <= 1e-12 * self.spacing)
 
     def validate(self) -> None:
         """Raise ValueError naming the parameter that makes the map undefined."""
@@ -41,11 +43,15 @@ class FuzzyMap:
                 raise ValueError(f"fuzzy {name} = {value!r}: must be a finite number > 0")
         if self.n_sets < 2:
             raise ValueError(f"fuzzy n_sets = {self.n_sets!r}: must be >= 2")
-        spacing = 2.0 * self.input_range / (self.n_sets - 1)
-        if self.width <= spacing / 2.0:
+        if self.width <= self.spacing / 2.0:
             raise ValueError(
                 f"fuzzy width = {self.width!r}: must exceed half the set spacing "
-                f"({spacing / 2:.6g}), or some inputs fire no rule")
+                f"({self.spacing / 2:.6g}), or some inputs fire no rule")
+
+    @property
+    def spacing(self) -> float:
+        """Distance between neighbouring input centres."""
+        return 2.0 * self.input_range / (self.n_sets - 1)
 
     @property
     def input_centres(self) -> np.ndarray:
@@ -69,15 +75,12 @@ class FuzzyMap:
         mu[..., -1][s[..., 0] >= c[-1]] = 1.0
         return mu
 
-    @property
-    def is_partition(self) -> bool:
-        """True if the width equals the set spacing: the memberships then sum to 1 everywhere
-        and the weighted average is exactly linear interpolation between the singletons."""
-        spacing = 2.0 * self.input_range / (self.n_sets - 1)
-        return abs(self.width - spacing) <= 1e-12 * spacing
-
     def __call__(self, s) -> np.ndarray:
-        """Defuzzified output du(s), elementwise, same shape as s."""
+        """Defuzzified output du(s), elementwise, same shape as s.
+
+        When the width equals the spacing (``is_partition``, the paper's map) the memberships
+        sum to 1 everywhere and the weighted average is exactly linear interpolation between
+        the singletons, which is what is evaluated then."""
         if self.is_partition:  # same numbers as the general formula, 10x faster
             return np.interp(s, self.input_centres, self.output_centres)
         return self.weighted_average(s)
