@@ -229,21 +229,15 @@ class CoSimulation:
         n, t = 0, start
         try:
             self.initialize(start, stop)
-            calls = [call for _, _, call in self.calls]
-            steppers = [step_ for _, step_ in self.steppers]
-            outputs, index = self.outputs, self._record_index
-            record = None if recorder is None else recorder.record
             for n in range(n_steps + 1):
                 t = start + n * step
-                for call in calls:
-                    call()
-                if record is not None:
-                    record(t, outputs[index])
+                self.exchange()
+                if recorder is not None:
+                    recorder.record(t, self.outputs[self._record_index])
                 if progress is not None:
                     progress(n, n_steps)
                 if n < n_steps:
-                    for step_ in steppers:
-                        step_(t, step)
+                    self.do_step(t, step)
             status["complete"] = True
         except FmiError as exc:
             if exc.time is None or exc.function != "fmi2DoStep":

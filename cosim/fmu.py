@@ -150,10 +150,6 @@ class FmuInstance:
                 check(function, status)
         return transfer
 
-    def do_step(self, t: float, h: float) -> None:
-        """fmi2DoStep from t over h (s)."""
-        self.stepper()(t, h)
-
     def stepper(self):
         """A function ``step(t, h)`` calling fmi2DoStep, bound once (the per-step hot path)."""
         c_function, component = self._fn["fmi2DoStep"], self.component
