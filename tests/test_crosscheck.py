@@ -11,11 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
 from fmpy.util import read_csv, validate_result
 
 from cosim import crosscheck
+from fmu_helpers import Fmu
 
 pytestmark = pytest.mark.fmu
 MODELS = list(crosscheck.EXPERIMENTS)
@@ -55,14 +54,11 @@ def test_controller_reference_holds_for_an_importer_that_sets_inputs_before_read
     # (cosim/crosscheck.py). An importer that sets the inputs of t_n+1 first reads outputs one
     # input step newer. The reference must still pass the cross-check's tube test for it.
     exp = crosscheck.EXPERIMENTS["Controller"]
-    path = str(fmu_dir / "Controller.fmu")
-    md = read_model_description(path)
-    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = Fmu(fmu_dir, "Controller", tmp_path)
+    vr = fmu.vr
     inp = read_csv(str(exp.path("in.csv")))
     names = [n for n in inp.dtype.names if n != "time"]
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path, unzipdir=str(tmp_path / "c")),
-                      modelIdentifier="Controller", instanceName="c")
-    slave.instantiate()
+    slave = fmu.instance("c")
     slave.setupExperiment(startTime=exp.start, stopTime=exp.stop)
     slave.enterInitializationMode()
     slave.setReal([vr[n] for n in names], [float(inp[n][0]) for n in names])
@@ -74,8 +70,7 @@ def test_controller_reference_holds_for_an_importer_that_sets_inputs_before_read
                      communicationStepSize=float(inp["time"][k] - inp["time"][k - 1]))
         slave.setReal([vr[n] for n in names], [float(inp[n][k]) for n in names])
         rows.append(slave.getReal(outputs))
-    slave.terminate()
-    slave.freeInstance()
+    Fmu.close(slave)
     other = np.array([(t, *r) for t, r in zip(inp["time"], rows)],
                      dtype=[("time", float)] + [(n, float) for n in exp.outputs])
     ref = read_csv(str(exp.path("ref.csv")))
