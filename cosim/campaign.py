@@ -42,6 +42,7 @@ from spacerobot.config import CHANNEL_UNITS, CHANNELS, COORDINATE_UNITS, COORDIN
 from spacerobot.control import MODES
 
 from . import metrics as M
+from .recorder import atomic_write_text
 from .ssd import ProblemsError
 
 DISTRIBUTIONS = ("uniform", "log-uniform", "normal", "grid")
@@ -606,12 +607,6 @@ def read_rows(out: Path):
     return table.sort_values(["sample", "mode"], kind="stable").reset_index(drop=True)
 
 
-def atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def _prepare(campaign: Campaign, out: Path, if_changed: str = "refuse"):
     """Create ``out``, check or write the manifest, write samples.csv; return the samples.
     If ``out`` holds another campaign (or rows of another .ssp): ``if_changed="refuse"`` raises,
@@ -635,9 +630,9 @@ def _prepare(campaign: Campaign, out: Path, if_changed: str = "refuse"):
                 row.unlink()
             mpath.unlink()
     if not mpath.exists():
-        atomic_text(mpath, json.dumps(manifest, indent=2) + "\n")
+        atomic_write_text(mpath, json.dumps(manifest, indent=2) + "\n")
     samples = draw_samples(campaign)
-    atomic_text(out / "samples.csv", samples.to_csv(index=False))
+    atomic_write_text(out / "samples.csv", samples.to_csv(index=False))
     return samples
 
 
@@ -754,7 +749,7 @@ def _run_locked(campaign, out, scheduler, jobs, progress, retry_failed, analyse_
         print(f"computed {len(tasks)} runs in {wall:.1f} s: {stats['runs_per_s']:.3f} runs/s "
               f"({stats['samples_per_s']:.3f} samples/s, each sample = "
               f"{len(campaign.modes)} modes)", file=sys.stderr)
-    atomic_text(out / "throughput.json", json.dumps({**stats, "where": where}, indent=2) + "\n")
+    atomic_write_text(out / "throughput.json", json.dumps({**stats, "where": where}, indent=2) + "\n")
     if analyse_results:
         analyse(campaign, out)
     return stats
@@ -882,10 +877,10 @@ def analyse(campaign: Campaign, out: Path | str) -> dict:
     tmp = out / f".results.{os.getpid()}.tmp.parquet"
     table.to_parquet(tmp, index=False)
     os.replace(tmp, out / "results.parquet")
-    atomic_text(out / "results.csv", table.to_csv(index=False))
+    atomic_write_text(out / "results.csv", table.to_csv(index=False))
     summary = summarize(campaign, table)
-    atomic_text(out / "summary.csv", summary.to_csv(index=False))
-    atomic_text(out / "worst.csv", worst(campaign, table).to_csv(index=False))
+    atomic_write_text(out / "summary.csv", summary.to_csv(index=False))
+    atomic_write_text(out / "worst.csv", worst(campaign, table).to_csv(index=False))
     figures = plots(campaign, table, out) if (table["status"] == "ok").any() else []
     if len(table) < expected:
         print(f"warning: {len(table)} of {expected} runs stored; the summary is partial "

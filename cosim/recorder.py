@@ -38,11 +38,14 @@ class MemoryRecorder:
         return out
 
 
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    tmp = path.with_name(path.name + ".tmp")
+def atomic_write_text(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path`` through a hidden, process-unique temporary file and a rename,
+    so a reader never sees half a file and two writers never share a temporary; return path."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     tmp.write_text(text)
     os.replace(tmp, path)
+    return path
 
 
 class CsvRecorder:

@@ -34,7 +34,7 @@ from spacerobot.config import CHANNELS, COORDINATES, COORDINATE_UNITS, Q_START
 from . import figures, metrics, paper
 from .algorithm import CoSimulation, check_run_arguments
 from .cases import CASES
-from .recorder import CsvRecorder, read_csv
+from .recorder import CsvRecorder, atomic_write_text, read_csv
 from .ssd import read_system_description, with_parameters
 
 #: What each case's CSV holds (besides time).
@@ -43,14 +43,6 @@ RECORD = ([f"Plant.q.{c}" for c in COORDINATES] + [f"Plant.qd.{c}" for c in COOR
           + [f"Controller.u.{c}" for c in CHANNELS] + [f"Controller.s.{c}" for c in COORDINATES]
           + [f"Plant.ee.{a}" for a in "xyz"])
 ITAE_20 = 20.0  # end of the manoeuvre: a second horizon for the ITAE, from the same runs
-
-
-def atomic_write(path: Path, text: str) -> Path:
-    """Write ``text`` to ``path`` through ``path.tmp`` and a rename."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-    return path
 
 
 # -- running ------------------------------------------------------------------------------
@@ -450,18 +442,18 @@ def report_markdown(res: dict, statuses: dict, wall_runs: float, paths: dict, ar
 def write_outputs(out: Path, statuses: dict, wall_runs: float, args, tic: float) -> dict:
     runs = {case: read_csv(out / f"{case}.csv") for case in CASES}
     res = analyse(runs, args.window)
-    atomic_write(out / "itae.csv", itae_csv(res))
+    atomic_write_text(out / "itae.csv", itae_csv(res))
     itae_md = itae_markdown(res)
-    atomic_write(out / "itae.md", itae_md)
+    atomic_write_text(out / "itae.md", itae_md)
     steady_md = steady_markdown(res)
-    atomic_write(out / "steady_state.md", steady_md)
+    atomic_write_text(out / "steady_state.md", steady_md)
     chatter_md = chattering_markdown(res)
-    atomic_write(out / "chattering.md", chatter_md)
+    atomic_write_text(out / "chattering.md", chatter_md)
     paths = make_figures(runs, out, args.jobs)
     paths.update(itae_md_text=itae_markdown(res, 3), steady_md_text=steady_markdown(res, 3),
                  chatter_md_text=chattering_markdown(res, 3))
     wall = time.perf_counter() - tic
-    atomic_write(out / "report.md", report_markdown(res, statuses, wall_runs, paths, args)
+    atomic_write_text(out / "report.md", report_markdown(res, statuses, wall_runs, paths, args)
                  + f"\n---\nStudy wall time: {wall:.1f} s (runs {wall_runs:.1f} s, analysis, "
                  f"figures and report {wall - wall_runs:.1f} s) on {os.cpu_count()} cores.\n")
     return res
