@@ -32,6 +32,7 @@ from spacerobot import robot
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.simulation import simulate
 
+from . import metrics
 from .algorithm import CoSimulation
 from .cases import scenario
 from .recorder import MemoryRecorder, atomic_write_text
@@ -193,8 +194,7 @@ def step_study(ssp: Path, stop: float, steps_ms=(0.1, 0.5, 1, 2, 5, 10)) -> list
         sim = CoSimulation(read_system_description(ssp, CASE), record=keys + des)
         wall, rec = _wall(sim.run, stop=stop, step=h * 1e-3, recorder=MemoryRecorder())
         r = rec.result()
-        e = np.column_stack([r[d] - r[k] for d, k in zip(des, keys)])
-        itae = np.trapezoid(r["time"][:, None] * np.abs(e), r["time"], axis=0)
+        itae = metrics.itae(r["time"], metrics.tracking_error(r))
         runs[h] = (wall, np.array([r[k][-1] for k in keys]), itae)
     ref = runs[min(steps_ms)]
     return [{"step_ms": h, "wall_s": w, "final_state_dev": float(np.abs(x - ref[1]).max()),

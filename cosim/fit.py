@@ -56,7 +56,7 @@ def continuous_k(stop: float, gains: Gains = Gains(), dt: float = 1e-4) -> float
         g[k] = x[1]
         x = step @ x
     t = dt * np.arange(n + 1)
-    return float(np.trapezoid(t * np.abs(g), t))
+    return float(itae(t, g))
 
 
 def fit(stop: float, step: float, pool: ProcessPoolExecutor, iterations: int = 3):
