@@ -3,7 +3,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
-SOURCES := $(shell find spacerobot fmus systems -type f \( -name '*.py' -o -name '*.toml' -o -name '*.ssd' -o -name '*.ssv' \) -not -path '*__pycache__*') build_fmus.py
+SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*__pycache__*') build_fmus.py
 
 .PHONY: setup build run test bench validate campaign clean
 
@@ -22,19 +22,19 @@ build/SpaceRobot.ssp: $(STAMP) $(SOURCES)
 	$(PY) build_fmus.py
 
 run: build
-	$(PY) -m cosim.study --ssp build/SpaceRobot.ssp --out results
+	$(PY) -m study --ssp build/SpaceRobot.ssp --out results
 
 test: build
 	$(PY) -m pytest
 
 bench: build
-	$(PY) -m cosim.bench --ssp build/SpaceRobot.ssp --out results/bench.json
+	$(PY) -m verification.bench --ssp build/SpaceRobot.ssp --out results/bench.json
 
 campaign: build
-	$(PY) -m cosim.campaign run campaigns/example.toml --out results/campaign --if-changed restart
+	$(PY) -m campaigns run campaigns/examples/fsmc-vs-smc.toml --out results/campaign --if-changed restart
 
 validate: build
-	$(PY) -m cosim.validate --out results/validation
+	$(PY) -m verification.validate --out results/validation
 
 clean:
 	rm -rf build results

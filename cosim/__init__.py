@@ -1,18 +1,12 @@
-"""Co-simulation master for the space-robot FMUs (and any FMI 2.0 CS system in an SSP).
+"""A generic FMI 2.0 co-simulation master for systems described in SSP 1.0.
 
-The master (small modules with one concept each):
+It knows no robot and no paper: it reads a system description, loads its FMUs with fmpy,
+steps them with a fixed-step algorithm and records the outputs. Modules, one concept each:
     ``ssd``        reading an SSP system description into typed dataclasses
     ``fmu``        one FMU instance (fmpy underneath, batched transfers, errors)
-    ``algorithm``  the fixed-step stepping loop, ordered by direct feedthrough
+    ``algorithm``  the fixed-step stepping algorithms (Gauss-Seidel by feedthrough, Jacobi)
     ``recorder``   where rows go: CSV (streaming, atomic) or memory
     ``__main__``   the command line, ``python -m cosim run ...``
-The paper's system and study:
-    ``cases``      the wiring and the six cases, written as SSP files (systems/SpaceRobot/)
-    ``study``      ``python -m cosim.study``: the six cases, tables, figures, report
-    ``metrics``, ``figures``, ``paper`` (Table 4), ``fit`` (the initial deviation)
-Evidence and tools:
-    ``validate`` (physics checks), ``bench`` (performance), ``libcosim_run`` (second engine),
-    ``crosscheck`` (FMI cross-check files), ``campaign`` (sampling campaigns, local or Dask)
 
 Typical use::
 

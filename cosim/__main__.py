@@ -1,9 +1,9 @@
 """Command line of the master.
 
     python -m cosim run build/SpaceRobot.ssp --variant fsmc-nominal --stop 30 --step 1e-3 \
-        --out results/ [--plot]
+        --out results/
 
-writes ``results/<variant>.csv`` (+ ``.json`` status sidecar, + ``.png`` with ``--plot``).
+writes ``results/<variant>.csv`` (+ ``.json`` status sidecar).
 Exit status 0 on success, 1 if the simulation failed (the CSV holds the rows up to the
 failure and the sidecar says why), 2 on bad arguments or an invalid system description.
 """
@@ -32,9 +32,6 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--step", type=float, help="communication step [s] (default: the SSD's)")
     run.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     run.add_argument("--record", nargs="*", help="Component.variable names (default: all outputs)")
-    run.add_argument("--plot", action="store_true",
-                     help="also draw the tracking figure (Fig. 7; needs the Plant and "
-                          "Trajectory outputs recorded)")
     return parser
 
 
@@ -58,11 +55,6 @@ def run(args) -> int:
     CoSimulation(system, record=args.record).run(stop, step, start, recorder)
     print(f"{name}: {stop - start:g} s simulated in {time.perf_counter() - tic:.2f} s wall -> "
           f"{recorder.path}")
-    if args.plot:
-        from .figures import fig7_tracking
-        from .recorder import read_csv
-        png = fig7_tracking(read_csv(recorder.path), args.out / f"{name}.png", name)
-        print(f"figure -> {png}")
     return 0
 
 

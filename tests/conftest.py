@@ -1,15 +1,11 @@
 """Shared fixtures. FMUs are built once per session into a temporary folder (integration tier)."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
-
-import build_fmus  # noqa: E402
+from fmus import build as build_fmus
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""Robustness campaigns (cosim.campaign): validation, seeding, resume after a kill, Dask = local.
+"""Robustness campaigns (campaigns): validation, seeding, resume after a kill, Dask = local.
 
 Every campaign here is tiny (a few samples, 0.2-0.4 s horizons) so the file stays well under a
 minute and a half on two cores, FMU build included.
@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cosim import campaign as C
+from campaigns import engine as C
 
 pytestmark = pytest.mark.fmu
 ROOT = Path(__file__).resolve().parent.parent
@@ -158,7 +158,7 @@ def test_grid_is_crossed_with_common_random_draws(tmp_path, ssp):
 
 
 def _cli(*args, **kwargs):
-    return subprocess.Popen([sys.executable, "-m", "cosim.campaign", *map(str, args)], cwd=ROOT,
+    return subprocess.Popen([sys.executable, "-m", "campaigns", *map(str, args)], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kwargs)
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim import crosscheck
+from verification import crosscheck
 
 pytestmark = [pytest.mark.slow, pytest.mark.fmu]
 

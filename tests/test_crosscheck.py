@@ -5,7 +5,7 @@ of the cross-check would, and compared with the committed reference within cross
 (relative to each signal's largest magnitude; 1e-9: the files hold round-trip floats, so on
 the machine that wrote them the result is the same bits, and 1e-9 leaves room for a different
 libm / BLAS / pinocchio build). If a change of the model is intended, regenerate the files with
-``python -m cosim.crosscheck --write`` and commit them.
+``python -m verification.crosscheck --write`` and commit them.
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv, validate_result
 
-from cosim import crosscheck
+from verification import crosscheck
 from fmu_helpers import Fmu
 
 pytestmark = pytest.mark.fmu
@@ -51,7 +51,7 @@ def test_fmu_reproduces_its_committed_reference(fmu_dir, model):
 def test_controller_reference_holds_for_an_importer_that_sets_inputs_before_reading(fmu_dir,
                                                                                      tmp_path):
     # fmpy records a feedthrough FMU's outputs after fmi2DoStep, before the next inputs are set
-    # (cosim/crosscheck.py). An importer that sets the inputs of t_n+1 first reads outputs one
+    # (verification/crosscheck.py). An importer that sets the inputs of t_n+1 first reads outputs one
     # input step newer. The reference must still pass the cross-check's tube test for it.
     exp = crosscheck.EXPERIMENTS["Controller"]
     fmu = Fmu(fmu_dir, "Controller", tmp_path)

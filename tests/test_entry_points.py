@@ -3,8 +3,9 @@ import json
 
 import pytest
 
-from cosim import bench, study
-from cosim.cases import CASES
+from spacerobot.scenarios import CASES
+from study import run as study
+from verification import bench
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 

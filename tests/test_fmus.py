@@ -12,7 +12,7 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
-import build_fmus
+from fmus import build as build_fmus
 from fmu_helpers import Fmu
 from spacerobot.config import CHANNELS, COORDINATES, Q_END, Q_START
 from spacerobot.disturbance import DisturbanceProfile

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cosim.cases import scenario
+from spacerobot.scenarios import scenario
 from spacerobot import robot
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.integrator import SimulationError, check_state, plant_rhs, substeps

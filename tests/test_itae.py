@@ -1,10 +1,10 @@
-"""The performance measures of cosim.metrics against cases with known answers."""
+"""The performance measures of study.metrics against cases with known answers."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from cosim import metrics
+from study import metrics
 
 
 @pytest.mark.parametrize("horizon", [1.0, 5.0, 30.0])

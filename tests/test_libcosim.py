@@ -14,8 +14,8 @@ import pytest
 pytest.importorskip("libcosimpy")
 
 import cosim  # noqa: E402
-from cosim import cases  # noqa: E402
-from cosim.libcosim_run import GROUPS, compare, run_jacobi, run_libcosim  # noqa: E402
+from spacerobot import scenarios as cases  # noqa: E402
+from verification.libcosim_run import GROUPS, compare, run_jacobi, run_libcosim  # noqa: E402
 from spacerobot import config as cfg  # noqa: E402
 
 pytestmark = pytest.mark.fmu

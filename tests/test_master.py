@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim import cases
+from fmus import system
+from spacerobot import scenarios
 from cosim.__main__ import main as cli
 from cosim.algorithm import CoSimulation
 from cosim.recorder import CsvRecorder, read_csv
@@ -33,7 +34,7 @@ def test_master_equals_monolithic_loop(ssp, case):
     # two give the same bits, since both evaluate identical float operations in the same order.
     stop = 2.0
     co = cosim.simulate(ssp, variant=case, stop=stop)
-    ref = simulate(cases.scenario(case), stop=stop, step=1e-3)
+    ref = simulate(scenarios.scenario(case), stop=stop, step=1e-3)
     np.testing.assert_array_equal(co["time"], ref["time"])
     for comp, group, key, names in (("Plant", "q", "q", cfg.COORDINATES),
                                     ("Plant", "qd", "qd", cfg.COORDINATES),
@@ -63,10 +64,13 @@ def test_csv_recording_with_units_and_status(ssp, tmp_path):
     assert not (tmp_path / "run.csv.partial").exists()
 
 
-def test_cli_runs_a_variant_and_plots(ssp, tmp_path):
+def test_cli_runs_a_variant_and_the_study_plots_it(ssp, tmp_path):
+    from study import figures
     assert cli(["run", str(ssp), "--variant", "smc-nominal", "--stop", "0.05",
-                "--out", str(tmp_path), "--plot"]) == 0
-    assert (tmp_path / "smc-nominal.csv").is_file() and (tmp_path / "smc-nominal.png").is_file()
+                "--out", str(tmp_path)]) == 0
+    csv = tmp_path / "smc-nominal.csv"
+    assert figures.main([str(csv)]) == 0
+    assert csv.is_file() and (tmp_path / "smc-nominal.png").is_file()
 
 
 @pytest.mark.parametrize("args, message", [
@@ -81,10 +85,10 @@ def test_cli_rejects_bad_arguments(ssp, tmp_path, capsys, args, message):
 
 def _edited_system(fmu_dir, tmp_path, edit) -> Path:
     folder = tmp_path / "system"
-    shutil.copytree(cases.SYSTEM_DIR, folder)
+    shutil.copytree(system.SYSTEM_DIR, folder)
     resources = folder / "resources"
     resources.mkdir()
-    for name in cases.COMPONENTS:
+    for name in system.COMPONENTS:
         shutil.copy(fmu_dir / f"{name}.fmu", resources)
     ssd = folder / "SystemStructure.ssd"
     ssd.write_text(edit(ssd.read_text()))
@@ -117,10 +121,10 @@ def test_unknown_parameter_is_refused(fmu_dir, tmp_path):
 
 
 def test_committed_system_files_equal_the_case_table():
-    rendered = cases.render()
-    on_disk = {p.relative_to(cases.SYSTEM_DIR).as_posix(): p.read_bytes()
-               for p in cases.SYSTEM_DIR.rglob("*") if p.is_file()}
-    assert on_disk == rendered, "run `python -m cosim.cases` and commit systems/"
+    rendered = system.render()
+    on_disk = {p.relative_to(system.SYSTEM_DIR).as_posix(): p.read_bytes()
+               for p in system.SYSTEM_DIR.rglob("*") if p.is_file()}
+    assert on_disk == rendered, "run `python -m fmus.system` and commit systems/"
 
 
 def _diverging_system(fmu_dir, tmp_path) -> Path:

@@ -1,13 +1,13 @@
-"""Conservation laws, power balance and integrator order of the plant (cosim/validate.py)."""
+"""Conservation laws, power balance and integrator order of the plant (verification/validate.py)."""
 import numpy as np
 import pytest
 
-from cosim import validate as v
+from verification import validate as v
 
 
 @pytest.fixture(scope="module")
 def free_flight(tmp_path_factory):
-    import build_fmus
+    from fmus import build as build_fmus
     path = build_fmus.build_fmu("Plant", tmp_path_factory.mktemp("plant_fmu"))
     return {c.name: c for c in v.check_free_flight(v.run_free_flight_fmu(path))}
 

@@ -1,8 +1,8 @@
-"""The controller's nominal model is the plant's model (cosim/validate.py, check 8)."""
+"""The controller's nominal model is the plant's model (verification/validate.py, check 8)."""
 import numpy as np
 import pytest
 
-from cosim import validate as v
+from verification import validate as v
 from spacerobot import config
 from spacerobot.control import SlidingModeController
 from spacerobot.dynamics import RobotDynamics, generalized_force
@@ -38,7 +38,7 @@ def test_controller_fmu_actuation_equals_plant_model_law(tmp_path):
     plant's RobotDynamics. Tolerance 1e-10 relative: same exact formulas in another process
     path (FMU staging copies the core)."""
     import fmpy
-    import build_fmus
+    from fmus import build as build_fmus
     rng = np.random.default_rng(4)
     q = config.Q_START + rng.normal(scale=0.05, size=9)
     qd = rng.normal(scale=0.1, size=9)

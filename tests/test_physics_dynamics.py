@@ -1,13 +1,13 @@
-"""Plant dynamics against the paper's own Lagrangian formulation (tests/lagrangian_oracle.py).
+"""Plant dynamics against the paper's own Lagrangian formulation (verification/lagrangian_oracle.py).
 
 The oracle (Eq. 8-13 in plain numpy, C by Christoffel symbols of H with dH/dq by complex step)
-shares no code with spacerobot.dynamics (pinocchio). Measurements: cosim/validate.py, which
+shares no code with spacerobot.dynamics (pinocchio). Measurements: verification/validate.py, which
 prints the same numbers as a table (docs/validation.md).
 """
 import numpy as np
 import pytest
 
-from cosim import validate as v
+from verification import validate as v
 from spacerobot import robot
 
 
@@ -84,7 +84,7 @@ def test_oracle_detects_a_wrong_model():
     must be detected far above the 1e-10 tolerance."""
     from spacerobot.dynamics import RobotDynamics
     import dataclasses
-    import lagrangian_oracle as oracle
+    from verification import lagrangian_oracle as oracle
 
     desc = robot.nominal()
     links = list(desc.links)

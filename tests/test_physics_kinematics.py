@@ -1,7 +1,7 @@
-"""Kinematics and actuation mapping against independent references (cosim/validate.py)."""
+"""Kinematics and actuation mapping against independent references (verification/validate.py)."""
 import pytest
 
-from cosim import validate as v
+from verification import validate as v
 
 
 @pytest.fixture(scope="module")

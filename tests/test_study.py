@@ -11,11 +11,11 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-import build_fmus
-from cosim import metrics, paper, study
-from cosim.cases import CASES, INITIAL_DEVIATION
-from cosim.cases import scenario
-from cosim.fit import case_itae
+from fmus import build as build_fmus
+from spacerobot.scenarios import CASES, INITIAL_DEVIATION, scenario
+from study import metrics, paper
+from study import run as study
+from study.fit import case_itae
 from cosim.recorder import read_csv
 from spacerobot.config import CHANNELS, COORDINATES
 from spacerobot.simulation import simulate
@@ -36,7 +36,7 @@ def study_ssp(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def short_study(study_ssp, tmp_path_factory):
-    """Output folder of ``python -m cosim.study`` over STOP seconds, and the loaded runs."""
+    """Output folder of ``python -m study`` over STOP seconds, and the loaded runs."""
     out = tmp_path_factory.mktemp("study_results")
     rc = study.main(["--ssp", str(study_ssp), "--out", str(out), "--stop", str(STOP),
                      "--jobs", "2", "--no-progress", "--window", "1"])

@@ -284,3 +284,24 @@ def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
                  f"fitted to t >= {t[settled][0]:g} s, so the initial transient is clipped")
     fig.tight_layout()
     return _save(fig, out)
+
+
+def main(argv=None) -> int:
+    """``python -m study.figures RUN.csv [--out RUN.png]``: Fig. 7 (tracking) of one recorded run
+    of the master (needs the Plant and Trajectory outputs recorded)."""
+    import argparse
+
+    from cosim.recorder import read_csv
+
+    parser = argparse.ArgumentParser(prog="python -m study.figures", description=main.__doc__)
+    parser.add_argument("csv", type=Path, help="a run recorded by `python -m cosim run`")
+    parser.add_argument("--out", type=Path, help="PNG to write (default: beside the CSV)")
+    args = parser.parse_args(argv)
+    png = fig7_tracking(read_csv(args.csv), args.out or args.csv.with_suffix(".png"),
+                        args.csv.stem)
+    print(f"figure -> {png}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,6 +1,6 @@
-"""The paper's system and its six cases, written as tool-neutral SSP files.
+"""The paper's system written as tool-neutral SSP files: components, wiring, the six cases.
 
-    python -m cosim.cases            # (re)write systems/SpaceRobot/
+    python -m fmus.system            # (re)write systems/SpaceRobot/
 
 writes ``SystemStructure.ssd`` (the default variant, ``fsmc-nominal``), one ``<case>.ssd`` variant
 per case, and for each case one parameter set per component under ``parameters/<case>/``.
@@ -8,7 +8,7 @@ The committed files are what every runner reads (our master, libcosim, the monol
 reference); a test checks they equal what this script writes, so they cannot drift.
 
 The wiring mirrors the paper's block diagram (Fig. 4): trajectory and plant into the controller,
-controller and disturbance into the plant.
+controller and disturbance into the plant. The case values: ``spacerobot.scenarios``.
 """
 from __future__ import annotations
 
@@ -16,12 +16,8 @@ import sys
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
 
-import numpy as np
-
 from spacerobot import config as cfg
-from spacerobot import robot
-from spacerobot.disturbance import DisturbanceProfile
-from spacerobot.simulation import Scenario
+from spacerobot.scenarios import CASES, DEFAULT_CASE, INITIAL_DEVIATION, STEP, STOP_TIME, case_parameters
 
 SYSTEM_DIR = Path(__file__).resolve().parent.parent / "systems" / "SpaceRobot"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -29,26 +25,6 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "osp": "https://opensimulationplatform.com/SSP/OSPAnnotations"}
 COMPONENTS = ("Trajectory", "Plant", "Controller", "Disturbance")
-#: Horizon of every case (s): the 20 s manoeuvre plus 10 s of hold, the window of the
-#: steady-state bounds. The paper does not state the horizon of its ITAE; with the fitted
-#: deviation the nominal errors are gone (e ~ exp(-0.63 t)) well before 20 s, so the nominal
-#: rows barely depend on it, the disturbance rows grow with it (docs/reproduction.md).
-STOP_TIME = 30.0
-STEP = 1e-3
-
-#: Initial deviation of the plant from the start of the desired trajectory, q0 = Q_START + this
-#: (paper order, m and rad). The paper does not give it. Fitted to the FSMC-nominal row of
-#: Table 4 only (``python -m cosim.fit``): there each error obeys the same linear ODE, so
-#: ITAE_i = K |dev_i| with K = 2.0012 s^2 at 30 s, and dev_i = Table4_i / K_i (4 digits).
-#: The sign is not identifiable from that row; we take every deviation positive (the plant
-#: starts above the start of the manoeuvre); the other rows change by a few % with the sign
-#: (docs/reproduction.md, "Initial deviation").
-INITIAL_DEVIATION = np.array([0.02525, 0.07576, 0.05047, 0.02874, 0.02086, 0.0141, 0.02203,
-                              0.08809, 0.04406])
-
-CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
-         "fsmc-parametric", "smc-parametric")
-DEFAULT_CASE = "fsmc-nominal"
 
 
 def connectors() -> dict[str, list[tuple[str, str]]]:
@@ -76,40 +52,6 @@ def connections() -> list[tuple[str, str, str, str]]:
     out += [("Controller", n, "Plant", n) for n in v("u", cfg.CHANNELS)]
     out += [("Disturbance", d, "Plant", d) for d in v("d", cfg.CHANNELS)]
     return out
-
-
-def case_parameters(case: str, deviation=INITIAL_DEVIATION) -> dict[str, dict]:
-    """Parameter values per component of one case. Every case states the same names, so
-    applying any one parameter set fully determines what differs between cases."""
-    mode, variant = case.split("-")
-    plant_robot = robot.parametric_change() if variant == "parametric" else robot.nominal()
-    plant = {k: v for k, v in plant_robot.to_parameters().items()
-             if k.startswith(("base.mass", "base.I", "link3.mass", "link3.I"))}
-    plant.update(cfg.vector_parameters("q0", cfg.Q_START + np.asarray(deviation)))
-    return {
-        "Trajectory": cfg.TrajectoryConfig().to_parameters(),
-        "Plant": plant,
-        "Controller": {"mode": mode.upper()},
-        "Disturbance": {"enabled": variant == "disturbance"},
-    }
-
-
-def scenario(case: str, deviation=INITIAL_DEVIATION) -> Scenario:
-    """The monolithic twin of one case (``spacerobot.simulation``): each block's FMU defaults
-    overridden by the case's parameter sets, exactly as a master applies the .ssv files."""
-    params = case_parameters(case, deviation)
-
-    def merged(defaults: dict, block: str) -> dict:
-        return {**defaults, **params[block]}
-
-    return Scenario(
-        plant=cfg.PlantConfig.from_parameters(merged(cfg.PlantConfig().to_parameters(), "Plant")),
-        trajectory=cfg.TrajectoryConfig.from_parameters(
-            merged(cfg.TrajectoryConfig().to_parameters(), "Trajectory")),
-        controller=cfg.ControllerConfig.from_parameters(
-            merged(cfg.ControllerConfig().to_parameters(), "Controller")),
-        disturbance=cfg.disturbance_from_parameters(
-            merged(cfg.disturbance_parameters(DisturbanceProfile()), "Disturbance")))
 
 
 def _q(prefix: str, tag: str) -> str:

@@ -1,6 +1,6 @@
 """FMI cross-check files of each FMU alone: input, reference result and options.
 
-    python -m cosim.crosscheck [--write] [--fmu-dir build] [--build]
+    python -m verification.crosscheck [--write] [--fmu-dir build] [--build]
 
 For each FMU ``<Model>`` (block folder ``fmus/<block>/crosscheck/``) this writes, in the layout
 of the FMI cross-check (github.com/modelica/fmi-cross-check):
@@ -34,8 +34,6 @@ from typing import Callable
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-if str(ROOT) not in sys.path:  # build_fmus lives at the top of the repository
-    sys.path.insert(0, str(ROOT))
 
 from spacerobot import config as cfg  # noqa: E402
 from spacerobot.trajectory import quintic  # noqa: E402
@@ -96,7 +94,7 @@ def controller_inputs(t: np.ndarray) -> dict[str, np.ndarray]:
     ref = np.array([np.concatenate(quintic(tk, traj.q_start, traj.q_end, traj.t0, traj.tf))
                     for tk in t])
     q_des, qd_des, qdd_des = ref[:, :9], ref[:, 9:18], ref[:, 18:]
-    from .cases import INITIAL_DEVIATION
+    from spacerobot.scenarios import INITIAL_DEVIATION
     decay = np.exp(-t / 0.8)[:, None]
     q = q_des + INITIAL_DEVIATION * decay
     qd = qd_des - INITIAL_DEVIATION / 0.8 * decay
@@ -187,7 +185,7 @@ def max_relative_difference(result: np.ndarray, reference: np.ndarray,
 
 def fmu_paths(fmu_dir: Path, build: bool) -> dict[str, Path]:
     """The four FMUs in ``fmu_dir``, built there first if ``build`` or any is missing."""
-    import build_fmus
+    from fmus import build as build_fmus
     fmu_dir.mkdir(parents=True, exist_ok=True)
     paths = {m: fmu_dir / f"{m}.fmu" for m in EXPERIMENTS}
     for model, path in paths.items():

@@ -1,6 +1,6 @@
 """The same SSP in a second FMI tool: libcosim (Open Simulation Platform) through libcosimpy.
 
-    python -m cosim.libcosim_run [--ssp build/SpaceRobot.ssp] [--stop T] [--step h]
+    python -m verification.libcosim_run [--ssp build/SpaceRobot.ssp] [--stop T] [--step h]
                                  [--study] [--cases c1 c2 ...]
 
 runs every case of the ``.ssp`` unchanged (FMUs, wiring and parameter sets as packed) in both
@@ -116,7 +116,7 @@ def run_libcosim(ssp: Path | str, case: str = "fsmc-nominal", stop: float = 30.0
             raise FileNotFoundError(f"{ssp}: no variant {case}.ssd")
         if step is None:
             execution = CosimExecution.from_ssp_file(str(ssd))
-            from .ssd import read_system_description
+            from cosim.ssd import read_system_description
             step = read_system_description(ssd).experiment.step_size
         else:
             execution = CosimExecution.from_ssp_file(str(ssd), step_size=to_ns(step, "step"))
@@ -162,7 +162,7 @@ def run_jacobi(ssp: Path | str, case: str, stop: float, step: float) -> dict[str
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from .ssd import read_system_description
+    from cosim.ssd import read_system_description
 
     system = read_system_description(ssp, case)
     h_ns, stop_ns = to_ns(step, "step"), to_ns(stop, "stop")
@@ -238,7 +238,7 @@ def run_jacobi(ssp: Path | str, case: str, stop: float, step: float) -> dict[str
 
 def run_master(ssp: Path | str, case: str, stop: float, step: float) -> dict[str, np.ndarray]:
     """Our master on the same variant (every output recorded)."""
-    from . import simulate
+    from cosim import simulate
     return simulate(ssp, variant=case, stop=stop, step=step)
 
 

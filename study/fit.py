@@ -1,6 +1,6 @@
 """Fit the unstated initial deviation to the FSMC-nominal row of Table 4 (and only that row).
 
-    python -m cosim.fit [--stop 30] [--step 1e-3] [--jobs N]
+    python -m study.fit [--stop 30] [--step 1e-3] [--jobs N]
 
 Why it works: with the exact model, no disturbance and the fuzzy map in its linear range
 (|s| <= 5), every coordinate's error obeys the same linear ODE
@@ -13,7 +13,7 @@ free. This script measures K_i with the monolithic loop (bit-identical to the FM
 proportionality (K at 0.5x, 1x, 2x the fitted deviation, cross-coupling), computes the
 continuous-time K of the ODE above for comparison, and prints the sensitivity of the five
 predicted rows to the sign of the deviation. It prints Markdown; the fitted vector is pasted into
-``cosim.cases.INITIAL_DEVIATION`` (docs/reproduction.md, "Initial deviation").
+``spacerobot.scenarios.INITIAL_DEVIATION`` (docs/reproduction.md, "Initial deviation").
 """
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from spacerobot.control import Gains
 from spacerobot.simulation import simulate
 
 from . import paper
-from .cases import scenario
+from spacerobot.scenarios import scenario
 from .metrics import itae
 
 
@@ -116,7 +116,7 @@ def main(argv=None) -> int:
         for c in predicted:
             p(row(f"{c} +dev", signs[(c, 1.0)].result()))
             p(row(f"{c} -dev", signs[(c, -1.0)].result()))
-        p("\nPaste into cosim/cases.py:\n")
+        p("\nPaste into spacerobot/scenarios.py, fmus/system.py:\n")
         p("INITIAL_DEVIATION = np.array([" + ", ".join(f"{v:.4g}" for v in rounded) + "])")
     return 0
 

@@ -1,11 +1,11 @@
 """Robustness campaigns: many co-simulations of one SSP with sampled parameter values.
 
-    python -m cosim.campaign check  campaigns/example.toml
-    python -m cosim.campaign run    campaigns/example.toml --out results/campaign
+    python -m campaigns check  campaigns/examples/fsmc-vs-smc.toml
+    python -m campaigns run    campaigns/examples/fsmc-vs-smc.toml --out results/campaign
                                     [--ssp build/SpaceRobot.ssp] [--jobs N]
                                     [--scheduler tcp://host:8786 | --scheduler local]
-    python -m cosim.campaign rerun  campaigns/example.toml 7 [--mode SMC] [--print] [--csv f.csv]
-    python -m cosim.campaign analyse campaigns/example.toml --out results/campaign
+    python -m campaigns rerun  campaigns/examples/fsmc-vs-smc.toml 7 [--mode SMC] [--print] [--csv f.csv]
+    python -m campaigns analyse campaigns/examples/fsmc-vs-smc.toml --out results/campaign
 
 A campaign (TOML, format in docs/campaigns.md) names the parameters that vary, their
 distributions or grids, a seed, the controller modes to compare and the metrics. Every sample is
@@ -41,9 +41,9 @@ import numpy as np
 from spacerobot.config import CHANNEL_UNITS, CHANNELS, COORDINATE_UNITS, COORDINATES
 from spacerobot.control import MODES
 
-from . import metrics as M
-from .recorder import atomic_write_text
-from .ssd import ProblemsError
+from cosim.recorder import atomic_write_text
+from cosim.ssd import ProblemsError
+from study import metrics as M
 
 DISTRIBUTIONS = ("uniform", "log-uniform", "normal", "grid")
 SCALES = ("absolute", "relative", "offset")
@@ -325,7 +325,7 @@ def _spec(key: str, raw, system, variables, problems: list[str]) -> Spec | None:
 def load(path: Path | str, ssp: Path | str | None = None) -> Campaign:
     """Read and validate a campaign file against the SSP's components and FMU model
     descriptions; raise CampaignError listing every problem (each names its key)."""
-    from .ssd import SystemDescriptionError, read_system_description
+    from cosim.ssd import SystemDescriptionError, read_system_description
     path = Path(path)
     try:
         raw = tomllib.loads(path.read_text())
@@ -505,7 +505,7 @@ _SYSTEMS: dict = {}
 def _system(ssp, variant):
     """The parsed base system, cached per worker process. ``ssp`` is a path, or the bytes of
     the .ssp (shipped to Dask workers that may not share our file system)."""
-    from .ssd import read_system_description
+    from cosim.ssd import read_system_description
     if isinstance(ssp, bytes):
         digest = hashlib.sha256(ssp).hexdigest()
         key = (digest, variant)
@@ -546,9 +546,9 @@ def run_one(ssp, variant, params: dict, stop: float, step: float, compute, windo
             record: list[str] | None = None) -> dict:
     """One co-simulation with ``params`` applied; returns ``status``, ``error``, ``wall`` and
     the metric columns (NaN if it failed)."""
-    from .algorithm import CoSimulation
-    from .recorder import MemoryRecorder
-    from .ssd import with_parameters
+    from cosim.algorithm import CoSimulation
+    from cosim.recorder import MemoryRecorder
+    from cosim.ssd import with_parameters
     tic = time.perf_counter()
     try:
         sim = CoSimulation(with_parameters(_system(ssp, variant), params),
@@ -804,7 +804,7 @@ def worst(campaign: Campaign, table):
                 rows.append({"ranked_by": col, "mode": mode, "rank": rank,
                              "sample": int(r["sample"]), "value": r[col], **drawn,
                              "parameters": json.dumps(overrides(campaign, drawn, mode)),
-                             "rerun": f"python -m cosim.campaign rerun {campaign.path} "
+                             "rerun": f"python -m campaigns rerun {campaign.path} "
                                       f"{int(r['sample'])} --mode {mode}"})
     failed = table[table["status"] != "ok"]
     for r in failed.to_dict("records"):
@@ -812,7 +812,7 @@ def worst(campaign: Campaign, table):
         rows.append({"ranked_by": "failed", "mode": r["mode"], "rank": 0,
                      "sample": int(r["sample"]), "value": float("nan"), **drawn,
                      "parameters": json.dumps(overrides(campaign, drawn, r["mode"])),
-                     "rerun": f"python -m cosim.campaign rerun {campaign.path} "
+                     "rerun": f"python -m campaigns rerun {campaign.path} "
                               f"{int(r['sample'])} --mode {r['mode']}"})
     return pd.DataFrame(rows)
 
@@ -896,7 +896,7 @@ def analyse(campaign: Campaign, out: Path | str) -> dict:
 # -- command line -------------------------------------------------------------------------
 def rerun(campaign: Campaign, sample: int, modes, csv: Path | None = None) -> dict:
     """Run one sample again (every mode given) and return ``{mode: metrics}``."""
-    from .recorder import CsvRecorder
+    from cosim.recorder import CsvRecorder
     results = {}
     for mode in modes:
         params = sample_overrides(campaign, sample, mode)
@@ -918,7 +918,7 @@ def rerun(campaign: Campaign, sample: int, modes, csv: Path | None = None) -> di
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m cosim.campaign", description=__doc__,
+    parser = argparse.ArgumentParser(prog="python -m campaigns", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
     for name in ("check", "run", "rerun", "analyse", "samples"):

@@ -1,6 +1,6 @@
 """Benchmark: what the co-simulation costs on top of the physics.
 
-    python -m cosim.bench [--ssp build/SpaceRobot.ssp] [--out results/bench.json] [--quick]
+    python -m verification.bench [--ssp build/SpaceRobot.ssp] [--out results/bench.json] [--quick]
 
 In one invocation, on this machine, for the nominal FSMC case (20 s simulated, 1 ms step):
 
@@ -32,11 +32,11 @@ from spacerobot import robot
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.simulation import simulate
 
-from . import metrics
-from .algorithm import CoSimulation
-from .cases import scenario
-from .recorder import MemoryRecorder, atomic_write_text
-from .ssd import read_system_description
+from cosim.algorithm import CoSimulation
+from cosim.recorder import MemoryRecorder, atomic_write_text
+from cosim.ssd import read_system_description
+from spacerobot.scenarios import scenario
+from study import metrics
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE = "fsmc-nominal"
@@ -116,9 +116,8 @@ def breakdown(ssp: Path, stop: float, step: float) -> dict:
 # -- 5: the dynamics, call by call ----------------------------------------------------------
 def per_call(repeats: int = 2000) -> dict:
     """Microseconds per call: mass matrix, bias forces, forward dynamics; pinocchio against the
-    paper's Lagrangian formulation (tests/lagrangian_oracle.py, complex-step Christoffel)."""
-    sys.path.insert(0, str(ROOT / "tests"))
-    import lagrangian_oracle as oracle
+    paper's Lagrangian formulation (verification/lagrangian_oracle.py, complex-step Christoffel)."""
+    from . import lagrangian_oracle as oracle
 
     desc = robot.nominal()
     dyn = RobotDynamics(desc)
@@ -152,10 +151,10 @@ def _per_call_us(f, repeats: int) -> float:
 
 # -- 6: the six-case study -------------------------------------------------------------------
 def study(ssp: Path) -> float:
-    """Wall seconds of ``python -m cosim.study`` (six cases, default horizon, all cores)."""
+    """Wall seconds of ``python -m study`` (six cases, default horizon, all cores)."""
     with tempfile.TemporaryDirectory() as out:
         tic = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "cosim.study", "--ssp", str(ssp), "--out", out,
+        subprocess.run([sys.executable, "-m", "study", "--ssp", str(ssp), "--out", out,
                         "--no-progress"], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
         return time.perf_counter() - tic
 
@@ -210,7 +209,7 @@ def _table(rows, header) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m cosim.bench", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m verification.bench", description=__doc__.split("\n")[0])
     parser.add_argument("--ssp", type=Path, default=ROOT / "build" / "SpaceRobot.ssp")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench.json")
     parser.add_argument("--stop", type=float, default=20.0, help="simulated seconds per run")
@@ -256,7 +255,7 @@ def main(argv=None) -> int:
 
     if not args.quick:
         res["study_s"] = study(args.ssp)
-        print(f"\nsix-case study end to end (python -m cosim.study): {res['study_s']:.1f} s")
+        print(f"\nsix-case study end to end (python -m study): {res['study_s']:.1f} s")
         res["memory_mib"] = memory(args.ssp)
         print("peak memory of a CSV-recording run: "
               + ", ".join(f"{k}: {v:.0f} MiB" for k, v in res["memory_mib"].items()))

@@ -1,6 +1,6 @@
 """Physics validation of the plant: independent references and conservation laws.
 
-    python -m cosim.validate [--out results/validation] [--no-fmu] [--no-figure]
+    python -m verification.validate [--out results/validation] [--no-fmu] [--no-figure]
 
 Runs every check of docs/validation.md, prints a table (check, measured error, tolerance,
 pass/fail) and exits 1 if any check fails. It also draws the robot at the start and the end of
@@ -8,7 +8,7 @@ the manoeuvre (spacerobot.config.Q_START, Q_END) with its frames, to
 docs/figures/robot_frames.png (and to --out if given).
 
 The independent reference for the dynamics is the paper's own Lagrangian formulation in plain
-numpy, ``tests/lagrangian_oracle.py`` (imported from the repository's tests folder). The check
+numpy, ``verification/lagrangian_oracle.py`` (imported from the repository's tests folder). The check
 functions below are the single source of the measurements: tests/test_physics_*.py call them
 and assert on the same tolerances.
 """
@@ -31,9 +31,7 @@ from spacerobot.integrator import integrate, plant_rhs
 
 ROOT = Path(__file__).resolve().parent.parent
 FIGURE = ROOT / "docs" / "figures" / "robot_frames.png"
-if str(ROOT / "tests") not in sys.path:
-    sys.path.insert(0, str(ROOT / "tests"))
-import lagrangian_oracle as oracle  # noqa: E402  (tests/lagrangian_oracle.py)
+from . import lagrangian_oracle as oracle
 
 #: Initial rates of the free-flight case (paper order, m/s and rad/s): every coordinate moves,
 #: the joints turn by 1-3 rad in 20 s, and the pitch stays in [-0.24, 1.13] rad (|cos| > 0.4,
@@ -486,7 +484,7 @@ def run_checks(fmu: bool = True) -> list[Check]:
     checks += check_kinematics()
     checks += check_generalized_force()
     if fmu:
-        import build_fmus
+        from fmus import build as build_fmus
         with tempfile.TemporaryDirectory(prefix="validate_") as tmp:
             path = build_fmus.build_fmu("Plant", Path(tmp))
             checks += check_free_flight(run_free_flight_fmu(path))
@@ -512,8 +510,6 @@ def main(argv=None) -> int:
     parser.add_argument("--no-fmu", action="store_true", help="skip the plant-FMU free flight")
     parser.add_argument("--no-figure", action="store_true", help="do not draw the figure")
     args = parser.parse_args(argv)
-    if str(ROOT) not in sys.path:
-        sys.path.insert(0, str(ROOT))
     start = time.perf_counter()
     checks = run_checks(fmu=not args.no_fmu)
     table = format_table(checks)

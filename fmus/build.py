@@ -1,0 +1,148 @@
+"""Build the four FMUs and the SSP into build/ (reproducibly: same sources, same bytes).
+
+    python build_fmus.py [--out build]        # or: python -m fmus.build
+
+Each FMU ships its own copy of the core package ``spacerobot`` and of the FMI plumbing
+``fmus/common``, renamed with the FMU's name and a hash of the sources (for example
+``spacerobot_plant_1a2b3c4d``), and its slave script gets a unique module name too. Several
+FMUs in one Python interpreter therefore never pick up each other's copies, even when they come
+from different versions of this project. Only the imports of the slave script are rewritten;
+the core uses relative imports.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import re
+import shutil
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+
+from pythonfmu import FmuBuilder
+
+import spacerobot
+
+from . import system
+
+HERE = Path(__file__).resolve().parent
+CORE = Path(spacerobot.__file__).resolve().parent
+COMMON = HERE / "common"
+#: model identifier -> slave script. The FMU file is build/<identifier>.fmu.
+FMUS = {
+    "Plant": HERE / "plant" / "plant.py",
+    "Controller": HERE / "controller" / "controller.py",
+    "Trajectory": HERE / "trajectory" / "trajectory.py",
+    "Disturbance": HERE / "disturbance" / "disturbance.py",
+}
+FIXED_ZIP_TIME = (2020, 1, 1, 0, 0, 0)
+OPTIONS = dict(needsExecutionTool=False, canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+               canHandleVariableCommunicationStepSize=True)
+
+
+def _sources(script: Path) -> list[Path]:
+    files = [script]
+    for folder in (CORE, COMMON):
+        files += sorted(p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts)
+    return files
+
+
+def source_hash(script: Path) -> str:
+    """First 8 hex digits of the SHA-256 of everything an FMU ships (names and contents)."""
+    digest = hashlib.sha256()
+    for path in _sources(script):
+        digest.update(str(path.relative_to(HERE.parent)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:8]
+
+
+def _copy_package(src: Path, dest: Path) -> None:
+    shutil.copytree(src, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+
+
+def stage(identifier: str, script: Path, staging: Path) -> tuple[Path, list[Path]]:
+    """Write the renamed slave script and packages into ``staging``; return script and packages."""
+    tag = f"{identifier.lower()}_{source_hash(script)}"
+    core_name, common_name = f"spacerobot_{tag}", f"fmucommon_{tag}"
+    _copy_package(CORE, staging / core_name)
+    _copy_package(COMMON, staging / common_name)
+    text = script.read_text()
+    text = re.sub(r"^from fmus\.common(\.| )", rf"from {common_name}\1", text, flags=re.M)
+    text = re.sub(r"^from spacerobot(\.| )", rf"from {core_name}\1", text, flags=re.M)
+    if re.search(r"^(import|from) (spacerobot|fmus)\b", text, flags=re.M):
+        raise SystemExit(f"{script}: unsupported import form of spacerobot/fmus")
+    staged = staging / f"{identifier.lower()}_fmu_{tag}.py"
+    staged.write_text(text)
+    return staged, [staging / core_name, staging / common_name]
+
+
+def normalize_zip(path: Path) -> None:
+    """Rewrite a zip with sorted entries and fixed timestamps, so equal inputs give equal bytes."""
+    with zipfile.ZipFile(path) as z:
+        entries = sorted((i.filename, z.read(i.filename)) for i in z.infolist() if not i.is_dir())
+    tmp = path.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, data in entries:
+            info = zipfile.ZipInfo(name, FIXED_ZIP_TIME)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, data)
+    tmp.replace(path)
+
+
+def _forget_modules(names: list[str]) -> None:
+    for module in [m for m in sys.modules if m.split(".")[0] in names]:
+        del sys.modules[module]
+
+
+def build_fmu(identifier: str, out: Path) -> Path:
+    """Build ``out/<identifier>.fmu`` from its slave script; return its path."""
+    script = FMUS[identifier]
+    with tempfile.TemporaryDirectory(prefix=f"build_{identifier}_") as tmp:
+        staged, packages = stage(identifier, script, Path(tmp))
+        docs = script.parent / "doc"
+        names = [staged.stem] + [p.name for p in packages]
+        _forget_modules(names)  # a build earlier in this process may have left stale copies
+        try:
+            fmu = FmuBuilder.build_FMU(staged, dest=out / f"{identifier}.fmu",
+                                       project_files=packages,
+                                       documentation_folder=docs if docs.is_dir() else None,
+                                       **OPTIONS)
+        finally:
+            _forget_modules(names)
+    normalize_zip(Path(fmu))
+    return Path(fmu)
+
+
+def build_ssp(out: Path) -> Path:
+    """Pack the system description, its variants and parameter sets (``fmus.system``, the same
+    bytes as the committed systems/SpaceRobot/) with the FMUs."""
+    ssp = out / "SpaceRobot.ssp"
+    tmp = ssp.with_suffix(".tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        for rel, data in sorted(system.render().items()):
+            z.writestr(rel, data)
+        for identifier in FMUS:
+            z.write(out / f"{identifier}.fmu", f"resources/{identifier}.fmu")
+    tmp.replace(ssp)
+    normalize_zip(ssp)
+    return ssp
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("build"), help="output folder")
+    parser.add_argument("--only", choices=sorted(FMUS), action="append",
+                        help="build only this FMU (repeatable); skips the SSP")
+    args = parser.parse_args(argv)
+    args.out.mkdir(parents=True, exist_ok=True)
+    for identifier in args.only or FMUS:
+        print(f"built {build_fmu(identifier, args.out)}")
+    if not args.only:
+        print(f"built {build_ssp(args.out)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

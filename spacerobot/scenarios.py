@@ -1,0 +1,70 @@
+"""The paper's six closed-loop cases (Section 5): FSMC or SMC, nominal, disturbed or with
+the parametric change, as parameter values per block, and the monolithic twin of each case.
+
+The names are the FMU parameter names (``spacerobot.config``); ``fmus.system`` writes these
+values as the SSP parameter sets (.ssv) of systems/SpaceRobot/, so every runner (our master,
+libcosim, the monolithic reference) reads the same case.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import config as cfg
+from . import robot
+from .disturbance import DisturbanceProfile
+from .simulation import Scenario
+
+#: Horizon of every case (s): the 20 s manoeuvre plus 10 s of hold, the window of the
+#: steady-state bounds. The paper does not state the horizon of its ITAE; with the fitted
+#: deviation the nominal errors are gone (e ~ exp(-0.63 t)) well before 20 s, so the nominal
+#: rows barely depend on it, the disturbance rows grow with it (docs/reproduction.md).
+STOP_TIME = 30.0
+STEP = 1e-3
+
+#: Initial deviation of the plant from the start of the desired trajectory, q0 = Q_START + this
+#: (paper order, m and rad). The paper does not give it. Fitted to the FSMC-nominal row of
+#: Table 4 only (``python -m study.fit``): there each error obeys the same linear ODE, so
+#: ITAE_i = K |dev_i| with K = 2.0012 s^2 at 30 s, and dev_i = Table4_i / K_i (4 digits).
+#: The sign is not identifiable from that row; we take every deviation positive (the plant
+#: starts above the start of the manoeuvre); the other rows change by a few % with the sign
+#: (docs/reproduction.md, "Initial deviation").
+INITIAL_DEVIATION = np.array([0.02525, 0.07576, 0.05047, 0.02874, 0.02086, 0.0141, 0.02203,
+                              0.08809, 0.04406])
+
+CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
+         "fsmc-parametric", "smc-parametric")
+DEFAULT_CASE = "fsmc-nominal"
+
+
+def case_parameters(case: str, deviation=INITIAL_DEVIATION) -> dict[str, dict]:
+    """Parameter values per component of one case. Every case states the same names, so
+    applying any one parameter set fully determines what differs between cases."""
+    mode, variant = case.split("-")
+    plant_robot = robot.parametric_change() if variant == "parametric" else robot.nominal()
+    plant = {k: v for k, v in plant_robot.to_parameters().items()
+             if k.startswith(("base.mass", "base.I", "link3.mass", "link3.I"))}
+    plant.update(cfg.vector_parameters("q0", cfg.Q_START + np.asarray(deviation)))
+    return {
+        "Trajectory": cfg.TrajectoryConfig().to_parameters(),
+        "Plant": plant,
+        "Controller": {"mode": mode.upper()},
+        "Disturbance": {"enabled": variant == "disturbance"},
+    }
+
+
+def scenario(case: str, deviation=INITIAL_DEVIATION) -> Scenario:
+    """The monolithic twin of one case (``spacerobot.simulation``): each block's FMU defaults
+    overridden by the case's parameter sets, exactly as a master applies the .ssv files."""
+    params = case_parameters(case, deviation)
+
+    def merged(defaults: dict, block: str) -> dict:
+        return {**defaults, **params[block]}
+
+    return Scenario(
+        plant=cfg.PlantConfig.from_parameters(merged(cfg.PlantConfig().to_parameters(), "Plant")),
+        trajectory=cfg.TrajectoryConfig.from_parameters(
+            merged(cfg.TrajectoryConfig().to_parameters(), "Trajectory")),
+        controller=cfg.ControllerConfig.from_parameters(
+            merged(cfg.ControllerConfig().to_parameters(), "Controller")),
+        disturbance=cfg.disturbance_from_parameters(
+            merged(cfg.disturbance_parameters(DisturbanceProfile()), "Disturbance")))
