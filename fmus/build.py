@@ -1,6 +1,11 @@
 """Build the four FMUs and the SSP into build/ (reproducibly: same sources, same bytes).
 
-    python build_fmus.py [--out build]        # or: python -m fmus.build
+    python build_fmus.py [--out build] [--robot ROBOT.toml]     # or: python -m fmus.build
+
+FMI 2.0 has no structural parameters, so the robot (and with it the number of joints n, the
+variables and their names) is fixed when the FMUs are built: ``--robot FILE`` builds them, and
+an SSP wiring them, for the robot file FILE (same format as spacerobot/data/robot.toml, any
+n >= 1; its [task] section gives the blocks' defaults). The default is the paper's robot.
 
 Each FMU ships its own copy of the core package ``spacerobot`` and of the FMI plumbing
 ``fmus/common``, renamed with the FMU's name and a hash of the sources (for example
@@ -23,6 +28,8 @@ from pathlib import Path
 from pythonfmu import FmuBuilder
 
 import spacerobot
+from spacerobot import config, robot
+from spacerobot.parameters import ParameterError
 
 from . import system
 
@@ -41,6 +48,16 @@ OPTIONS = dict(needsExecutionTool=False, canGetAndSetFMUstate=True, canSerialize
                canHandleVariableCommunicationStepSize=True)
 
 
+def check_robot(robot_file: Path | None) -> robot.RobotDescription | None:
+    """Load and check a robot file, its [task] included; raise ParameterError if invalid."""
+    if robot_file is None:
+        return None
+    desc = robot.load(robot_file)
+    config.PlantConfig(robot=desc), config.TrajectoryConfig(robot=desc)
+    config.ControllerConfig(model=desc), config.DisturbanceConfig(robot=desc)
+    return desc
+
+
 def _sources(script: Path) -> list[Path]:
     files = [script]
     for folder in (CORE, COMMON):
@@ -48,12 +65,14 @@ def _sources(script: Path) -> list[Path]:
     return files
 
 
-def source_hash(script: Path) -> str:
+def source_hash(script: Path, robot_file: Path | None = None) -> str:
     """First 8 hex digits of the SHA-256 of everything an FMU ships (names and contents)."""
     digest = hashlib.sha256()
     for path in _sources(script):
         digest.update(str(path.relative_to(HERE.parent)).encode())
         digest.update(path.read_bytes())
+    if robot_file is not None:
+        digest.update(Path(robot_file).read_bytes())
     return digest.hexdigest()[:8]
 
 
@@ -61,11 +80,15 @@ def _copy_package(src: Path, dest: Path) -> None:
     shutil.copytree(src, dest, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
 
 
-def stage(identifier: str, script: Path, staging: Path) -> tuple[Path, list[Path]]:
-    """Write the renamed slave script and packages into ``staging``; return script and packages."""
-    tag = f"{identifier.lower()}_{source_hash(script)}"
+def stage(identifier: str, script: Path, staging: Path,
+          robot_file: Path | None = None) -> tuple[Path, list[Path]]:
+    """Write the renamed slave script and packages into ``staging``; return script and packages.
+    With ``robot_file`` the core's copy carries that file as its robot (data/robot.toml)."""
+    tag = f"{identifier.lower()}_{source_hash(script, robot_file)}"
     core_name, common_name = f"spacerobot_{tag}", f"fmucommon_{tag}"
     _copy_package(CORE, staging / core_name)
+    if robot_file is not None:
+        shutil.copyfile(robot_file, staging / core_name / "data" / "robot.toml")
     _copy_package(COMMON, staging / common_name)
     text = script.read_text()
     text = re.sub(r"^from fmus\.common(\.| )", rf"from {common_name}\1", text, flags=re.M)
@@ -96,11 +119,12 @@ def _forget_modules(names: list[str]) -> None:
         del sys.modules[module]
 
 
-def build_fmu(identifier: str, out: Path) -> Path:
-    """Build ``out/<identifier>.fmu`` from its slave script; return its path."""
+def build_fmu(identifier: str, out: Path, robot_file: Path | None = None) -> Path:
+    """Build ``out/<identifier>.fmu`` from its slave script (for the robot of ``robot_file``,
+    default the paper's); return its path."""
     script = FMUS[identifier]
     with tempfile.TemporaryDirectory(prefix=f"build_{identifier}_") as tmp:
-        staged, packages = stage(identifier, script, Path(tmp))
+        staged, packages = stage(identifier, script, Path(tmp), robot_file)
         docs = script.parent / "doc"
         names = [staged.stem] + [p.name for p in packages]
         _forget_modules(names)  # a build earlier in this process may have left stale copies
@@ -115,13 +139,14 @@ def build_fmu(identifier: str, out: Path) -> Path:
     return Path(fmu)
 
 
-def build_ssp(out: Path) -> Path:
-    """Pack the system description, its variants and parameter sets (``fmus.system``, the same
-    bytes as the committed systems/SpaceRobot/) with the FMUs."""
+def build_ssp(out: Path, robot_file: Path | None = None) -> Path:
+    """Pack the system description, its variants and parameter sets (``fmus.system``; for the
+    paper's robot the same bytes as the committed systems/SpaceRobot/) with the FMUs."""
+    desc = check_robot(robot_file)
     ssp = out / "SpaceRobot.ssp"
     tmp = ssp.with_suffix(".tmp")
     with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
-        for rel, data in sorted(system.render().items()):
+        for rel, data in sorted(system.render(desc=desc).items()):
             z.writestr(rel, data)
         for identifier in FMUS:
             z.write(out / f"{identifier}.fmu", f"resources/{identifier}.fmu")
@@ -135,12 +160,22 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=Path("build"), help="output folder")
     parser.add_argument("--only", choices=sorted(FMUS), action="append",
                         help="build only this FMU (repeatable); skips the SSP")
+    parser.add_argument("--robot", type=Path,
+                        help="robot file (TOML, as spacerobot/data/robot.toml; default: the "
+                             "paper's robot)")
     args = parser.parse_args(argv)
+    try:
+        desc = check_robot(args.robot)
+    except ParameterError as exc:
+        print(f"error: --robot {args.robot}: {exc}", file=sys.stderr)
+        return 2
     args.out.mkdir(parents=True, exist_ok=True)
     for identifier in args.only or FMUS:
-        print(f"built {build_fmu(identifier, args.out)}")
+        print(f"built {build_fmu(identifier, args.out, args.robot)}")
     if not args.only:
-        print(f"built {build_ssp(args.out)}")
+        print(f"built {build_ssp(args.out, args.robot)}")
+    if desc is not None:
+        print(f"robot {args.robot}: {desc.n_joints} joints, {len(desc.coordinates())} coordinates")
     return 0
 
 

@@ -16,8 +16,8 @@ import sys
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
 
-from spacerobot import config as cfg
-from spacerobot.scenarios import CASES, DEFAULT_CASE, INITIAL_DEVIATION, STEP, STOP_TIME, case_parameters
+from spacerobot import robot as robot_mod
+from spacerobot.scenarios import INITIAL_DEVIATION, STEP, STOP_TIME, case_parameters, cases
 
 SYSTEM_DIR = Path(__file__).resolve().parent.parent / "systems" / "SpaceRobot"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -27,10 +27,18 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
 COMPONENTS = ("Trajectory", "Plant", "Controller", "Disturbance")
 
 
-def connectors() -> dict[str, list[tuple[str, str]]]:
-    """Connectors of each component as (name, kind) pairs; all are Real."""
-    v = cfg.vector_names
-    ch = lambda p: v(p, cfg.CHANNELS)  # noqa: E731
+def _names(desc):
+    """``v(prefix)`` over the coordinates and ``ch(prefix)`` over the channels of ``desc``."""
+    desc = desc or robot_mod.nominal()
+    coords = [c.name for c in desc.coordinates()]
+    channels = [c.name for c in desc.channels()]
+    return (lambda p: [f"{p}.{c}" for c in coords]), (lambda p: [f"{p}.{c}" for c in channels])
+
+
+def connectors(desc=None) -> dict[str, list[tuple[str, str]]]:
+    """Connectors of each component as (name, kind) pairs; all are Real. ``desc``: the robot
+    the FMUs are built for (default: the paper's)."""
+    v, ch = _names(desc)
     return {
         "Trajectory": [(n, "output") for n in v("q_des") + v("qd_des") + v("qdd_des")],
         "Plant": [(n, "input") for n in ch("u") + ch("d")]
@@ -41,16 +49,16 @@ def connectors() -> dict[str, list[tuple[str, str]]]:
     }
 
 
-def connections() -> list[tuple[str, str, str, str]]:
+def connections(desc=None) -> list[tuple[str, str, str, str]]:
     """(startElement, startConnector, endElement, endConnector) of the paper's diagram."""
-    v = cfg.vector_names
+    v, ch = _names(desc)
     out = []
     for group in ("q_des", "qd_des", "qdd_des"):
         out += [("Trajectory", n, "Controller", n) for n in v(group)]
     for group in ("q", "qd"):
         out += [("Plant", n, "Controller", n) for n in v(group)]
-    out += [("Controller", n, "Plant", n) for n in v("u", cfg.CHANNELS)]
-    out += [("Disturbance", d, "Plant", d) for d in v("d", cfg.CHANNELS)]
+    out += [("Controller", n, "Plant", n) for n in ch("u")]
+    out += [("Disturbance", d, "Plant", d) for d in ch("d")]
     return out
 
 
@@ -73,15 +81,16 @@ def parameter_set_xml(name: str, values: dict) -> Element:
     return root
 
 
-def system_xml(case: str) -> Element:
-    """The SSD of one variant: components, connectors, the case's bindings, connections."""
+def system_xml(case: str, desc=None, bound=COMPONENTS) -> Element:
+    """The SSD of one variant: components, connectors, the case's bindings (for the
+    components in ``bound``), connections."""
     root = Element(_q("ssd", "SystemStructureDescription"),
                    {"version": "1.0", "name": f"SpaceRobot {case}"})
     system = SubElement(root, _q("ssd", "System"), {
         "name": "SpaceRobot",
         "description": "Free-flying space robot under SMC/FSMC, Shibabw & Tamiru (Fig. 4)"})
     elements = SubElement(system, _q("ssd", "Elements"))
-    for name, conns in connectors().items():
+    for name, conns in connectors(desc).items():
         comp = SubElement(elements, _q("ssd", "Component"),
                           {"name": name, "source": f"resources/{name}.fmu",
                            "type": "application/x-fmu-sharedlibrary"})
@@ -89,11 +98,12 @@ def system_xml(case: str) -> Element:
         for cname, kind in conns:
             SubElement(SubElement(cs, _q("ssd", "Connector"), {"name": cname, "kind": kind}),
                        _q("ssc", "Real"))
-        bindings = SubElement(comp, _q("ssd", "ParameterBindings"))
-        SubElement(bindings, _q("ssd", "ParameterBinding"),
-                   {"source": f"parameters/{case}/{name}.ssv"})
+        if name in bound:
+            bindings = SubElement(comp, _q("ssd", "ParameterBindings"))
+            SubElement(bindings, _q("ssd", "ParameterBinding"),
+                       {"source": f"parameters/{case}/{name}.ssv"})
     links = SubElement(system, _q("ssd", "Connections"))
-    for a, ac, b, bc in connections():
+    for a, ac, b, bc in connections(desc):
         SubElement(links, _q("ssd", "Connection"), {"startElement": a, "startConnector": ac,
                                                     "endElement": b, "endConnector": bc})
     experiment = SubElement(root, _q("ssd", "DefaultExperiment"),
@@ -113,12 +123,16 @@ def _serialize(element: Element) -> bytes:
     return tostring(element, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def render(deviation=INITIAL_DEVIATION) -> dict[str, bytes]:
-    """All files of systems/SpaceRobot/, by relative path."""
-    files = {"SystemStructure.ssd": _serialize(system_xml(DEFAULT_CASE))}
-    for case in CASES:
-        files[f"{case}.ssd"] = _serialize(system_xml(case))
-        for comp, values in case_parameters(case, deviation).items():
+def render(deviation=INITIAL_DEVIATION, desc=None) -> dict[str, bytes]:
+    """All files of the system (systems/SpaceRobot/ for the paper's robot), by relative path.
+    The first case is also the default variant SystemStructure.ssd."""
+    files = {}
+    for case in cases(desc):
+        params = case_parameters(case, deviation, desc)
+        xml = _serialize(system_xml(case, desc, bound=tuple(params)))
+        files.setdefault("SystemStructure.ssd", xml)
+        files[f"{case}.ssd"] = xml
+        for comp, values in params.items():
             files[f"parameters/{case}/{comp}.ssv"] = _serialize(parameter_set_xml(case, values))
     return files
 

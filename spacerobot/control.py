@@ -23,22 +23,44 @@ MODES = ("FSMC", "SMC")
 
 @dataclass(frozen=True)
 class Gains:
-    """Diagonals of Kp, Ki, Ks, G (Section 5: 3, 1.5, 2, 0.1 times I9). Units 1/s, 1/s^2, 1/s, 1/s^2."""
+    """Diagonals of Kp, Ki, Ks, G (1/s, 1/s^2, 1/s, 1/s^2): one array per gain with one entry per
+    coordinate, or a number for every coordinate. Defaults: Section 5's 3, 1.5, 2 and 0.1."""
 
-    kp: np.ndarray = field(default_factory=lambda: np.full(9, 3.0))
-    ki: np.ndarray = field(default_factory=lambda: np.full(9, 1.5))
-    ks: np.ndarray = field(default_factory=lambda: np.full(9, 2.0))
-    g: np.ndarray = field(default_factory=lambda: np.full(9, 0.1))
+    kp: np.ndarray | float = 3.0
+    ki: np.ndarray | float = 1.5
+    ks: np.ndarray | float = 2.0
+    g: np.ndarray | float = 0.1
 
-    def validate(self) -> None:
-        """Raise ValueError unless every gain is finite and >= 0 (Kp, Ki, Ks > 0)."""
-        for name in ("kp", "ki", "ks", "g"):
-            values = np.asarray(getattr(self, name), dtype=float)
-            bad = ~np.isfinite(values) | (values < 0) | ((values == 0) & (name != "g"))
-            if bad.any():
-                i = int(np.flatnonzero(bad)[0])
-                rule = ">= 0" if name == "g" else "> 0"
-                raise ValueError(f"{name}[{i}] = {float(values[i])!r}: gain must be finite and {rule}")
+    def resized(self, n: int) -> "Gains":
+        """The same gains as arrays of n entries (a number is repeated)."""
+        return Gains(*(np.array(np.broadcast_to(np.asarray(getattr(self, k), dtype=float), (n,)))
+                       for k in ("kp", "ki", "ks", "g")))
+
+    def validate(self, names: dict[str, list[str]] | None = None) -> None:
+        """Raise ValueError unless every gain is finite, Kp > 0, Ki, Ks, G >= 0 and Ks + G > 0.
+
+        Kp > 0 makes the sliding surface s = 0 a stable error dynamics (Ki = 0 is a PD surface);
+        Ks + G > 0 is needed for s to be driven to 0 at all. ``names`` (gain -> one name per
+        coordinate) names the offending entry; default ``kp[i]``.
+        """
+        n = max(np.size(getattr(self, k)) for k in ("kp", "ki", "ks", "g"))
+        arrays = {k: np.broadcast_to(np.asarray(getattr(self, k), dtype=float), (n,))
+                  for k in ("kp", "ki", "ks", "g")}
+
+        def name(key, i):
+            return names[key][i] if names else f"{key}[{i}]"
+
+        for key, values in arrays.items():
+            for i, v in enumerate(values):
+                if not np.isfinite(v):
+                    raise ValueError(f"{name(key, i)} = {float(v)!r}: must be a finite number")
+                if v < 0 or (v == 0 and key == "kp"):
+                    rule = "> 0" if key == "kp" else ">= 0"
+                    raise ValueError(f"{name(key, i)} = {float(v)!r}: gain must be finite and "
+                                     f"{rule}")
+        for i in np.flatnonzero((arrays["ks"] == 0) & (arrays["g"] == 0)):
+            raise ValueError(f"{name('ks', i)} = 0.0 and {name('g', i)} = 0.0: at least one "
+                             "reaching gain must be > 0")
 
 
 def sliding_surface(e, e_dot, e_int, gains: Gains) -> np.ndarray:

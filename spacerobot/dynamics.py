@@ -5,10 +5,10 @@
 The engine is pinocchio: the base is a chain of six 1-DOF joints (translations along the
 inertial x, y, z, then rotations about z, y, x) so that pinocchio's coordinates *are* the
 position of the base CoM and the yaw-pitch-roll angles of Eq. 1, only in chain order
-(x, y, z, psi, theta, phi). The arm is three revolute joints placed by the DH table.
+(x, y, z, psi, theta, phi). The arm is n revolute joints placed by the DH table.
 Frames, CoM positions and the actuation channels: docs/conventions.md.
 
-Q is the generalized force. The physical actuation ``u`` (9 channels) is
+Q is the generalized force. The physical actuation ``u`` (6 + n channels) is
 [base force (N, inertial frame), base torque about the base CoM (N m, base body frame),
 joint torques (N m)], and Q = [f, E^T tau_body, tau_m] (see ``generalized_force``).
 """
@@ -88,6 +88,8 @@ class RobotDynamics:
         self.data = self.model.createData()
         self.nq = self.model.nq
         self._perm = _chain_permutation(desc.n_joints)
+        #: indices (paper order) of the coordinates that are angles (rad)
+        self.angles = np.array([i for i, c in enumerate(desc.coordinates()) if c.unit == "rad"])
 
     def mass_matrix(self, q) -> np.ndarray:
         """Generalized inertia matrix H(q), symmetric (nq x nq; kg, kg m, kg m^2)."""

@@ -20,6 +20,15 @@ class SimulationError(RuntimeError):
 
 #: |cos(theta)| below this is treated as the pitch singularity of the Euler angles.
 SINGULARITY_COS = 1e-6
+#: Largest change of any angle (rad) in one internal step that still counts as resolved. RK4's
+#: local error grows like (omega h)^5 / 120: 8e-8 at 0.1 rad per step, 2.6e-4 at 0.5 (near the
+#: Euler singularity the rates blow up within a few steps). The paper's runs move < 0.002 rad
+#: per 1 ms step.
+MAX_ANGLE_STEP = 0.1
+#: Most internal steps one call may take: bounds the work of one communication step.
+MAX_SUBSTEPS = 1_000_000
+#: Index of the pitch angle theta in x = [q, qd] (paper order).
+THETA = 4
 
 
 def plant_rhs(t: float, x: np.ndarray, u: np.ndarray, dyn: RobotDynamics) -> np.ndarray:
@@ -33,12 +42,19 @@ def plant_rhs(t: float, x: np.ndarray, u: np.ndarray, dyn: RobotDynamics) -> np.
 
 
 def rk4_step(f, t: float, x: np.ndarray, u, h: float, params) -> np.ndarray:
-    """One classical RK4 step of size h (s) from (t, x) with input u held."""
+    """One classical RK4 step of size h (s) from (t, x) with input u held. Every stage state is
+    checked (``check_stage``): the step is refused as soon as one leaves the model's domain."""
     half = 0.5 * h
     k1 = f(t, x, u, params)
-    k2 = f(t + half, x + half * k1, u, params)
-    k3 = f(t + half, x + half * k2, u, params)
-    k4 = f(t + h, x + h * k3, u, params)
+    x2 = x + half * k1
+    check_stage(x2, t + half, 2)
+    k2 = f(t + half, x2, u, params)
+    x3 = x + half * k2
+    check_stage(x3, t + half, 3)
+    k3 = f(t + half, x3, u, params)
+    x4 = x + h * k3
+    check_stage(x4, t + h, 4)
+    k4 = f(t + h, x4, u, params)
     k2 += k3
     k2 *= 2.0
     k2 += k1
@@ -52,13 +68,49 @@ def substeps(step: float, max_step: float) -> int:
     return max(1, math.ceil(step / max_step - 1e-9))
 
 
-def integrate(f, t: float, x: np.ndarray, u, step: float, max_step: float, params) -> np.ndarray:
-    """Integrate over one communication step with equal RK4 substeps <= max_step (s)."""
+def integrate(f, t: float, x: np.ndarray, u, step: float, max_step: float, params,
+              angles=None) -> np.ndarray:
+    """Integrate over one communication step with equal RK4 substeps <= max_step (s).
+
+    Raises SimulationError if the step needs more than MAX_SUBSTEPS substeps, if a stage or
+    substep state leaves the domain (``check_stage``, ``check_state``), or if one of the
+    coordinates ``angles`` (indices into q, in rad) changes by more than MAX_ANGLE_STEP in one
+    substep (the motion is not resolved, see there).
+    """
     n = substeps(step, max_step)
+    if n > MAX_SUBSTEPS:
+        raise SimulationError(f"step {step!r} s with max_step {max_step!r} s needs {n} internal "
+                              f"steps (at most {MAX_SUBSTEPS} per call)")
     h = step / n
     for k in range(n):
+        previous = x
         x = rk4_step(f, t + k * h, x, u, h, params)
+        check_state(x, t + (k + 1) * h, previous)
+        if angles is not None:
+            check_resolved(previous, x, angles, t + (k + 1) * h, h)
     return x
+
+
+def check_stage(x: np.ndarray, t: float, stage: int) -> None:
+    """Raise SimulationError if an RK4 stage state is not finite or at the Euler singularity."""
+    if not (math.isfinite(x.sum()) and abs(math.cos(x[THETA])) >= SINGULARITY_COS):
+        try:
+            check_state(x, t)
+        except SimulationError as exc:
+            raise SimulationError(f"RK4 stage {stage}: {exc}") from None
+
+
+def check_resolved(previous: np.ndarray, x: np.ndarray, angles, t: float, h: float) -> None:
+    """Raise SimulationError if an angle moved by more than MAX_ANGLE_STEP in one step h."""
+    jump = np.abs(x[angles] - previous[angles])
+    worst = int(np.argmax(jump))
+    if jump[worst] > MAX_ANGLE_STEP:
+        i = int(np.asarray(angles)[worst])
+        raise SimulationError(
+            f"coordinate q[{i}] moved {float(jump[worst]):.6g} rad in one internal step of "
+            f"{h:g} s at t = {t:.17g} s (rate {float(x[len(x) // 2 + i]):.6g} /s): the motion "
+            f"is not resolved (limit {MAX_ANGLE_STEP} rad per step; reduce max_step, or the "
+            "attitude is near the Euler singularity theta = +-pi/2)")
 
 
 def check_state(x: np.ndarray, t: float, previous: np.ndarray | None = None) -> None:
@@ -67,8 +119,8 @@ def check_state(x: np.ndarray, t: float, previous: np.ndarray | None = None) -> 
     if not np.all(np.isfinite(x)):
         bad = int(np.flatnonzero(~np.isfinite(x))[0])
         raise SimulationError(f"state x[{bad}] = {float(x[bad])!r} is not finite at t = {t:.17g} s")
-    crossed = previous is not None and math.cos(x[4]) * math.cos(previous[4]) <= 0.0
-    if crossed or abs(math.cos(x[4])) < SINGULARITY_COS:
+    crossed = previous is not None and math.cos(x[THETA]) * math.cos(previous[THETA]) <= 0.0
+    if crossed or abs(math.cos(x[THETA])) < SINGULARITY_COS:
         raise SimulationError(
-            f"pitch theta = {float(x[4])!r} rad at t = {t:.17g} s is at the Euler-angle singularity "
+            f"pitch theta = {float(x[THETA])!r} rad at t = {t:.17g} s is at the Euler-angle singularity "
             "(|cos theta| < 1e-6 or crossed): the body-rate map of Eq. 2 is not invertible")

@@ -4,8 +4,10 @@ One source of truth for the plant, the controller's nominal model, the tests and
 The nominal values (Tables 2 and 3 of the paper) live in ``data/robot.toml``; frames and the
 choices the paper leaves open are fixed in ``docs/conventions.md``.
 
-A description can be flattened to named scalar parameters (``base.mass``, ``link2.Iyy``,
-``link1.dh_alpha`` ...) and rebuilt from them: that is how the FMUs expose it.
+A description is exposed as named scalar parameters (``base.mass``, ``link2.Iyy``,
+``link1.dh_alpha`` ...), declared once in ``RobotDescription.parameters`` (see
+``spacerobot.parameters``); the names of its generalized coordinates and actuation channels
+follow from it (``coordinates``, ``channels``): nothing is sized by a literal.
 """
 from __future__ import annotations
 
@@ -18,11 +20,31 @@ from typing import Mapping
 
 import numpy as np
 
+from .parameters import Parameter, ParameterError, apply
+
 NOMINAL_FILE = Path(__file__).with_name("data") / "robot.toml"
+N_BASE = 6  # base coordinates x, y, z, phi, theta, psi
 
 
-class ParameterError(ValueError):
-    """A robot parameter is invalid; the message names the field, its value and the rule."""
+@dataclass(frozen=True)
+class Coordinate:
+    """One generalized coordinate (or actuation channel): name, unit, meaning."""
+
+    name: str
+    unit: str
+    meaning: str
+
+
+#: The base's six coordinates, paper order (Eq. 1): CoM position, then roll, pitch, yaw.
+BASE_COORDINATES = (
+    Coordinate("x", "m", "base CoM x (inertial)"), Coordinate("y", "m", "base CoM y (inertial)"),
+    Coordinate("z", "m", "base CoM z (inertial)"), Coordinate("phi", "rad", "base roll phi"),
+    Coordinate("theta", "rad", "base pitch theta"), Coordinate("psi", "rad", "base yaw psi"))
+#: The base's six actuation channels: force (inertial frame), torque about the CoM (body frame).
+BASE_CHANNELS = tuple(
+    [Coordinate(f"force_{a}", "N", f"base force {a} (inertial frame)") for a in "xyz"]
+    + [Coordinate(f"torque_{a}", "N.m", f"base torque {a} about the base CoM (body frame)")
+       for a in "xyz"])
 
 
 def _check_finite(names, values) -> None:
@@ -81,6 +103,18 @@ class RigidBody:
                 "I1 + I2 >= I3")
 
 
+    def parameters(self, name: str, frame: str) -> list[Parameter]:
+        """The body's scalar parameters ``<name>.mass``, ``<name>.Ixx`` ... (see module doc)."""
+        out = [Parameter(f"{name}.mass", "kg", f"Mass of the {name}", float(self.mass), ("mass",))]
+        for field, values in (("inertia", ("Ixx", "Iyy", "Izz")),
+                              ("products", ("Ixy", "Ixz", "Iyz"))):
+            for i, key in enumerate(values):
+                out.append(Parameter(f"{name}.{key}", "kg.m2",
+                                     f"{key} of the {name} about its CoM, in the {frame}",
+                                     float(getattr(self, field)[i]), (field, i)))
+        return out
+
+
 @dataclass(frozen=True)
 class DH:
     """Denavit-Hartenberg parameters of one joint, T = Rz(theta) Tz(d) Tx(l) Rx(alpha).
@@ -109,11 +143,17 @@ class Link:
 
 @dataclass(frozen=True)
 class RobotDescription:
-    """The whole robot: base body, joint-1 mount point in the base frame (m), links 1..n."""
+    """The whole robot: base body, joint-1 mount point in the base frame (m), links 1..n.
+
+    ``task`` holds the robot file's ``[task]`` section: the defaults of the blocks built for
+    this robot (manoeuvre, gains, disturbance; ``spacerobot.config``). It is not part of the
+    mechanics: two descriptions that differ only in it compare equal.
+    """
 
     base: RigidBody
     mount: tuple[float, float, float]
     links: tuple[Link, ...]
+    task: Mapping = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self):
         self.validate()
@@ -139,41 +179,75 @@ class RobotDescription:
             _check_finite([f"link{i}.com_{a}" for a in "xyz"], link.com)
             link.dh.validate(f"link{i}")
 
-    # -- flattening to named scalar parameters (used by the FMUs) --------------------------
-    def to_parameters(self) -> dict[str, float]:
-        """Return the description as ordered ``{name: value}`` scalars (see PARAMETER_DOCS)."""
-        out: dict[str, float] = {}
-        _body_to(out, "base", self.base)
-        out.update(zip(("base.mount_x", "base.mount_y", "base.mount_z"), map(float, self.mount)))
+    # -- names and sizes ---------------------------------------------------------------
+    def coordinates(self) -> tuple[Coordinate, ...]:
+        """Generalized coordinates, paper order: the base's six, then joint i as ``th<i>``."""
+        return BASE_COORDINATES + tuple(
+            Coordinate(f"th{i}", "rad", f"joint {i} angle") for i in range(1, self.n_joints + 1))
+
+    def channels(self) -> tuple[Coordinate, ...]:
+        """Actuation (and disturbance) channels: base force, base torque, joint i torque."""
+        return BASE_CHANNELS + tuple(
+            Coordinate(f"tau{i}", "N.m", f"joint {i} torque") for i in range(1, self.n_joints + 1))
+
+    # -- named scalar parameters (used by the FMUs) -------------------------------------
+    def parameters(self) -> list[Parameter]:
+        """Every scalar parameter of the description, in FMU declaration order."""
+        out = [dataclasses.replace(p, path=("base",) + p.path)
+               for p in self.base.parameters("base", "base body frame")]
+        out += [Parameter(f"base.mount_{a}", "m",
+                          f"Joint-1 mount point, {a} coordinate in the base body frame",
+                          float(self.mount[k]), ("mount", k)) for k, a in enumerate("xyz")]
         for i, link in enumerate(self.links, start=1):
-            p = f"link{i}"
-            _body_to(out, p, link.body)
-            out.update(zip((f"{p}.com_x", f"{p}.com_y", f"{p}.com_z"), map(float, link.com)))
-            out[f"{p}.dh_alpha"] = float(link.dh.alpha)
-            out[f"{p}.dh_l"] = float(link.dh.l)
-            out[f"{p}.dh_d"] = float(link.dh.d)
+            name, frame, at = f"link{i}", f"DH frame {i}", ("links", i - 1)
+            out += [dataclasses.replace(p, path=at + ("body",) + p.path)
+                    for p in link.body.parameters(name, frame)]
+            out += [Parameter(f"{name}.com_{a}", "m", f"CoM of the {name}, {a} coordinate in "
+                              f"the {frame}", float(link.com[k]), at + ("com", k))
+                    for k, a in enumerate("xyz")]
+            for field, unit, meaning in (("alpha", "rad", "twist alpha"),
+                                         ("l", "m", "length l (along x)"),
+                                         ("d", "m", "offset d (along z)")):
+                out.append(Parameter(f"{name}.dh_{field}", unit, f"DH {meaning} of joint {i}",
+                                     float(getattr(link.dh, field)), at + ("dh", field)))
         return out
 
+    def to_parameters(self) -> dict[str, float]:
+        """``{name: value}`` of every parameter, in declaration order."""
+        return {p.name: p.value for p in self.parameters()}
+
     @classmethod
-    def from_parameters(cls, values: Mapping[str, float], n_joints: int = 3) -> "RobotDescription":
-        """Rebuild (and validate) a description from ``to_parameters`` names."""
-        v = values
+    def from_parameters(cls, values: Mapping[str, float]) -> "RobotDescription":
+        """Rebuild (and validate) a description from its parameters. The number of links is
+        that of the ``link<i>.mass`` names given, which must be 1, 2, ... n without a gap."""
+        n = sum(1 for k in values if k.startswith("link") and k.endswith(".mass"))
+        if n == 0 or any(f"link{i}.mass" not in values for i in range(1, n + 1)):
+            raise ParameterError(f"link<i>.mass: need link1 ... linkN without a gap, got "
+                                 f"{sorted(k for k in values if k.endswith('.mass'))}")
+        template = nominal().with_links(n)
+        return apply(template, template.parameters(), values)
 
-        def body(p):
-            return RigidBody(
-                mass=float(v[f"{p}.mass"]),
-                inertia=(float(v[f"{p}.Ixx"]), float(v[f"{p}.Iyy"]), float(v[f"{p}.Izz"])),
-                products=(float(v[f"{p}.Ixy"]), float(v[f"{p}.Ixz"]), float(v[f"{p}.Iyz"])))
+    def with_links(self, n: int) -> "RobotDescription":
+        """The same base with ``n`` links: this robot's first n, the last one repeated (and,
+        if n differs, no task: its per-coordinate values would not fit)."""
+        links = tuple(self.links[min(i, self.n_joints - 1)] for i in range(n))
+        return dataclasses.replace(self, links=links,
+                                   task=self.task if n == self.n_joints else {})
 
-        links = tuple(
-            Link(body=body(f"link{i}"),
-                 com=(float(v[f"link{i}.com_x"]), float(v[f"link{i}.com_y"]),
-                      float(v[f"link{i}.com_z"])),
-                 dh=DH(float(v[f"link{i}.dh_alpha"]), float(v[f"link{i}.dh_l"]),
-                       float(v[f"link{i}.dh_d"])))
-            for i in range(1, n_joints + 1))
-        mount = (float(v["base.mount_x"]), float(v["base.mount_y"]), float(v["base.mount_z"]))
-        return cls(base=body("base"), mount=mount, links=links)
+    def to_toml(self) -> str:
+        """The description as a robot file (``load`` reads it back; no [task] section)."""
+        def vec(v):
+            return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+
+        lines = ["[base]", f"mass = {self.base.mass!r}", f"inertia = {vec(self.base.inertia)}",
+                 f"products = {vec(self.base.products)}", f"mount = {vec(self.mount)}"]
+        for link in self.links:
+            dh = link.dh
+            lines += ["", "[[links]]", f"mass = {link.body.mass!r}",
+                      f"inertia = {vec(link.body.inertia)}", f"products = {vec(link.body.products)}",
+                      f"com = {vec(link.com)}",
+                      f"dh = {{ alpha = {dh.alpha!r}, l = {dh.l!r}, d = {dh.d!r} }}"]
+        return "\n".join(lines) + "\n"
 
     def replace_body(self, which: str, **changes) -> "RobotDescription":
         """Return a copy with the body ``"base"`` or ``"link<i>"`` changed (e.g. ``mass=90``)."""
@@ -185,35 +259,13 @@ class RobotDescription:
         return dataclasses.replace(self, links=tuple(links))
 
 
-def _body_to(out: dict, prefix: str, body: RigidBody) -> None:
-    out[f"{prefix}.mass"] = float(body.mass)
-    for key, value in zip(("Ixx", "Iyy", "Izz"), body.inertia):
-        out[f"{prefix}.{key}"] = float(value)
-    for key, value in zip(("Ixy", "Ixz", "Iyz"), body.products):
-        out[f"{prefix}.{key}"] = float(value)
-
-
-def parameter_doc(name: str) -> tuple[str, str]:
-    """Return ``(unit, description)`` of a ``to_parameters`` name, for FMU variables and docs."""
-    body, field = name.split(".")
-    frame = "base body frame" if body == "base" else f"DH frame {body[4:]}"
-    if field == "mass":
-        return "kg", f"Mass of the {body}"
-    if field in ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz"):
-        return "kg.m2", f"{field} of the {body} about its CoM, in the {frame}"
-    if field.startswith("mount_"):
-        return "m", f"Joint-1 mount point, {field[-1]} coordinate in the base body frame"
-    if field.startswith("com_"):
-        return "m", f"CoM of the {body}, {field[-1]} coordinate in the {frame}"
-    unit = "rad" if field == "dh_alpha" else "m"
-    meaning = {"dh_alpha": "twist alpha", "dh_l": "length l (along x)", "dh_d": "offset d (along z)"}
-    return unit, f"DH {meaning[field]} of joint {body[4:]}"
-
-
 def load(path: Path | str = NOMINAL_FILE) -> RobotDescription:
     """Load and validate a robot description TOML file (default: the paper's Tables 2 and 3)."""
-    with open(path, "rb") as f:
-        raw = tomllib.load(f)
+    try:
+        with open(path, "rb") as f:
+            raw = tomllib.load(f)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ParameterError(f"{path}: not a readable robot file ({exc})") from None
     try:
         base = RigidBody(float(raw["base"]["mass"]), tuple(map(float, raw["base"]["inertia"])),
                          tuple(map(float, raw["base"].get("products", (0, 0, 0)))))
@@ -224,9 +276,11 @@ def load(path: Path | str = NOMINAL_FILE) -> RobotDescription:
                  dh=DH(float(l["dh"]["alpha"]), float(l["dh"]["l"]), float(l["dh"]["d"])))
             for l in raw["links"])
         return RobotDescription(base=base, mount=tuple(map(float, raw["base"]["mount"])),
-                                links=links)
+                                links=links, task=raw.get("task", {}))
     except KeyError as exc:
         raise ParameterError(f"{path}: missing field {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{path}: {exc}") from None
 
 
 def nominal() -> RobotDescription:

@@ -7,11 +7,12 @@ libcosim, the monolithic reference) reads the same case.
 """
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from . import config as cfg
 from . import robot
-from .disturbance import DisturbanceProfile
 from .simulation import Scenario
 
 #: Horizon of every case (s): the 20 s manoeuvre plus 10 s of hold, the window of the
@@ -36,9 +37,24 @@ CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
 DEFAULT_CASE = "fsmc-nominal"
 
 
-def case_parameters(case: str, deviation=INITIAL_DEVIATION) -> dict[str, dict]:
+#: Cases of a robot other than the paper's: both laws, nominal conditions, no deviation.
+GENERIC_CASES = ("fsmc", "smc")
+
+
+def cases(desc: robot.RobotDescription | None = None) -> tuple[str, ...]:
+    """The cases of a robot: the paper's six for the paper's robot (and task), else
+    GENERIC_CASES."""
+    paper = robot.nominal()
+    return CASES if desc is None or (desc == paper and desc.task == paper.task) else GENERIC_CASES
+
+
+def case_parameters(case: str, deviation=INITIAL_DEVIATION,
+                    desc: robot.RobotDescription | None = None) -> dict[str, dict]:
     """Parameter values per component of one case. Every case states the same names, so
-    applying any one parameter set fully determines what differs between cases."""
+    applying any one parameter set fully determines what differs between cases. A generic
+    case (GENERIC_CASES) sets only the law and switches the disturbance off."""
+    if case in GENERIC_CASES:
+        return {"Controller": {"mode": case.upper()}, "Disturbance": {"enabled": False}}
     mode, variant = case.split("-")
     plant_robot = robot.parametric_change() if variant == "parametric" else robot.nominal()
     plant = {k: v for k, v in plant_robot.to_parameters().items()
@@ -52,10 +68,18 @@ def case_parameters(case: str, deviation=INITIAL_DEVIATION) -> dict[str, dict]:
     }
 
 
-def scenario(case: str, deviation=INITIAL_DEVIATION) -> Scenario:
+def scenario(case: str, deviation=INITIAL_DEVIATION,
+             desc: robot.RobotDescription | None = None) -> Scenario:
     """The monolithic twin of one case (``spacerobot.simulation``): each block's FMU defaults
-    overridden by the case's parameter sets, exactly as a master applies the .ssv files."""
-    params = case_parameters(case, deviation)
+    (those of FMUs built for ``desc``, default the paper's robot) overridden by the case's
+    parameter sets, exactly as a master applies the .ssv files."""
+    params = case_parameters(case, deviation, desc)
+    if desc is not None and case in GENERIC_CASES:
+        return Scenario(
+            plant=cfg.PlantConfig(robot=desc), trajectory=cfg.TrajectoryConfig(robot=desc),
+            controller=cfg.ControllerConfig(mode=case.upper(), model=desc),
+            disturbance=dataclasses.replace(cfg.DisturbanceConfig(robot=desc).profile,
+                                            enabled=False))
 
     def merged(defaults: dict, block: str) -> dict:
         return {**defaults, **params[block]}
@@ -67,4 +91,4 @@ def scenario(case: str, deviation=INITIAL_DEVIATION) -> Scenario:
         controller=cfg.ControllerConfig.from_parameters(
             merged(cfg.ControllerConfig().to_parameters(), "Controller")),
         disturbance=cfg.disturbance_from_parameters(
-            merged(cfg.disturbance_parameters(DisturbanceProfile()), "Disturbance")))
+            merged(cfg.DisturbanceConfig().to_parameters(), "Disturbance")))

@@ -7,11 +7,12 @@ advance every block from t_n to t_n + h with its inputs held. Time is t0 + n h.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .config import ControllerConfig, PlantConfig, TrajectoryConfig
+from .config import ControllerConfig, DisturbanceConfig, PlantConfig, TrajectoryConfig
 from .control import SlidingModeController, integrate_error
 from .disturbance import DisturbanceProfile
 from .dynamics import RobotDynamics
@@ -26,13 +27,14 @@ class Scenario:
     plant: PlantConfig = field(default_factory=PlantConfig)
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
-    disturbance: DisturbanceProfile = field(default_factory=lambda: DisturbanceProfile(enabled=False))
+    disturbance: DisturbanceProfile = field(default_factory=lambda: dataclasses.replace(
+        DisturbanceConfig().profile, enabled=False))
 
 
 def simulate(scenario: Scenario, stop: float, step: float = 1e-3, start: float = 0.0) -> dict:
     """Run the closed loop from ``start`` to ``stop`` (s) with communication step ``step`` (s).
 
-    Returns a dict of arrays over the N + 1 communication points: ``time`` (N+1,), and (N+1, 9)
+    Returns a dict of arrays over the N + 1 communication points: ``time`` (N+1,), and (N+1, nq)
     arrays ``q``, ``qd``, ``q_des``, ``qd_des``, ``qdd_des``, ``u`` (actuation), ``d``
     (disturbance), ``s`` (sliding surfaces), plus ``ee`` (N+1, 3) end-effector position.
     """
@@ -42,14 +44,15 @@ def simulate(scenario: Scenario, stop: float, step: float = 1e-3, start: float =
     law = SlidingModeController(RobotDynamics(ctrl.model), ctrl.gains, ctrl.mode, ctrl.fuzzy)
     traj = scenario.trajectory
     x = np.concatenate((scenario.plant.q0, scenario.plant.qd0)).astype(float)
-    e_int = np.zeros(9)
+    nq = len(scenario.plant.q0)
+    e_int = np.zeros(nq)
     keys = ("q", "qd", "q_des", "qd_des", "qdd_des", "u", "d", "s")
-    out = {k: np.empty((n_steps + 1, 9)) for k in keys}
+    out = {k: np.empty((n_steps + 1, nq)) for k in keys}
     out["ee"] = np.empty((n_steps + 1, 3))
     out["time"] = start + step * np.arange(n_steps + 1)
     for n in range(n_steps + 1):
         t = start + n * step
-        q, qd = x[:9], x[9:]
+        q, qd = x[:nq], x[nq:]
         q_des, qd_des, qdd_des = quintic(t, traj.q_start, traj.q_end, traj.t0, traj.tf)
         d = scenario.disturbance(t)
         u, s = law.output(q, qd, q_des, qd_des, qdd_des, e_int)
@@ -59,7 +62,8 @@ def simulate(scenario: Scenario, stop: float, step: float = 1e-3, start: float =
         if n == n_steps:
             break
         x_prev = x
-        x = integrate(plant_rhs, t, x, u + d, step, scenario.plant.max_step, plant_dyn)
+        x = integrate(plant_rhs, t, x, u + d, step, scenario.plant.max_step, plant_dyn,
+                      angles=plant_dyn.angles)
         check_state(x, t + step, x_prev)
         e_int = integrate_error(e_int, q_des - q, step)
     return out

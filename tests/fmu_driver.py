@@ -4,7 +4,9 @@
 
 Each script is ``{"name", "start": {var: value}, "stop": float | null, "actions": [...]}`` with
 actions ``["step", t, h]``, ``["set", {var: value}]``, ``["get"]`` (all outputs; records whether
-they are finite), ``["get_vr", vr]``, ``["save"]``, ``["restore"]``. A fresh instance runs each
+they are finite), ``["values", [var, ...]]`` (records the values), ``["get_vr", vr]``,
+``["save"]``, ``["restore"]``, ``["checkpoint"]`` (after an accepted step save the state, after a
+refused one restore it: FMI 2.0 allows nothing else to go on after fmi2Discard). A fresh instance runs each
 script; the driver prints one JSON line per script: the status of every call and the FMU's log.
 Running in a child process means a crash of the host would show as a dead child, not a dead
 test session.
@@ -73,6 +75,9 @@ def run(path: str, script: dict, folder: str, md) -> dict:
         elif kind == "get":
             st, values = get(outputs)
             calls.append(["get", st, all(math.isfinite(v) for v in values)])
+        elif kind == "values":
+            st, values = get([variables[n].valueReference for n in action[1]])
+            calls.append(["values", st, values])
         elif kind == "get_vr":
             st, values = get([action[1]])
             calls.append(["get_vr", st])
@@ -80,6 +85,12 @@ def run(path: str, script: dict, folder: str, md) -> dict:
             calls.append(["save", fn["fmi2GetFMUstate"](c, ctypes.byref(state))])
         elif kind == "restore":
             calls.append(["restore", fn["fmi2SetFMUstate"](c, state)])
+        elif kind == "checkpoint":
+            last = next(call[1] for call in reversed(calls) if call[0] == "step")
+            if last == 0:
+                calls.append(["save", fn["fmi2GetFMUstate"](c, ctypes.byref(state))])
+            else:
+                calls.append(["restore", fn["fmi2SetFMUstate"](c, state)])
         if calls[-1][1] >= 4:
             break
     fatal = any(call[1] >= 4 for call in calls)

@@ -70,14 +70,59 @@ def test_trajectory_and_plant_parameter_errors():
     with pytest.raises(ValueError, match="tf = 0.0: must be > t0 = 0.0"):
         cfg.TrajectoryConfig.from_parameters(traj)
     plant = dict(cfg.PlantConfig().to_parameters(), max_step=0.0)
-    with pytest.raises(ValueError, match="max_step = 0.0: must be > 0 s"):
+    with pytest.raises(ValueError, match=r"max_step = 0.0: must be in \[1e-06, 1\] s"):
         cfg.PlantConfig.from_parameters(plant)
 
 
 def test_every_block_parameter_is_documented():
-    names = list(cfg.PlantConfig().to_parameters()) + list(cfg.TrajectoryConfig().to_parameters())
-    names += list(cfg.ControllerConfig().to_parameters())
-    names += list(cfg.disturbance_parameters(cfg.DisturbanceProfile()))
-    for name in names:
-        unit, text = cfg.describe(name)
-        assert text, name
+    for config in (cfg.PlantConfig(), cfg.TrajectoryConfig(), cfg.ControllerConfig(),
+                   cfg.DisturbanceConfig()):
+        table = config.parameters()
+        assert len({p.name for p in table}) == len(table), "duplicate parameter names"
+        for p in table:
+            assert p.description, p.name
+            assert p.unit or isinstance(p.value, (bool, str)), p.name
+
+
+@pytest.mark.parametrize("config", [cfg.PlantConfig(), cfg.TrajectoryConfig(),
+                                    cfg.ControllerConfig(), cfg.DisturbanceConfig()],
+                         ids=lambda c: type(c).__name__)
+def test_every_parameter_reaches_its_configuration(config):
+    """from_parameters puts each value where its declaration says: change one parameter at a
+    time and exactly that parameter reads back changed (one declaration serves both ways)."""
+    base = config.to_parameters()
+    for name, value in base.items():
+        if isinstance(value, str):
+            new = "SMC" if value == "FSMC" else "FSMC"
+        elif isinstance(value, bool):
+            new = not value
+        else:
+            new = value + 0.01 * (abs(value) + 1.0) if name != "max_step" else 5e-4
+        try:
+            changed = type(config).from_parameters({**base, name: new}).to_parameters()
+        except ValueError:  # a changed value may break a rule (e.g. the triangle inequality)
+            continue
+        diff = [k for k in base if changed[k] != base[k]]
+        assert diff == [name], (name, diff)
+
+
+def test_unknown_and_mistyped_parameters_are_refused():
+    base = cfg.ControllerConfig().to_parameters()
+    with pytest.raises(ValueError, match="Kp.th9: not a parameter of this block"):
+        cfg.ControllerConfig.from_parameters({**base, "Kp.th9": 1.0})
+    with pytest.raises(ValueError, match="mode = 3.0: must be a string"):
+        cfg.ControllerConfig.from_parameters({**base, "mode": 3.0})
+    with pytest.raises(ValueError, match="Kp.x = True: must be a real number"):
+        cfg.ControllerConfig.from_parameters({**base, "Kp.x": True})
+
+
+def test_pd_surface_and_pure_switching_are_legitimate():
+    """Ki = 0 (PD sliding surface) and Ks = 0 with G > 0 (pure switching) are allowed; Kp = 0
+    and Ks = G = 0 (no reaching law) are refused."""
+    base = cfg.ControllerConfig().to_parameters()
+    assert cfg.ControllerConfig.from_parameters({**base, "Ki.x": 0.0}).gains.ki[0] == 0.0
+    assert cfg.ControllerConfig.from_parameters({**base, "Ks.y": 0.0}).gains.ks[1] == 0.0
+    with pytest.raises(ValueError, match="Kp.z = 0.0: gain must be finite and > 0"):
+        cfg.ControllerConfig.from_parameters({**base, "Kp.z": 0.0})
+    with pytest.raises(ValueError, match="Ks.th1 = 0.0 and G.th1 = 0.0"):
+        cfg.ControllerConfig.from_parameters({**base, "Ks.th1": 0.0, "G.th1": 0.0})

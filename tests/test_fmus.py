@@ -15,7 +15,7 @@ from fmpy.validation import validate_fmu
 from fmus import build as build_fmus
 from fmu_helpers import Fmu
 from spacerobot.config import CHANNELS, COORDINATES, Q_END, Q_START
-from spacerobot.disturbance import DisturbanceProfile
+from spacerobot.config import DisturbanceConfig
 
 pytestmark = pytest.mark.fmu
 NAMES = list(build_fmus.FMUS)
@@ -81,7 +81,7 @@ def test_trajectory_alone(fmu_dir):
 
 def test_disturbance_alone(fmu_dir):
     r = simulate_fmu(fmu(fmu_dir, "Disturbance"), stop_time=5.0, output_interval=0.25)
-    profile = DisturbanceProfile()
+    profile = DisturbanceConfig().profile
     for k in range(len(r)):
         expected = profile(r["time"][k])
         got = np.array([r[f"d.{c}"][k] for c in CHANNELS])

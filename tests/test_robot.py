@@ -49,9 +49,17 @@ def test_invalid_parameters_name_the_field(field, value, message):
 
 
 def test_every_parameter_has_unit_and_description():
-    for name in robot.nominal().to_parameters():
-        unit, text = robot.parameter_doc(name)
-        assert unit and text, name
+    for p in robot.nominal().parameters():
+        assert p.unit and p.description, p.name
+
+
+@pytest.mark.parametrize("n", [1, 2, 4, 6])
+def test_any_number_of_links_round_trips(n):
+    """A description of n links comes back as n links (the count is read from the names)."""
+    d = robot.nominal().with_links(n)
+    back = robot.RobotDescription.from_parameters(d.to_parameters())
+    assert back == d and back.n_joints == n
+    assert [c.name for c in d.coordinates()][6:] == [f"th{i}" for i in range(1, n + 1)]
 
 
 def test_load_reports_missing_field(tmp_path):

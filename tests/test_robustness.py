@@ -31,7 +31,14 @@ INIT_CASES = [
     ("Plant", "negative inertia", {"link1.Iyy": -0.1}, "not positive definite"),
     ("Plant", "triangle inequality", {"link3.Ixx": 2.0}, "violate the triangle inequality"),
     ("Plant", "product of inertia", {"base.Ixy": 40.0}, "not positive definite"),
-    ("Plant", "zero internal step", {"max_step": 0.0}, "max_step = 0.0: must be > 0 s"),
+    ("Plant", "zero internal step", {"max_step": 0.0}, "max_step = 0.0: must be in [1e-06, 1] s"),
+    ("Plant", "vanishing internal step", {"max_step": 1e-300},
+     "max_step = 1e-300: must be in [1e-06, 1] s"),
+    ("Plant", "internal step of an hour", {"max_step": 3600.0},
+     "max_step = 3600.0: must be in [1e-06, 1] s"),
+    ("Controller", "no reaching law", {"Ks.x": 0.0, "G.x": 0.0},
+     "Ks.x = 0.0 and G.x = 0.0: at least one reaching gain must be > 0"),
+    ("Controller", "zero surface gain", {"Kp.th3": 0.0}, "Kp.th3 = 0.0: gain must be finite and > 0"),
     ("Plant", "start at singularity", {"q0.theta": math.pi / 2}, "Euler-angle singularity"),
     ("Plant", "infinite velocity", {"qd0.x": INF}, "qd0.x = inf: must be a finite number"),
     ("Plant", "infinite DH length", {"link1.dh_l": INF}, "link1.dh_l = inf"),
@@ -67,6 +74,27 @@ STEP_CASES = [
      {"q0.theta": math.pi / 2 - 1e-3, "qd0.theta": 10.0}, STEP, "Euler-angle singularity"),
     ("Plant", "diverging actuation", {}, [["set", {"u.tau2": 1e300}]] + STEP
      + [["step", 1e-3, 1e-3]], "not finite"),
+    ("Plant", "one step of 1e6 s", {}, [["step", 0.0, 1e6]],
+     "needs 1000000000 internal steps (at most 1000000 per call)"),
+    ("Plant", "unresolved near the Euler singularity", {"q0.theta": 1.4, "qd0.theta": 1.0},
+     [["step", k * 1e-3, 1e-3] for k in range(400)], "the motion is not resolved"),
+    ("Plant", "doStep after a refused step", {}, [["set", {"u.tau1": NAN}]] + STEP + STEP,
+     "fmi2DoStep is not allowed in state stepFailed"),
+]
+
+#: Calls that FMI 2.0 does not allow in the state the FMU is in, or on that variable. pythonfmu
+#: can only refuse them by raising, which it reports as fmi2Fatal (docs/fmus.md).
+MISUSE_CASES = [
+    ("Plant", "setReal on an output", [["set", {"q.x": 1.0}]],
+     "q.x: outputs cannot be set (only inputs and parameters)"),
+    ("Controller", "setReal on an output", [["set", {"u.tau1": 1.0}]],
+     "u.tau1: outputs cannot be set"),
+    ("Plant", "setReal after a refused step", [["set", {"u.tau1": NAN}]] + STEP
+     + [["set", {"u.tau1": 0.0}]], "fmi2Set is not allowed in state stepFailed"),
+    ("Controller", "String parameter after initialization", [["set", {"mode": "SMC"}]],
+     "mode: fixed parameters cannot change after initialization"),
+    ("Disturbance", "Boolean parameter after initialization", [["set", {"enabled": False}]],
+     "enabled: fixed parameters cannot change after initialization"),
 ]
 
 
@@ -97,7 +125,7 @@ def results(fmu_dir, tmp_path_factory):
 
 
 def test_enough_bad_inputs_are_tried():
-    assert len(INIT_CASES) + len(STEP_CASES) >= 25
+    assert len(INIT_CASES) + len(STEP_CASES) + len(MISUSE_CASES) >= 40
 
 
 @pytest.mark.parametrize("fmu, name, start, message", INIT_CASES,
@@ -118,6 +146,34 @@ def test_refused_step_is_discarded_with_a_message(results, fmu, name, start, act
     assert any(line.startswith("error:") and message in line for line in r["log"]), r["log"]
 
 
+@pytest.mark.parametrize("fmu, name, actions, message", MISUSE_CASES,
+                         ids=[f"{c[0]}-{c[1]}" for c in MISUSE_CASES])
+def test_call_not_allowed_by_the_standard_is_refused(fmu_dir, tmp_path, fmu, name, actions,
+                                                      message):
+    (r,) = _drive(fmu_dir, fmu, [_script(name, {}, actions)], tmp_path)
+    assert r["calls"][-1][1] == FATAL, r["calls"]  # refused, never OK
+    assert any(line.startswith("error:") and message in line for line in r["log"]), r["log"]
+
+
+def test_no_step_near_the_singularity_returns_a_wrong_state_as_ok(fmu_dir, tmp_path):
+    """Free flight from theta = 1.4 rad rising at 1 rad/s: the kinetic energy is conserved in
+    every step the Plant accepts, and the step where the attitude reaches the singularity is
+    refused with a message. Measured: 163 steps accepted, largest drift 9.0e-6 relative (the
+    resolution limit, 0.1 rad per step, lets the error grow a little as the rates rise towards
+    the singularity); asserted <= 2e-5. The blow-up accepted before was a factor 1e8."""
+    actions = [["values", ["kinetic_energy"]]]
+    for k in range(400):
+        actions += [["step", k * 1e-3, 1e-3], ["values", ["kinetic_energy"]]]
+    (r,) = _drive(fmu_dir, "Plant", [_script("energy", {"q0.theta": 1.4, "qd0.theta": 1.0},
+                                              actions)], tmp_path)
+    calls = r["calls"][4:]
+    energy0 = calls[0][2][0]
+    accepted = [calls[i + 1][2][0] for i in range(1, len(calls) - 1, 2) if calls[i][1] == OK]
+    assert len(accepted) > 100 and DISCARD in [c[1] for c in calls if c[0] == "step"]
+    assert max(abs(e - energy0) for e in accepted) <= 2e-5 * energy0
+    assert any("the motion is not resolved" in line or "singularity" in line for line in r["log"])
+
+
 def test_state_before_a_refused_step_restores_a_usable_instance(fmu_dir, tmp_path):
     actions = [["step", 0.0, 1e-3], ["save"], ["set", {"u.tau1": NAN}], ["step", 1e-3, 1e-3],
                ["restore"], ["set", {"u.tau1": 0.1}], ["step", 1e-3, 1e-3], ["get"]]
@@ -135,7 +191,7 @@ def test_unknown_value_reference_and_late_parameter(fmu_dir, tmp_path):
     assert bad_vr["calls"][-1] == ["get_vr", FATAL]
     assert any("value reference 100000 is not a Real variable of Plant" in l
                for l in bad_vr["log"])
-    assert [c[1] for c in late["calls"][-3:]] == [OK, OK, OK]
+    assert [c[1] for c in late["calls"][-1:]] == [FATAL]  # refused, nothing applied
     assert any("base.mass: fixed parameters cannot change after initialization" in l
                for l in late["log"])
 
@@ -144,7 +200,7 @@ EXTREMES = [0.0, -0.0, 1e-300, -1e-300, 1e300, -1e300, NAN, INF, -INF, 1e6, -1e6
 
 
 def _random_actions(inputs: list[str], rng, n_steps: int) -> list:
-    actions, t = [], 0.0
+    actions, t = [["save"]], 0.0
     for _ in range(n_steps):
         values = {}
         for name in rng.choice(inputs, size=min(len(inputs), 4), replace=False) if inputs else []:
@@ -154,7 +210,7 @@ def _random_actions(inputs: list[str], rng, n_steps: int) -> list:
             actions.append(["set", values])
         actions.append(["get"])
         h = 1e-3 if rng.random() < 0.9 else float(rng.choice([0.0, -1e-3, NAN, 1e-2]))
-        actions.append(["step", t, h])
+        actions += [["step", t, h], ["checkpoint"]]
         if math.isfinite(h) and h > 0:
             actions.append(["get"])
             t_next = t + h

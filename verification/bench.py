@@ -36,7 +36,7 @@ from cosim.algorithm import CoSimulation
 from cosim.recorder import MemoryRecorder, atomic_write_text
 from cosim.ssd import read_system_description
 from spacerobot.scenarios import scenario
-from study import metrics
+from spacerobot import metrics
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE = "fsmc-nominal"
@@ -193,7 +193,9 @@ def step_study(ssp: Path, stop: float, steps_ms=(0.1, 0.5, 1, 2, 5, 10)) -> list
         sim = CoSimulation(read_system_description(ssp, CASE), record=keys + des)
         wall, rec = _wall(sim.run, stop=stop, step=h * 1e-3, recorder=MemoryRecorder())
         r = rec.result()
-        itae = metrics.itae(r["time"], metrics.tracking_error(r))
+        error = np.column_stack([r[f"Trajectory.q_des.{c}"] - r[f"Plant.q.{c}"]
+                                 for c in cfg.COORDINATES])
+        itae = metrics.itae(r["time"], error)
         runs[h] = (wall, np.array([r[k][-1] for k in keys]), itae)
     ref = runs[min(steps_ms)]
     return [{"step_ms": h, "wall_s": w, "final_state_dev": float(np.abs(x - ref[1]).max()),

@@ -1,4 +1,4 @@
-"""Shared FMI plumbing of the project's FMUs, on top of pythonfmu's ``Fmi2Slave``.
+"""``ArraySlave``: a generic, array-backed pythonfmu co-simulation slave (FMI 2.0).
 
 A block's wrapper only declares its variables (grouped by causality, in one fixed order) and
 calls the core in three hooks: ``configure`` (parameters -> core objects, at the end of
@@ -11,7 +11,10 @@ what pythonfmu leaves out and the standard asks for:
 * doStep argument checks (expected communication point, step > 0, not past the stop time),
   non-finite input checks, and a transactional step: a failed step keeps the last good state;
 * complete FMU state (variables and internal state such as the integrator state) for
-  fmi2Get/SetFMUstate and serialization.
+  fmi2Get/SetFMUstate and serialization;
+* one explicit life-cycle state (``ModelState``, as Reference-FMUs' ModelState), checked on
+  every call against the FMI 2.0 co-simulation state machine (``ALLOWED``): a call the standard
+  does not allow in the current state is refused with a logged error naming call and state.
 
 Status mapping (pythonfmu can express only these): a check that fails in ``do_step`` logs an
 fmi2Error message and returns False, which pythonfmu reports as fmi2Discard; an invalid parameter
@@ -20,6 +23,7 @@ fmi2Fatal (the instance must then be freed). See docs/fmus.md.
 """
 from __future__ import annotations
 
+import enum
 import hashlib
 import json
 import math
@@ -34,16 +38,8 @@ from pythonfmu.enums import Fmi2Status
 from pythonfmu.enums import Fmi2Initial
 from pythonfmu.variables import Boolean, Real, String
 
-#: SI base-unit exponents of every unit the project uses (FMI 2.0 BaseUnit attributes).
-UNITS: dict[str, dict[str, int]] = {
-    "1": {}, "m": {"m": 1}, "rad": {"rad": 1}, "s": {"s": 1}, "kg": {"kg": 1},
-    "m/s": {"m": 1, "s": -1}, "rad/s": {"rad": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2}, "rad/s2": {"rad": 1, "s": -2},
-    "1/s": {"s": -1}, "1/s2": {"s": -2},
-    "N": {"kg": 1, "m": 1, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2},
-    "J": {"kg": 1, "m": 2, "s": -2}, "kg.m2": {"kg": 1, "m": 2},
-    "kg.m/s": {"kg": 1, "m": 1, "s": -1}, "kg.m2/s": {"kg": 1, "m": 2, "s": -1},
-}
+from .units import UNITS
+
 GUID_NAMESPACE = uuid.UUID("6f1c1d2e-3b7a-5c4d-9e8f-0a1b2c3d4e5f")
 TIME_EPS = 1e-9  # relative tolerance on communication points (s / s)
 
@@ -52,9 +48,37 @@ class StepError(RuntimeError):
     """A doStep request or input that the FMU refuses; the message names the variable."""
 
 
-class SpaceRobotSlave(Fmi2Slave):
-    """Base of the project's co-simulation slaves. Subclasses set ``feedthrough`` and
-    implement ``declare``, ``configure``, ``compute_outputs`` and ``advance``."""
+class ModelState(enum.Enum):
+    """Life-cycle states of an FMI 2.0 co-simulation slave (standard, section 4.2.4)."""
+
+    INSTANTIATED = "instantiated"
+    INITIALIZATION_MODE = "initializationMode"
+    STEP_COMPLETE = "stepComplete"
+    STEP_FAILED = "stepFailed"
+    TERMINATED = "terminated"
+    ERROR = "error"
+
+
+_S = ModelState
+_AFTER_INIT = {_S.STEP_COMPLETE, _S.STEP_FAILED, _S.TERMINATED, _S.ERROR}
+#: FMI 2.0 CS state machine: the states in which each call that reaches the slave is allowed.
+#: (Instantiate, FreeInstance and Reset are handled by pythonfmu's C++ layer.)
+ALLOWED: dict[str, set[ModelState]] = {
+    "fmi2SetupExperiment": {_S.INSTANTIATED},
+    "fmi2EnterInitializationMode": {_S.INSTANTIATED},
+    "fmi2ExitInitializationMode": {_S.INITIALIZATION_MODE},
+    "fmi2DoStep": {_S.STEP_COMPLETE},
+    "fmi2Terminate": {_S.STEP_COMPLETE, _S.STEP_FAILED},
+    "fmi2Get": {_S.INITIALIZATION_MODE} | _AFTER_INIT,
+    "fmi2Set": {_S.INSTANTIATED, _S.INITIALIZATION_MODE, _S.STEP_COMPLETE},
+    "fmi2GetFMUstate": {_S.INSTANTIATED, _S.INITIALIZATION_MODE} | _AFTER_INIT,
+    "fmi2SetFMUstate": {_S.INSTANTIATED, _S.INITIALIZATION_MODE} | _AFTER_INIT,
+}
+
+
+class ArraySlave(Fmi2Slave):
+    """A pythonfmu slave whose Real variables live in one numpy array. Subclasses set
+    ``feedthrough`` and implement ``declare``, ``configure``, ``compute_outputs``, ``advance``."""
 
     #: True if outputs depend on inputs of the same instant (direct feedthrough).
     feedthrough = False
@@ -74,10 +98,9 @@ class SpaceRobotSlave(Fmi2Slave):
         self.time = 0.0
         self._clock = [0.0, 0.0, 0]  # base time, step size, steps since base
         self.stop_time: float | None = None
-        self.initialized = False
-        self.failed = False
+        self.state = ModelState.INSTANTIATED
+        self._describing = False
         self._bad_outputs: str | None = None
-        self._in_initialization = False
         #: output group -> input groups it depends on (default: all inputs if feedthrough)
         self.output_dependencies: dict[str, tuple[str, ...]] = {}
         self.declare()
@@ -92,6 +115,10 @@ class SpaceRobotSlave(Fmi2Slave):
         self._outputs = _block(self.values, [
             self._slots[vr] for vr, v in self.vars.items()
             if v.causality == Fmi2Causality.output and self._slots[vr] not in self._derived_slots])
+        self._settable = np.zeros(len(self.values), dtype=bool)
+        for vr, slot in self._slots.items():
+            self._settable[slot] = self.vars[vr].causality in (Fmi2Causality.input,
+                                                                Fmi2Causality.parameter)
         self._is_derived = np.zeros(len(self.values), dtype=bool)
         self._is_derived[self._derived_slots] = True
         self._derived_stale = True
@@ -144,15 +171,23 @@ class SpaceRobotSlave(Fmi2Slave):
                   setter=lambda v: self._discrete.__setitem__(name, kind(v)))
         self.register_variable(var, nested=False)
 
-    def add_parameters(self, values: dict, describe) -> None:
-        """Register parameters from ``{name: start}``: floats as Real, str as String, bool as
-        Boolean; ``describe(name)`` gives ``(unit, description)``."""
-        for name, value in values.items():
-            unit, text = describe(name)
-            if isinstance(value, (bool, str)):
-                self.add_discrete(name, type(value), text, value)
+    def add_parameters(self, table) -> None:
+        """Register parameters from a table of declarations (``name``, ``unit``,
+        ``description``, start ``value``; e.g. ``spacerobot.parameters.Parameter``): floats as
+        Real, str as String, bool as Boolean."""
+        for p in table:
+            if isinstance(p.value, (bool, str)):
+                self.add_discrete(p.name, type(p.value), p.description, p.value)
             else:
-                self.add_real(name, Fmi2Causality.parameter, unit, text, value)
+                self.add_real(p.name, Fmi2Causality.parameter, p.unit, p.description, p.value)
+
+    def add_vector(self, group: str, coordinates, causality: Fmi2Causality, unit_suffix: str,
+                   text, derived: bool = False) -> None:
+        """Register ``group.<c.name>`` for each coordinate ``c`` (``name``, ``unit``,
+        ``meaning``), unit ``c.unit + unit_suffix``, description ``text(c.meaning)``."""
+        self.add_group(group, [c.name for c in coordinates], causality,
+                       [c.unit + unit_suffix for c in coordinates],
+                       [text(c.meaning) for c in coordinates], derived=derived)
 
     def group(self, name: str) -> np.ndarray:
         """Writable numpy view of a declared group (``self.values`` is only ever changed in
@@ -193,12 +228,37 @@ class SpaceRobotSlave(Fmi2Slave):
         """Inverse of ``internal_state``."""
 
     # -- FMI life cycle ------------------------------------------------------------------
+    @property
+    def initialized(self) -> bool:
+        """True once Initialization Mode was left successfully."""
+        return self.state in _AFTER_INIT
+
+    def _allowed(self, call: str) -> bool:
+        """True if ``call`` is allowed in the current state; else log an error naming both."""
+        if self.state in ALLOWED[call]:
+            return True
+        self.log(f"{self.instance_name}: {call} is not allowed in state {self.state.value} "
+                 f"(FMI 2.0 allows it in: {', '.join(sorted(x.value for x in ALLOWED[call]))})",
+                 Fmi2Status.error)
+        return False
+
+    def _require(self, call: str) -> None:
+        """Like ``_allowed``, but raise (pythonfmu reports the call as failed)."""
+        if not self._describing and not self._allowed(call):
+            raise RuntimeError(f"{call} is not allowed in state {self.state.value}")
+
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._require("fmi2SetupExperiment")
+        if not math.isfinite(start_time) or (stop_time is not None and not
+                                             (math.isfinite(stop_time) and stop_time >= start_time)):
+            self._refuse(f"fmi2SetupExperiment: startTime = {start_time!r}, stopTime = "
+                         f"{stop_time!r}: need finite times with stopTime >= startTime")
         self.time = float(start_time)
         self.stop_time = None if stop_time is None else float(stop_time)
 
     def enter_initialization_mode(self):
-        self._in_initialization = True
+        self._require("fmi2EnterInitializationMode")
+        self.state = ModelState.INITIALIZATION_MODE
 
     def _initial_outputs(self) -> None:
         """Outputs in Initialization Mode, from the parameters (and inputs) set so far, as
@@ -213,21 +273,34 @@ class SpaceRobotSlave(Fmi2Slave):
                      f"Mode: {exc}", Fmi2Status.warning)
 
     def exit_initialization_mode(self):
-        self._in_initialization = False
+        self._require("fmi2ExitInitializationMode")
         try:
             self.configure()
             self.compute_outputs()
         except Exception as exc:
             self.log(f"{self.instance_name}: invalid parameter: {exc}", Fmi2Status.error)
-            self.failed = True
+            self.state = ModelState.ERROR
             raise
-        self.initialized = True
+        self.state = ModelState.STEP_COMPLETE
         self._dirty = False
         self._derived_stale = True
 
+    def terminate(self):
+        # A refused terminate is only logged: hosts call it on the way out after any failure,
+        # and an exception here would reach pythonfmu's teardown path (fmi2Fatal).
+        if self._allowed("fmi2Terminate"):
+            self.state = ModelState.TERMINATED
+
     def do_step(self, current_time: float, step_size: float) -> bool:
+        if not self._allowed("fmi2DoStep"):
+            return False
         try:
-            self._check_step(current_time, step_size)
+            self._check_step(current_time, step_size)  # a refused request changes nothing
+        except StepError as exc:
+            self.log(f"{self.instance_name}: doStep at t = {current_time!r}: {exc}",
+                     Fmi2Status.error)
+            return False
+        try:
             self._check_inputs()
             self.advance(current_time, step_size)
             self.time = self._next_time(current_time, step_size)
@@ -244,6 +317,9 @@ class SpaceRobotSlave(Fmi2Slave):
         except Exception as exc:  # never let an exception reach the host as fmi2Fatal
             self.log(f"{self.instance_name}: doStep at t = {current_time!r} failed: "
                      f"{type(exc).__name__}: {exc}\n{traceback.format_exc()}", Fmi2Status.error)
+        # the state is as before the step (transactional), but FMI 2.0 allows only get,
+        # terminate, reset or fmi2SetFMUstate after a discarded step
+        self.state = ModelState.STEP_FAILED
         return False
 
     def _next_time(self, t: float, h: float) -> float:
@@ -254,8 +330,6 @@ class SpaceRobotSlave(Fmi2Slave):
         return self._clock[0] + self._clock[2] * h
 
     def _check_step(self, t: float, h: float) -> None:
-        if self.failed or not self.initialized:
-            raise StepError("the FMU is not initialized (or its initialization failed)")
         if self._bad_outputs:
             raise StepError(self._bad_outputs)
         if not (math.isfinite(h) and h > 0):
@@ -310,7 +384,8 @@ class SpaceRobotSlave(Fmi2Slave):
         raise ValueError(message)
 
     def get_real(self, vrs):
-        if self._in_initialization:
+        self._require("fmi2Get")
+        if self.state == ModelState.INITIALIZATION_MODE:
             self._initial_outputs()
         elif self._dirty and self.feedthrough and self.initialized:
             self._dirty = False
@@ -322,7 +397,7 @@ class SpaceRobotSlave(Fmi2Slave):
                 self._bad_outputs = f"outputs at t = {self.time!r} are invalid: {exc}"
                 self.log(f"{self.instance_name}: {self._bad_outputs}", Fmi2Status.error)
         slots, _, derived = self._slots_of(vrs)
-        if derived and self._derived_stale and (self.initialized or self._in_initialization):
+        if derived and self._derived_stale:
             try:
                 self.compute_derived()
                 self._derived_stale = False
@@ -332,49 +407,73 @@ class SpaceRobotSlave(Fmi2Slave):
         return self.values[slots].tolist()
 
     def set_real(self, vrs, values):
+        self._require("fmi2Set")
         slots, has_parameters, _ = self._slots_of(vrs)
+        settable = self._settable[slots]
+        if not settable.all():
+            self._refuse_set([vr for vr, ok in zip(vrs, settable) if not ok])
         if has_parameters and self.initialized:
-            keep = ~self._is_parameter[slots]
-            self._log_fixed([vr for vr, k in zip(vrs, keep) if not k])
-            slots, values = slots[keep], np.asarray(values)[keep]
+            self._refuse_set([vr for vr, s in zip(vrs, slots) if self._is_parameter[s]])
         self.values[slots] = values
         self._dirty = True
         self._bad_outputs = None
 
-    def _log_fixed(self, vrs) -> None:
+    def _refuse_set(self, vrs) -> None:
+        """Refuse to set outputs, or fixed parameters after initialization (FMI 2.0 allows
+        neither); nothing of the call is applied."""
         names = ", ".join(self.vars[vr].name for vr in vrs)
-        self.log(f"{self.instance_name}: {names}: fixed parameters cannot change after "
-                 "initialization; the new values are ignored", Fmi2Status.error)
+        if all(self.vars[vr].causality == Fmi2Causality.parameter for vr in vrs):
+            self._refuse(f"{names}: fixed parameters cannot change after initialization")
+        self._refuse(f"{names}: outputs cannot be set (only inputs and parameters)")
 
     def set_string(self, vrs, values):
+        self._require("fmi2Set")
         if self.initialized:
-            return self._log_fixed(vrs)
+            self._refuse_set(vrs)
         super().set_string(vrs, values)
 
     def set_boolean(self, vrs, values):
+        self._require("fmi2Set")
         if self.initialized:
-            return self._log_fixed(vrs)
+            self._refuse_set(vrs)
         super().set_boolean(vrs, values)
+
+    def get_string(self, vrs):
+        self._require("fmi2Get")
+        return super().get_string(vrs)
+
+    def get_boolean(self, vrs):
+        self._require("fmi2Get")
+        return super().get_boolean(vrs)
 
     # -- FMU state -------------------------------------------------------------------------
     def _get_fmu_state(self) -> dict:
-        return {"values": self.values.tolist(), "discrete": dict(self._discrete),
-                "time": self.time, "clock": list(self._clock), "stop_time": self.stop_time,
-                "initialized": self.initialized, "failed": self.failed,
-                "dirty": self._dirty, "internal": self.internal_state()}
+        self._require("fmi2GetFMUstate")
+        return {"model": self.modelName, "values": self.values.tolist(),
+                "discrete": dict(self._discrete), "time": self.time, "clock": list(self._clock),
+                "stop_time": self.stop_time, "state": self.state.value, "dirty": self._dirty,
+                "internal": self.internal_state()}
 
     def _set_fmu_state(self, state: dict):
+        self._require("fmi2SetFMUstate")
+        if not isinstance(state, dict) or state.get("model") != self.modelName:
+            self._refuse(f"fmi2SetFMUstate: not a state of {self.modelName} "
+                         f"(it is of {state.get('model') if isinstance(state, dict) else state!r})")
+        before = self._get_fmu_state()
         try:
             self._restore(state)
         except Exception as exc:
+            self._restore(before)
             self._refuse(f"fmi2SetFMUstate: not a state of this FMU ({type(exc).__name__}: {exc})")
 
     def _restore(self, state: dict) -> None:
+        if len(state["values"]) != len(self.values):
+            raise ValueError(f"{len(state['values'])} values, this FMU has {len(self.values)}")
         self.values[:] = state["values"]
         self._discrete.update(state["discrete"])
         self.time, self.stop_time = state["time"], state["stop_time"]
         self._clock = list(state["clock"])
-        self.initialized, self.failed = state["initialized"], state["failed"]
+        self.state = ModelState(state["state"])
         self._dirty = state["dirty"]
         if self.initialized:
             self.configure()
@@ -387,11 +486,23 @@ class SpaceRobotSlave(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes) -> dict:
-        return json.loads(state.decode("utf-8"))
+        try:
+            out = json.loads(bytes(state).decode("utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"fmi2DeSerializeFMUstate: {len(state)} bytes are not a serialized "
+                             f"state of this FMU ({exc.__class__.__name__} at byte "
+                             f"{getattr(exc, 'pos', getattr(exc, 'start', '?'))})") from None
+        if not isinstance(out, dict) or "values" not in out:
+            raise ValueError("fmi2DeSerializeFMUstate: the bytes are not a serialized FMU state")
+        return out
 
     # -- model description -----------------------------------------------------------------
     def to_xml(self, model_options=dict()) -> Element:
-        root = super().to_xml(model_options)
+        self._describing = True  # pythonfmu reads the start values through get_real
+        try:
+            root = super().to_xml(model_options)
+        finally:
+            self._describing = False
         root.attrib.pop("generationDateAndTime", None)
         variables = root.find("ModelVariables")
         for vr, element in enumerate(variables):

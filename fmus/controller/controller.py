@@ -7,13 +7,14 @@ import numpy as np
 from pythonfmu import Fmi2Causality as C
 from pythonfmu.default_experiment import DefaultExperiment
 
-from fmus.common.slave import SpaceRobotSlave
+from fmus.common.slave import ArraySlave
 from spacerobot import config as cfg
 from spacerobot.control import SlidingModeController, integrate_error
 from spacerobot.dynamics import RobotDynamics
+from spacerobot.robot import nominal
 
 
-class Controller(SpaceRobotSlave):
+class Controller(ArraySlave):
     """Sliding-mode (SMC) or fuzzy sliding-mode (FSMC) controller, Section 3."""
 
     description = "SMC / FSMC trajectory-tracking controller, Shibabw & Tamiru Section 3"
@@ -21,21 +22,16 @@ class Controller(SpaceRobotSlave):
     feedthrough = True
 
     def declare(self):
-        self.add_parameters(cfg.ControllerConfig().to_parameters(), cfg.describe)
-        rates = [u + "/s" for u in cfg.COORDINATE_UNITS]
-        for group, units, what in (("q", cfg.COORDINATE_UNITS, "Measured"),
-                                   ("qd", rates, "Measured rate of"),
-                                   ("q_des", cfg.COORDINATE_UNITS, "Desired"),
-                                   ("qd_des", rates, "Desired rate of"),
-                                   ("qdd_des", [u + "/s2" for u in cfg.COORDINATE_UNITS],
-                                    "Desired acceleration of")):
-            self.add_group(group, cfg.COORDINATES, C.input, units,
-                           [f"{what} {m}" for m in cfg.COORDINATE_MEANING])
-        self.add_group("u", cfg.CHANNELS, C.output, cfg.CHANNEL_UNITS,
-                       [f"Actuation: {m}" for m in cfg.CHANNEL_MEANING])
-        self.add_group("s", cfg.COORDINATES, C.output, rates,
-                       [f"Sliding surface of the {m}" for m in cfg.COORDINATE_MEANING])
-        self.e_int = np.zeros(9)
+        robot = nominal()
+        coords = robot.coordinates()
+        self.add_parameters(cfg.ControllerConfig().parameters())
+        for group, suffix, what in (("q", "", "Measured"), ("qd", "/s", "Measured rate of"),
+                                    ("q_des", "", "Desired"), ("qd_des", "/s", "Desired rate of"),
+                                    ("qdd_des", "/s2", "Desired acceleration of")):
+            self.add_vector(group, coords, C.input, suffix, lambda m, w=what: f"{w} {m}")
+        self.add_vector("u", robot.channels(), C.output, "", lambda m: f"Actuation: {m}")
+        self.add_vector("s", coords, C.output, "/s", lambda m: f"Sliding surface of the {m}")
+        self.e_int = np.zeros(len(coords))
         self.output_dependencies = {"s": ("q", "qd", "q_des", "qd_des")}
 
     def configure(self):

@@ -1,36 +1,38 @@
 """Plant FMU: the free-flying space robot (equations: fmus/plant/README.md, spacerobot.dynamics).
 
-Inputs: physical actuation u and disturbance d (same 9 channels, added). Outputs: q, qd,
-end-effector position, and diagnostics (linear momentum, angular momentum about the system CoM,
-kinetic energy). Integrates internally with RK4 (spacerobot.integrator).
+Inputs: physical actuation u and disturbance d (the same 6 + n channels, added). Outputs: q,
+qd, end-effector position, and diagnostics (linear momentum, angular momentum about the system
+CoM, kinetic energy). Integrates internally with RK4 (spacerobot.integrator). The robot (and so
+n) is the one this FMU was built for (``spacerobot.robot.nominal``).
 """
 import numpy as np
 from pythonfmu import Fmi2Causality as C
 from pythonfmu.default_experiment import DefaultExperiment
 
-from fmus.common.slave import SpaceRobotSlave, StepError
+from fmus.common.slave import ArraySlave, StepError
 from spacerobot import config as cfg
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.integrator import SimulationError, check_state, integrate, plant_rhs
+from spacerobot.robot import nominal
 
 XYZ = ("x", "y", "z")
 
 
-class Plant(SpaceRobotSlave):
-    """Free-flying 9-DOF space robot: 6-DOF base and a 3-joint arm, zero gravity."""
+class Plant(ArraySlave):
+    """Free-flying space robot: 6-DOF base and an n-joint arm, zero gravity."""
 
-    description = "Free-flying space robot (6-DOF base, 3-joint arm), Shibabw & Tamiru"
+    description = "Free-flying space robot (6-DOF base, n-joint arm), Shibabw & Tamiru"
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-3)
 
     def declare(self):
-        self.add_parameters(cfg.PlantConfig().to_parameters(), cfg.describe)
+        robot = nominal()
+        coords, channels = robot.coordinates(), robot.channels()
+        self.nq = len(coords)
+        self.add_parameters(cfg.PlantConfig().parameters())
         for group, what in (("u", "Actuation"), ("d", "Disturbance")):
-            self.add_group(group, cfg.CHANNELS, C.input, cfg.CHANNEL_UNITS,
-                           [f"{what}: {m}" for m in cfg.CHANNEL_MEANING])
-        self.add_group("q", cfg.COORDINATES, C.output, cfg.COORDINATE_UNITS,
-                       [f"Generalized coordinate: {m}" for m in cfg.COORDINATE_MEANING])
-        self.add_group("qd", cfg.COORDINATES, C.output, [f"{u}/s" for u in cfg.COORDINATE_UNITS],
-                       [f"Rate of the {m}" for m in cfg.COORDINATE_MEANING])
+            self.add_vector(group, channels, C.input, "", lambda m, w=what: f"{w}: {m}")
+        self.add_vector("q", coords, C.output, "", lambda m: f"Generalized coordinate: {m}")
+        self.add_vector("qd", coords, C.output, "/s", lambda m: f"Rate of the {m}")
         self.add_group("ee", XYZ, C.output, ("m",) * 3,
                        [f"End-effector position {a} (inertial frame)" for a in XYZ],
                        derived=True)
@@ -42,21 +44,21 @@ class Plant(SpaceRobotSlave):
                         for a in XYZ], derived=True)
         self.kinetic_energy_slot = self.add_real("kinetic_energy", C.output, "J",
                                                 "Total kinetic energy", derived=True)
-        self.state = None
+        self.state_vector = None
 
     def configure(self):
         self.config = cfg.PlantConfig.from_parameters(self.parameters())
         self.dynamics = RobotDynamics(self.config.robot)
         if not self.initialized:
-            self.state = np.concatenate((self.config.q0, self.config.qd0))
-            check_state(self.state, self.time)
+            self.state_vector = np.concatenate((self.config.q0, self.config.qd0))
+            check_state(self.state_vector, self.time)
 
     def compute_outputs(self):
-        self.group("q")[:] = self.state[:9]
-        self.group("qd")[:] = self.state[9:]
+        self.group("q")[:] = self.state_vector[:self.nq]
+        self.group("qd")[:] = self.state_vector[self.nq:]
 
     def compute_derived(self):
-        q, qd = self.state[:9], self.state[9:]
+        q, qd = self.state_vector[:self.nq], self.state_vector[self.nq:]
         self.group("ee")[:] = self.dynamics.end_effector_position(q)
         linear, angular = self.dynamics.momentum(q, qd)
         self.group("momentum")[:] = linear
@@ -65,15 +67,16 @@ class Plant(SpaceRobotSlave):
 
     def advance(self, t, h):
         u = self.group("u") + self.group("d")
-        x = integrate(plant_rhs, t, self.state, u, h, self.config.max_step, self.dynamics)
         try:
-            check_state(x, t + h, self.state)
+            x = integrate(plant_rhs, t, self.state_vector, u, h, self.config.max_step,
+                          self.dynamics, angles=self.dynamics.angles)
+            check_state(x, t + h, self.state_vector)
         except SimulationError as exc:
             raise StepError(str(exc)) from None
-        self.state = x
+        self.state_vector = x
 
     def internal_state(self):
-        return {"x": self.state.tolist()}
+        return {"x": self.state_vector.tolist()}
 
     def restore_internal_state(self, state):
-        self.state = np.array(state["x"])
+        self.state_vector = np.array(state["x"])
