@@ -22,6 +22,7 @@ import re
 import shutil
 import sys
 import tempfile
+import tomllib
 import zipfile
 from pathlib import Path
 
@@ -71,9 +72,28 @@ def source_hash(script: Path, robot_file: Path | None = None) -> str:
     for path in _sources(script):
         digest.update(str(path.relative_to(HERE.parent)).encode())
         digest.update(path.read_bytes())
-    if robot_file is not None:
-        digest.update(Path(robot_file).read_bytes())
+    for path in _robot_files(robot_file):
+        digest.update(path.read_bytes())
     return digest.hexdigest()[:8]
+
+
+def _robot_files(robot_file: Path | None) -> list[Path]:
+    """The robot file and, for a URDF arm, the URDF it names (meshes are not needed)."""
+    if robot_file is None:
+        return []
+    with open(robot_file, "rb") as f:
+        arm = tomllib.load(f).get("arm")
+    return [Path(robot_file)] + ([Path(robot_file).parent / arm["urdf"]] if arm else [])
+
+
+def _install_robot(robot_file: Path, data: Path) -> None:
+    """Make ``robot_file`` the core copy's robot (data/robot.toml), its URDF beside it."""
+    files = _robot_files(robot_file)
+    text = files[0].read_text()
+    if len(files) > 1:
+        shutil.copyfile(files[1], data / "arm.urdf")
+        text = re.sub(r'^(\s*urdf\s*=\s*)"[^"]*"', r'\1"arm.urdf"', text, count=1, flags=re.M)
+    (data / "robot.toml").write_text(text)
 
 
 def _copy_package(src: Path, dest: Path) -> None:
@@ -88,7 +108,7 @@ def stage(identifier: str, script: Path, staging: Path,
     core_name, common_name = f"spacerobot_{tag}", f"fmucommon_{tag}"
     _copy_package(CORE, staging / core_name)
     if robot_file is not None:
-        shutil.copyfile(robot_file, staging / core_name / "data" / "robot.toml")
+        _install_robot(Path(robot_file), staging / core_name / "data")
     _copy_package(COMMON, staging / common_name)
     text = script.read_text()
     text = re.sub(r"^from fmus\.common(\.| )", rf"from {common_name}\1", text, flags=re.M)

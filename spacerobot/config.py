@@ -138,10 +138,12 @@ class PlantConfig:
         return {p.name: p.value for p in self.parameters()}
 
     @classmethod
-    def from_parameters(cls, v: Mapping[str, float]) -> "PlantConfig":
-        """Rebuild and validate; raises ParameterError naming the bad parameter."""
+    def from_parameters(cls, v: Mapping[str, float], robot: RobotDescription | None = None
+                        ) -> "PlantConfig":
+        """Rebuild and validate; raises ParameterError naming the bad parameter. ``robot``:
+        the robot the names belong to (default: the one the FMUs are built for)."""
         _check_finite(v)
-        template = cls(robot=robot_mod.nominal().with_links(_n_joints(v, "q0")))
+        template = cls(robot=(robot or robot_mod.nominal()).with_links(_n_joints(v, "q0")))
         return apply(template, template.parameters(), v)
 
 
@@ -186,10 +188,11 @@ class TrajectoryConfig:
         return {p.name: p.value for p in self.parameters()}
 
     @classmethod
-    def from_parameters(cls, v: Mapping[str, float]) -> "TrajectoryConfig":
+    def from_parameters(cls, v: Mapping[str, float], robot: RobotDescription | None = None
+                        ) -> "TrajectoryConfig":
         """Rebuild and validate; raises ParameterError naming the bad parameter."""
         _check_finite(v)
-        template = cls(robot=robot_mod.nominal().with_links(_n_joints(v, "q_start")))
+        template = cls(robot=(robot or robot_mod.nominal()).with_links(_n_joints(v, "q_start")))
         return apply(template, template.parameters(), v)
 
 
@@ -247,13 +250,14 @@ class ControllerConfig:
         return {p.name: p.value for p in self.parameters()}
 
     @classmethod
-    def from_parameters(cls, v: Mapping[str, float | str]) -> "ControllerConfig":
+    def from_parameters(cls, v: Mapping[str, float | str], robot: RobotDescription | None = None
+                        ) -> "ControllerConfig":
         """Rebuild and validate; raises ParameterError naming the bad parameter."""
         _check_finite(v)
         model = {k[len("model."):]: val for k, val in v.items() if k.startswith("model.")}
         try:  # the robot names its own fields (base.mass); here they are model.base.mass
-            template = cls(model=RobotDescription.from_parameters(model) if model
-                           else robot_mod.nominal().with_links(_n_joints(v, "Kp")))
+            template = cls(model=RobotDescription.from_parameters(model, robot) if model
+                           else (robot or robot_mod.nominal()).with_links(_n_joints(v, "Kp")))
         except ParameterError as exc:
             raise ParameterError(f"model.{exc}") from None
         return apply(template, template.parameters(), v)
@@ -295,10 +299,11 @@ class DisturbanceConfig:
         return {p.name: p.value for p in self.parameters()}
 
     @classmethod
-    def from_parameters(cls, v: Mapping[str, float | bool]) -> "DisturbanceConfig":
+    def from_parameters(cls, v: Mapping[str, float | bool], robot: RobotDescription | None = None
+                        ) -> "DisturbanceConfig":
         """Rebuild and validate; raises ParameterError naming the bad parameter."""
         _check_finite(v)
-        template = cls(robot=robot_mod.nominal().with_links(_n_joints(v, "amplitude")))
+        template = cls(robot=(robot or robot_mod.nominal()).with_links(_n_joints(v, "amplitude")))
         return apply(template, template.parameters(), v)
 
 

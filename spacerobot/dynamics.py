@@ -50,7 +50,10 @@ def build_model(desc: RobotDescription) -> tuple[pin.Model, int]:
         parent = model.addJoint(parent, joint, pin.SE3.Identity(), name)
     model.appendBodyToJoint(parent, pin.Inertia(desc.base.mass, np.zeros(3),
                                                 desc.base.inertia_matrix()), pin.SE3.Identity())
-    placement = pin.SE3(np.eye(3), np.asarray(desc.mount, dtype=float))
+    mount = pin.SE3(np.eye(3), np.asarray(desc.mount, dtype=float))
+    if desc.arm is not None:
+        return model, _add_urdf_arm(model, parent, mount, desc)
+    placement = mount
     for i, link in enumerate(desc.links, start=1):
         parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i}")
         to_dh_frame = _dh_placement(link.dh)
@@ -60,6 +63,30 @@ def build_model(desc: RobotDescription) -> tuple[pin.Model, int]:
         placement = to_dh_frame
     ee = model.addFrame(pin.Frame("end_effector", parent, placement, pin.FrameType.OP_FRAME))
     return model, ee
+
+
+def _add_urdf_arm(model: pin.Model, base_joint: int, mount: pin.SE3, desc: RobotDescription) -> int:
+    """Add the joints of a URDF arm (spacerobot.urdf) after the base: placements and axes from
+    the file, each body's mass properties from ``desc.links`` (the FMU parameters); return the
+    end-effector frame id."""
+    from .urdf import joint_model
+
+    ids = []
+    for joint, link in zip(desc.arm.joints, desc.links):
+        parent = base_joint if joint.parent < 0 else ids[joint.parent]
+        placement = pin.SE3(np.array(joint.placement))
+        if joint.parent < 0:
+            placement = mount * placement
+        jid = model.addJoint(parent, joint_model(joint), placement, joint.name)
+        model.appendBodyToJoint(jid, pin.Inertia(link.body.mass, np.asarray(link.com, dtype=float),
+                                                 link.body.inertia_matrix()), pin.SE3.Identity())
+        ids.append(jid)
+    arm = desc.arm
+    parent = base_joint if arm.ee_joint < 0 else ids[arm.ee_joint]
+    placement = pin.SE3(np.array(arm.ee_placement))
+    if arm.ee_joint < 0:
+        placement = mount * placement
+    return model.addFrame(pin.Frame("end_effector", parent, placement, pin.FrameType.OP_FRAME))
 
 
 def generalized_force(q, u) -> np.ndarray:
@@ -90,6 +117,15 @@ class RobotDynamics:
         self._perm = _chain_permutation(desc.n_joints)
         #: indices (paper order) of the coordinates that are angles (rad)
         self.angles = np.array([i for i, c in enumerate(desc.coordinates()) if c.unit == "rad"])
+        joints = desc.arm.joints if desc.arm is not None else ()
+        #: position limits of the arm's joints (rad or m; +-inf where the robot has none)
+        self.lower = np.array([j.lower for j in joints] or [-np.inf] * desc.n_joints)
+        self.upper = np.array([j.upper for j in joints] or [np.inf] * desc.n_joints)
+
+    def limit_violations(self, q) -> list[int]:
+        """Indices (paper order) of the arm joints outside their position limits."""
+        arm = np.asarray(q[N_BASE:])
+        return [N_BASE + int(i) for i in np.flatnonzero((arm < self.lower) | (arm > self.upper))]
 
     def mass_matrix(self, q) -> np.ndarray:
         """Generalized inertia matrix H(q), symmetric (nq x nq; kg, kg m, kg m^2)."""

@@ -134,11 +134,12 @@ class DH:
 
 @dataclass(frozen=True)
 class Link:
-    """One arm link: its mass properties (in DH frame i), CoM position in DH frame i (m), DH row."""
+    """One arm link: its mass properties and CoM position (m) in its frame (DH frame i, or the
+    joint frame of a URDF arm), and its DH row (None for a URDF arm)."""
 
     body: RigidBody
     com: tuple[float, float, float]
-    dh: DH
+    dh: DH | None = None
 
 
 @dataclass(frozen=True)
@@ -154,6 +155,8 @@ class RobotDescription:
     mount: tuple[float, float, float]
     links: tuple[Link, ...]
     task: Mapping = dataclasses.field(default_factory=dict, compare=False, repr=False)
+    #: the arm's joints and frames when it comes from a URDF file (spacerobot.urdf), else None
+    arm: "UrdfArm | None" = None
 
     def __post_init__(self):
         self.validate()
@@ -174,19 +177,34 @@ class RobotDescription:
         _check_finite([f"base.mount_{a}" for a in "xyz"], self.mount)
         if not self.links:
             raise ParameterError("links: the robot needs at least one link")
+        if self.arm is not None and len(self.arm.joints) != len(self.links):
+            raise ParameterError(f"links: {len(self.links)} bodies for the "
+                                 f"{len(self.arm.joints)} joints of {self.arm.path}")
         for i, link in enumerate(self.links, start=1):
             link.body.validate(f"link{i}")
             _check_finite([f"link{i}.com_{a}" for a in "xyz"], link.com)
-            link.dh.validate(f"link{i}")
+            if link.dh is not None:
+                link.dh.validate(f"link{i}")
 
     # -- names and sizes ---------------------------------------------------------------
     def coordinates(self) -> tuple[Coordinate, ...]:
-        """Generalized coordinates, paper order: the base's six, then joint i as ``th<i>``."""
+        """Generalized coordinates, paper order: the base's six, then joint i as ``th<i>``
+        (a URDF arm: the joints' own names, in m for a prismatic joint)."""
+        if self.arm is not None:
+            return BASE_COORDINATES + tuple(
+                Coordinate(j.name, j.unit, f"joint {j.name} {'position' if j.unit == 'm' else 'angle'}")
+                for j in self.arm.joints)
         return BASE_COORDINATES + tuple(
             Coordinate(f"th{i}", "rad", f"joint {i} angle") for i in range(1, self.n_joints + 1))
 
     def channels(self) -> tuple[Coordinate, ...]:
-        """Actuation (and disturbance) channels: base force, base torque, joint i torque."""
+        """Actuation (and disturbance) channels: base force, base torque, joint i torque
+        (``tau<i>``; a URDF arm: the joint's name, a force in N for a prismatic joint)."""
+        if self.arm is not None:
+            return BASE_CHANNELS + tuple(
+                Coordinate(j.name, "N" if j.unit == "m" else "N.m",
+                           f"joint {j.name} {'force' if j.unit == 'm' else 'torque'}")
+                for j in self.arm.joints)
         return BASE_CHANNELS + tuple(
             Coordinate(f"tau{i}", "N.m", f"joint {i} torque") for i in range(1, self.n_joints + 1))
 
@@ -199,15 +217,17 @@ class RobotDescription:
                           f"Joint-1 mount point, {a} coordinate in the base body frame",
                           float(self.mount[k]), ("mount", k)) for k, a in enumerate("xyz")]
         for i, link in enumerate(self.links, start=1):
-            name, frame, at = f"link{i}", f"DH frame {i}", ("links", i - 1)
+            frame = f"DH frame {i}" if link.dh is not None else f"frame of joint {i}"
+            name, at = f"link{i}", ("links", i - 1)
             out += [dataclasses.replace(p, path=at + ("body",) + p.path)
                     for p in link.body.parameters(name, frame)]
             out += [Parameter(f"{name}.com_{a}", "m", f"CoM of the {name}, {a} coordinate in "
                               f"the {frame}", float(link.com[k]), at + ("com", k))
                     for k, a in enumerate("xyz")]
-            for field, unit, meaning in (("alpha", "rad", "twist alpha"),
-                                         ("l", "m", "length l (along x)"),
-                                         ("d", "m", "offset d (along z)")):
+            for field, unit, meaning in (() if link.dh is None else
+                                         (("alpha", "rad", "twist alpha"),
+                                          ("l", "m", "length l (along x)"),
+                                          ("d", "m", "offset d (along z)"))):
                 out.append(Parameter(f"{name}.dh_{field}", unit, f"DH {meaning} of joint {i}",
                                      float(getattr(link.dh, field)), at + ("dh", field)))
         return out
@@ -217,27 +237,36 @@ class RobotDescription:
         return {p.name: p.value for p in self.parameters()}
 
     @classmethod
-    def from_parameters(cls, values: Mapping[str, float]) -> "RobotDescription":
+    def from_parameters(cls, values: Mapping[str, float],
+                        template: "RobotDescription | None" = None) -> "RobotDescription":
         """Rebuild (and validate) a description from its parameters. The number of links is
-        that of the ``link<i>.mass`` names given, which must be 1, 2, ... n without a gap."""
+        that of the ``link<i>.mass`` names given, which must be 1, 2, ... n without a gap;
+        the rest (a URDF arm's joints) comes from ``template`` (default: ``nominal()``)."""
         n = sum(1 for k in values if k.startswith("link") and k.endswith(".mass"))
         if n == 0 or any(f"link{i}.mass" not in values for i in range(1, n + 1)):
             raise ParameterError(f"link<i>.mass: need link1 ... linkN without a gap, got "
                                  f"{sorted(k for k in values if k.endswith('.mass'))}")
-        template = nominal().with_links(n)
+        template = (template or nominal()).with_links(n)
         return apply(template, template.parameters(), values)
 
     def with_links(self, n: int) -> "RobotDescription":
         """The same base with ``n`` links: this robot's first n, the last one repeated (and,
         if n differs, no task: its per-coordinate values would not fit)."""
+        if n == self.n_joints:
+            return self
+        if self.arm is not None:
+            raise ParameterError(f"link<i>: {n} links given, the URDF arm {self.arm.path} has "
+                                 f"{self.n_joints}")
         links = tuple(self.links[min(i, self.n_joints - 1)] for i in range(n))
-        return dataclasses.replace(self, links=links,
-                                   task=self.task if n == self.n_joints else {})
+        return dataclasses.replace(self, links=links, task={})
 
     def to_toml(self) -> str:
         """The description as a robot file (``load`` reads it back; no [task] section)."""
         def vec(v):
             return "[" + ", ".join(repr(float(x)) for x in v) + "]"
+
+        if self.arm is not None:
+            raise ValueError("to_toml: a URDF robot is written as its TOML file and URDF")
 
         lines = ["[base]", f"mass = {self.base.mass!r}", f"inertia = {vec(self.base.inertia)}",
                  f"products = {vec(self.base.products)}", f"mount = {vec(self.mount)}"]
@@ -259,8 +288,24 @@ class RobotDescription:
         return dataclasses.replace(self, links=tuple(links))
 
 
+def _urdf_links(raw: dict, folder: Path):
+    """(UrdfArm, links) of the ``[arm]`` section: the URDF file relative to the robot file."""
+    from .urdf import read_arm
+
+    section = raw["arm"]
+    arm, bodies = read_arm(folder / section["urdf"], section.get("end_effector"),
+                           tuple(section.get("fixed_joints", ())))
+    links = tuple(Link(body=RigidBody(m, (i[0, 0], i[1, 1], i[2, 2]), (i[0, 1], i[0, 2], i[1, 2])),
+                       com=tuple(map(float, com))) for m, com, i in bodies)
+    return arm, links
+
+
 def load(path: Path | str = NOMINAL_FILE) -> RobotDescription:
-    """Load and validate a robot description TOML file (default: the paper's Tables 2 and 3)."""
+    """Load and validate a robot description TOML file (default: the paper's Tables 2 and 3).
+
+    The arm is either a list of DH ``[[links]]`` or an ``[arm]`` section naming a URDF file
+    (``urdf``, relative to the robot file; optional ``end_effector`` frame and
+    ``fixed_joints`` to lock), read with pinocchio's parser (``spacerobot.urdf``)."""
     try:
         with open(path, "rb") as f:
             raw = tomllib.load(f)
@@ -269,14 +314,18 @@ def load(path: Path | str = NOMINAL_FILE) -> RobotDescription:
     try:
         base = RigidBody(float(raw["base"]["mass"]), tuple(map(float, raw["base"]["inertia"])),
                          tuple(map(float, raw["base"].get("products", (0, 0, 0)))))
-        links = tuple(
-            Link(body=RigidBody(float(l["mass"]), tuple(map(float, l["inertia"])),
-                                tuple(map(float, l.get("products", (0, 0, 0))))),
-                 com=tuple(map(float, l["com"])),
-                 dh=DH(float(l["dh"]["alpha"]), float(l["dh"]["l"]), float(l["dh"]["d"])))
-            for l in raw["links"])
+        arm = None
+        if "arm" in raw:
+            arm, links = _urdf_links(raw, Path(path).parent)
+        else:
+            links = tuple(
+                Link(body=RigidBody(float(l["mass"]), tuple(map(float, l["inertia"])),
+                                    tuple(map(float, l.get("products", (0, 0, 0))))),
+                     com=tuple(map(float, l["com"])),
+                     dh=DH(float(l["dh"]["alpha"]), float(l["dh"]["l"]), float(l["dh"]["d"])))
+                for l in raw["links"])
         return RobotDescription(base=base, mount=tuple(map(float, raw["base"]["mount"])),
-                                links=links, task=raw.get("task", {}))
+                                links=links, task=raw.get("task", {}), arm=arm)
     except KeyError as exc:
         raise ParameterError(f"{path}: missing field {exc}") from None
     except (TypeError, ValueError) as exc:

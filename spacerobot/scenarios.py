@@ -42,10 +42,12 @@ GENERIC_CASES = ("fsmc", "smc")
 
 
 def cases(desc: robot.RobotDescription | None = None) -> tuple[str, ...]:
-    """The cases of a robot: the paper's six for the paper's robot (and task), else
-    GENERIC_CASES."""
+    """The cases of a robot: the paper's six for the paper's robot (and task) or a robot file
+    whose [task] says ``cases = "paper"`` (the paper's arm as URDF), else GENERIC_CASES."""
     paper = robot.nominal()
-    return CASES if desc is None or (desc == paper and desc.task == paper.task) else GENERIC_CASES
+    if desc is None or (desc == paper and desc.task == paper.task):
+        return CASES
+    return CASES if desc.task.get("cases") == "paper" else GENERIC_CASES
 
 
 def case_parameters(case: str, deviation=INITIAL_DEVIATION,
@@ -56,7 +58,8 @@ def case_parameters(case: str, deviation=INITIAL_DEVIATION,
     if case in GENERIC_CASES:
         return {"Controller": {"mode": case.upper()}, "Disturbance": {"enabled": False}}
     mode, variant = case.split("-")
-    plant_robot = robot.parametric_change() if variant == "parametric" else robot.nominal()
+    desc = desc or robot.nominal()
+    plant_robot = robot.parametric_change(desc) if variant == "parametric" else desc
     plant = {k: v for k, v in plant_robot.to_parameters().items()
              if k.startswith(("base.mass", "base.I", "link3.mass", "link3.I"))}
     plant.update(cfg.vector_parameters("q0", cfg.Q_START + np.asarray(deviation)))
@@ -84,11 +87,13 @@ def scenario(case: str, deviation=INITIAL_DEVIATION,
     def merged(defaults: dict, block: str) -> dict:
         return {**defaults, **params[block]}
 
+    desc = desc or robot.nominal()
     return Scenario(
-        plant=cfg.PlantConfig.from_parameters(merged(cfg.PlantConfig().to_parameters(), "Plant")),
+        plant=cfg.PlantConfig.from_parameters(
+            merged(cfg.PlantConfig(robot=desc).to_parameters(), "Plant"), desc),
         trajectory=cfg.TrajectoryConfig.from_parameters(
-            merged(cfg.TrajectoryConfig().to_parameters(), "Trajectory")),
+            merged(cfg.TrajectoryConfig(robot=desc).to_parameters(), "Trajectory"), desc),
         controller=cfg.ControllerConfig.from_parameters(
-            merged(cfg.ControllerConfig().to_parameters(), "Controller")),
-        disturbance=cfg.disturbance_from_parameters(
-            merged(cfg.DisturbanceConfig().to_parameters(), "Disturbance")))
+            merged(cfg.ControllerConfig(model=desc).to_parameters(), "Controller"), desc),
+        disturbance=cfg.DisturbanceConfig.from_parameters(
+            merged(cfg.DisturbanceConfig(robot=desc).to_parameters(), "Disturbance"), desc).profile)

@@ -8,12 +8,13 @@ n) is the one this FMU was built for (``spacerobot.robot.nominal``).
 import numpy as np
 from pythonfmu import Fmi2Causality as C
 from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Status
 
 from fmus.common.slave import ArraySlave, StepError
 from spacerobot import config as cfg
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.integrator import SimulationError, check_state, integrate, plant_rhs
-from spacerobot.robot import nominal
+from spacerobot.robot import N_BASE, nominal
 
 XYZ = ("x", "y", "z")
 
@@ -45,6 +46,7 @@ class Plant(ArraySlave):
         self.kinetic_energy_slot = self.add_real("kinetic_energy", C.output, "J",
                                                 "Total kinetic energy", derived=True)
         self.state_vector = None
+        self._outside: set[int] = set()
 
     def configure(self):
         self.config = cfg.PlantConfig.from_parameters(self.parameters())
@@ -74,6 +76,19 @@ class Plant(ArraySlave):
         except SimulationError as exc:
             raise StepError(str(exc)) from None
         self.state_vector = x
+        self._report_limits(t + h)
+
+    def _report_limits(self, t):
+        """Log a warning when a joint leaves its position limits (URDF robots have them)."""
+        outside = set(self.dynamics.limit_violations(self.state_vector[:self.nq]))
+        for i in sorted(outside - self._outside):
+            c = self.config.robot.coordinates()[i]
+            k = i - N_BASE  # index among the arm joints
+            self.log(f"{self.instance_name}: t = {t!r} s: joint {c.name} = "
+                     f"{float(self.state_vector[i])!r} {c.unit} is outside its limits "
+                     f"[{self.dynamics.lower[k]!r}, {self.dynamics.upper[k]!r}]",
+                     Fmi2Status.warning)
+        self._outside = outside
 
     def internal_state(self):
         return {"x": self.state_vector.tolist()}
