@@ -14,54 +14,19 @@ import pytest
 from spacerobot import robot, scenarios, urdf
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.parameters import ParameterError
+from study.example import erd_robot_file, erd_robots
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER_ARM = ROOT / "spacerobot" / "data" / "paper_arm.toml"
 
 
-def _erd_robots() -> Path | None:
-    try:
-        import example_robot_data  # noqa: F401  (the package only ships files)
-    except ImportError:
-        pass
-    import pinocchio
-    prefix = Path(pinocchio.__file__).resolve()
-    for parent in prefix.parents:
-        candidate = parent / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-        if candidate.is_dir():
-            return candidate
-    return None
-
-
-ERD = _erd_robots()
+ERD = erd_robots()
 needs_erd = pytest.mark.skipif(ERD is None, reason="example-robot-data is not installed "
                                "(pip install '.[test]')")
 
-ARMS = {  # name -> (urdf below example-robot-data/robots, end effector, locked joints)
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0", ()),
-    "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp",
-              ("panda_finger_joint1", "panda_finger_joint2")),
-}
 
-
-def robot_file(folder: Path, name: str, tf: float = 2.0) -> Path:
-    """A robot file mounting example-robot-data's ``name`` on the paper's base."""
-    rel, ee, fixed = ARMS[name]
-    path = folder / f"{name}.toml"
-    path.write_text(f'''[base]
-mass = 100.0
-inertia = [30.0, 30.0, 30.0]
-mount = [0.0, 0.0, 0.5]
-
-[arm]
-urdf = "{ERD / rel}"
-end_effector = "{ee}"
-fixed_joints = {list(fixed)!r}
-
-[task.trajectory]
-tf = {tf!r}
-'''.replace("'", '"'))
-    return path
+def robot_file(folder: Path, name: str) -> Path:
+    return erd_robot_file(folder, name, tf=2.0)
 
 
 def test_paper_arm_as_urdf_has_the_dh_models_mechanics():
@@ -150,3 +115,39 @@ def test_urdf_arm_fmus_validate_conserve_and_track(tmp_path, name):
                              for c in coords])
     assert np.max(np.abs(error[-1])) < 1e-3  # settled 2 s after the manoeuvre
     assert np.all(np.isfinite(itae(result["time"], error)))
+
+
+@pytest.mark.fmu
+@needs_erd
+def test_bring_your_own_robot_example_writes_a_report(tmp_path):
+    from study import example
+
+    assert example.main(["--robot", "ur5", "--stop", "1.0", "--tf", "0.5",
+                         "--out", str(tmp_path)]) == 0
+    report = (tmp_path / "report.md").read_text()
+    assert "| fsmc |" in report and "| smc |" in report and "shoulder_pan_joint" in report
+    assert (tmp_path / "joints.png").stat().st_size > 10_000
+
+
+@pytest.mark.fmu
+def test_paper_arm_urdf_fmus_give_the_paper_cases(tmp_path):
+    """The URDF paper arm's FMUs run the paper's six cases like the DH FMUs: states equal to
+    1e-12 over 2 s (the models agree to 3e-14) and the same ITAE to 1e-9 relative."""
+    import cosim
+    from fmus import build as build_fmus
+    from spacerobot.metrics import itae
+
+    dh, ur = tmp_path / "dh", tmp_path / "urdf"
+    assert build_fmus.main(["--out", str(dh)]) == 0
+    assert build_fmus.main(["--out", str(ur), "--robot", str(PAPER_ARM)]) == 0
+    coords = [c.name for c in robot.nominal().coordinates()]
+    for case in scenarios.CASES:
+        a = cosim.simulate(dh / "SpaceRobot.ssp", variant=case, stop=2.0)
+        b = cosim.simulate(ur / "SpaceRobot.ssp", variant=case, stop=2.0)
+        qa = np.column_stack([a[f"Plant.q.{c}"] for c in coords])
+        qb = np.column_stack([b[f"Plant.q.{c}"] for c in coords])
+        np.testing.assert_allclose(qb, qa, rtol=0, atol=1e-12, err_msg=case)
+        ea = np.column_stack([a[f"Trajectory.q_des.{c}"] for c in coords]) - qa
+        eb = np.column_stack([b[f"Trajectory.q_des.{c}"] for c in coords]) - qb
+        np.testing.assert_allclose(itae(b["time"], eb), itae(a["time"], ea), rtol=1e-9,
+                                   err_msg=case)
