@@ -1,0 +1,82 @@
+# Native (C++) twins of the four pythonfmu FMUs. Driven by native/build.py (`make native`), which
+# generates gen/<Model>/variables.hpp from the pythonfmu FMUs first; a copy of this file and the
+# sources ships in each FMU's sources/ folder, so the FMU can be rebuilt from it:
+#
+#   cmake -S sources -B build -DNATIVE_PREFIX=<prefix with pinocchio, boost, Eigen headers> \
+#         -DNATIVE_GEN_DIR=sources/gen && cmake --build build --target <Model>
+#
+# (pinocchio, boost and Eigen: `pip install pin cmeel-eigen` puts them under
+# <site-packages>/cmeel.prefix; Debian's libpinocchio-dev / libeigen3-dev work too.)
+cmake_minimum_required(VERSION 3.16)
+project(space_robot_native CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
+
+set(NATIVE_PREFIX "" CACHE PATH "prefix whose include/ holds pinocchio, boost and eigen3")
+set(NATIVE_GEN_DIR "${CMAKE_CURRENT_SOURCE_DIR}/gen" CACHE PATH "generated <Model>/variables.hpp")
+set(NATIVE_MODELS "Plant;Controller;Trajectory;Disturbance" CACHE STRING "FMUs to build")
+option(NATIVE_SMALL_COLLECTION "instantiate pinocchio for the 8 joint types used, not all 25" ON)
+option(NATIVE_BASE_SPHERICAL "base as JointModelTranslation + JointModelSphericalZYX" OFF)
+set(NATIVE_PINOCCHIO "headers" CACHE STRING
+    "headers: compile pinocchio's templates in; shared: link the wheel's libpinocchio_default.so")
+
+set(SRC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+add_compile_options(-ffp-contract=off -fvisibility=hidden -fvisibility-inlines-hidden -Wall)
+include_directories(${SRC} ${CMAKE_CURRENT_SOURCE_DIR}/include)
+if(NATIVE_PREFIX)
+  include_directories(SYSTEM ${NATIVE_PREFIX}/include ${NATIVE_PREFIX}/include/eigen3)
+endif()
+
+# pinocchio's own compile definitions (what its CMake config adds)
+set(PINOCCHIO_DEFINITIONS BOOST_MPL_LIMIT_LIST_SIZE=30 BOOST_MPL_LIMIT_VECTOR_SIZE=30
+    BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_FUSION_INVOKE_MAX_ARITY=12)
+
+# The blocks' cores (no pinocchio) and the FMI layer (an object library: every FMU links all of
+# its objects, the exported fmi2 functions are referenced by nothing else)
+add_library(native_core STATIC ${SRC}/core/robot.cpp ${SRC}/core/blocks.cpp)
+add_library(native_fmi OBJECT ${SRC}/fmi/instance.cpp ${SRC}/fmi/fmi2_functions.cpp)
+
+# The one translation unit with pinocchio in it, shared by the Plant and the Controller
+add_library(native_dynamics STATIC ${SRC}/core/dynamics.cpp)
+target_compile_definitions(native_dynamics PRIVATE ${PINOCCHIO_DEFINITIONS}
+    NATIVE_SMALL_COLLECTION=$<BOOL:${NATIVE_SMALL_COLLECTION}>
+    NATIVE_BASE_SPHERICAL=$<BOOL:${NATIVE_BASE_SPHERICAL}>)
+if(NATIVE_PINOCCHIO STREQUAL "shared")
+  if(NATIVE_SMALL_COLLECTION)
+    message(FATAL_ERROR "NATIVE_PINOCCHIO=shared needs NATIVE_SMALL_COLLECTION=OFF (the library is "
+                        "instantiated for pinocchio's default joint collection)")
+  endif()
+  target_compile_definitions(native_dynamics PRIVATE PINOCCHIO_ENABLE_TEMPLATE_INSTANTIATION)
+  find_library(PINOCCHIO_LIBRARY pinocchio_default HINTS ${NATIVE_PREFIX}/lib REQUIRED)
+  find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization HINTS ${NATIVE_PREFIX}/lib REQUIRED)
+  target_link_libraries(native_dynamics PUBLIC ${PINOCCHIO_LIBRARY} ${BOOST_SERIALIZATION_LIBRARY})
+endif()
+target_link_libraries(native_core PUBLIC native_dynamics)
+
+set(NATIVE_LINK_OPTIONS -static-libstdc++ -static-libgcc -Wl,--no-undefined -Wl,-Bsymbolic
+    -Wl,--version-script=${SRC}/fmi/exports.map)
+
+foreach(model IN LISTS NATIVE_MODELS)
+  string(TOLOWER ${model} block)
+  add_library(${model} SHARED ${SRC}/models/${block}.cpp ${SRC}/fmi/model_info.cpp)
+  target_include_directories(${model} PRIVATE ${NATIVE_GEN_DIR}/${model})
+  target_link_libraries(${model} PRIVATE native_fmi native_core)
+  target_link_options(${model} PRIVATE ${NATIVE_LINK_OPTIONS})
+  set_target_properties(${model} PROPERTIES PREFIX "" OUTPUT_NAME ${model} SUFFIX ".so"
+                        BUILD_RPATH "$ORIGIN" INSTALL_RPATH "$ORIGIN" LINK_DEPENDS ${SRC}/fmi/exports.map)
+endforeach()
+
+# The compiled floor: the fsmc-nominal closed loop with the same cores, no FMI (native/bench.py)
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/floor/floor.cpp)
+  add_executable(native_floor ${CMAKE_CURRENT_SOURCE_DIR}/floor/floor.cpp)
+  target_link_libraries(native_floor PRIVATE native_core)
+  target_link_options(native_floor PRIVATE -static-libstdc++ -static-libgcc)
+  set_target_properties(native_floor PROPERTIES BUILD_RPATH "$ORIGIN")
+endif()

@@ -1,0 +1,211 @@
+"""Generate a native FMU's interface from its pythonfmu twin (stdlib + fmpy only).
+
+    python native/generate.py PYTHON_FMU OUT_DIR [--sources-hash HEX] [--xml-starts]
+
+The pythonfmu FMU's ``modelDescription.xml`` is the output of the one Python declaration of the
+block (``fmus/<block>/<block>.py``); everything the native FMU declares comes from it, nothing is
+kept by hand. Written into OUT_DIR:
+
+* ``modelDescription.xml``: the twin's text with only ``guid`` and ``generationTool`` replaced
+  (every variable, unit, ModelStructure, DefaultExperiment, LogCategories and capability flag
+  stays byte-identical; ``tests/test_native_interface.py`` diffs the two);
+* ``model_variables.hpp``: the C++ variable table (name, value reference, type, causality,
+  variability, start value), the log categories, the GUID and the number of arm joints ``n``
+  (from the names: ``link1..linkn``, ``q.th1..q.thn``, ``d.tau1..d.taun``).
+
+Start values: pythonfmu writes Real starts with 16 significant digits (``f"{v:.16g}"``), which
+does not round-trip (``link1.dh_alpha`` is written 1.570796326794897, the slave holds pi/2). So
+that the native FMU starts from the very numbers its twin starts from, the generator instantiates
+the twin with fmpy and reads every variable's value before initialization (the twin's true start
+values) and writes them as exact hexadecimal literals; ``--xml-starts`` uses the XML text instead
+(for a machine where the twin cannot run). Where the two differ, the table says so in a comment.
+"""
+from __future__ import annotations
+
+import argparse
+import hashlib
+import re
+import sys
+import uuid
+import zipfile
+from pathlib import Path
+from xml.etree import ElementTree as ET
+
+GENERATION_TOOL = "space-robot-fmi native (C++, pinocchio)"
+#: Namespace of the native FMUs' GUIDs (uuid5 of the XML text and the sources' hash).
+GUID_NAMESPACE = uuid.UUID("3f0b8a4c-2d6e-5f71-8a9b-1c2d3e4f5a6b")
+TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration")
+
+
+def read_xml(fmu: Path) -> str:
+    """The modelDescription.xml text of an FMU (a .fmu file or an extracted folder)."""
+    if fmu.is_dir():
+        return (fmu / "modelDescription.xml").read_text(encoding="utf-8")
+    with zipfile.ZipFile(fmu) as z:
+        return z.read("modelDescription.xml").decode("utf-8")
+
+
+def native_xml(text: str, sources_hash: str) -> tuple[str, str]:
+    """The native model description (text, GUID): the twin's text with the GUID and the
+    generation tool replaced. The GUID is a uuid5 of that text (GUID blanked) and the hash of
+    the native sources, so a change of either gives a new GUID and equal inputs the same one."""
+    root_tag = re.search(r"<fmiModelDescription\b[^>]*>", text)
+    if root_tag is None:
+        raise ValueError("no <fmiModelDescription> element")
+    head = root_tag.group(0)
+    for attribute in ("guid", "generationTool"):
+        if not re.search(rf'\s{attribute}="[^"]*"', head):
+            raise ValueError(f"<fmiModelDescription> has no {attribute} attribute")
+    new_head = re.sub(r'(\sgenerationTool=)"[^"]*"', rf'\1"{GENERATION_TOOL}"', head)
+    blank = re.sub(r'(\sguid=)"[^"]*"', r'\1"{}"', new_head)
+    blank_text = text.replace(head, blank, 1)
+    digest = hashlib.sha256((blank_text + sources_hash).encode()).hexdigest()
+    guid = "{%s}" % uuid.uuid5(GUID_NAMESPACE, digest)
+    return blank_text.replace(blank, blank.replace('guid="{}"', f'guid="{guid}"'), 1), guid
+
+
+def variables(text: str) -> list[dict]:
+    """The ScalarVariables of a model description, in document order."""
+    root = ET.fromstring(text)
+    out = []
+    for sv in root.find("ModelVariables"):
+        kind = next(child for child in sv if child.tag in TYPES)
+        out.append({"name": sv.get("name"), "vr": int(sv.get("valueReference")),
+                    "type": kind.tag, "causality": sv.get("causality", "local"),
+                    "variability": sv.get("variability", "continuous"),
+                    "initial": sv.get("initial", ""), "start": kind.get("start")})
+    return out
+
+
+def log_categories(text: str) -> list[str]:
+    root = ET.fromstring(text)
+    node = root.find("LogCategories")
+    return [] if node is None else [c.get("name") for c in node]
+
+
+def joints(vs: list[dict]) -> int:
+    """Number of arm joints n, from the variable names (and consistent among them)."""
+    found = set()
+    for v in vs:
+        for pattern in (r"(?:^|\.)link(\d+)\.", r"\.th(\d+)$", r"\.tau(\d+)$"):
+            m = re.search(pattern, v["name"])
+            if m:
+                found.add(int(m.group(1)))
+    n = max(found, default=0)
+    if found != set(range(1, n + 1)):
+        raise ValueError(f"joint indices {sorted(found)} are not 1..n")
+    return n
+
+
+def exact_starts(fmu: Path, vs: list[dict]) -> dict[int, object]:
+    """Every variable's value in the instantiated twin (before initialization), by vr."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(str(fmu))
+    folder = extract(str(fmu))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="generate")
+    slave.instantiate()
+    try:
+        out: dict[int, object] = {}
+        for kind, get in (("Real", slave.getReal), ("Boolean", slave.getBoolean),
+                          ("String", slave.getString)):
+            vrs = [v["vr"] for v in vs if v["type"] == kind]
+            if vrs:
+                values = get(vrs)
+                out.update(zip(vrs, values))
+        return out
+    finally:
+        slave.freeInstance()
+
+
+def _cstring(s: str) -> str:
+    return '"' + s.replace("\\", "\\\\").replace('"', '\\"') + '"'
+
+
+def header(model: str, guid: str, vs: list[dict], n: int, categories: list[str],
+           exact: dict[int, object] | None) -> str:
+    """The C++ variable table of one FMU."""
+    enum = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String"}
+    lines = [
+        f"// Generated by native/generate.py from the modelDescription.xml of the pythonfmu {model}",
+        "// FMU: do not edit. Rebuild with `make native`.",
+        "#pragma once",
+        '#include "fmi/variables.hpp"',
+        "",
+        "namespace generated {",
+        f"inline constexpr const char* kModelIdentifier = {_cstring(model)};",
+        f"inline constexpr const char* kGuid = {_cstring(guid)};",
+        f"inline constexpr int kJoints = {n};",
+        "inline constexpr const char* kLogCategories[] = {"
+        + ", ".join(_cstring(c) for c in categories) + "};",
+        f"inline constexpr int kLogCategoryCount = {len(categories)};",
+        "inline const native::VariableInfo kVariables[] = {",
+    ]
+    for v in vs:
+        kind = v["type"]
+        if kind not in enum:
+            raise ValueError(f"{v['name']}: type {kind} is not supported by the native layer")
+        real, boolean, string, note = "0.0", "false", "nullptr", ""
+        start = v["start"]
+        if exact is not None and v["vr"] in exact:
+            value = exact[v["vr"]]
+        elif start is None:
+            value = None
+        else:
+            value = {"Real": float, "Integer": int, "Boolean": lambda s: s == "true",
+                     "String": str}[kind](start)
+        if kind == "Real" and value is not None:
+            value = float(value)
+            real = value.hex() if value == value and abs(value) != float("inf") else "0.0"
+            note = f" /* {value!r}"
+            if start is not None and float(start) != value:
+                note += f", written {start} in the XML"
+            note += " */"
+        elif kind == "Integer" and value is not None:
+            real = f"{int(value)}.0"
+        elif kind == "Boolean" and value is not None:
+            boolean = "true" if value else "false"
+        elif kind == "String" and value is not None:
+            string = _cstring(value if isinstance(value, str) else value.decode())
+        lines.append(
+            f"    {{{_cstring(v['name'])}, {v['vr']}u, native::Type::{enum[kind]}, "
+            f"native::Causality::{v['causality'].capitalize()}, "
+            f"native::Variability::{v['variability'].capitalize()}, "
+            f"{real}{note}, {boolean}, {string}}},")
+    lines += ["};",
+              f"inline constexpr int kVariableCount = {len(vs)};",
+              "}  // namespace generated", ""]
+    return "\n".join(lines)
+
+
+def generate(fmu: Path, out: Path, sources_hash: str = "", xml_starts: bool = False) -> dict:
+    """Write modelDescription.xml and model_variables.hpp of the native twin of ``fmu`` into ``out``."""
+    text = read_xml(fmu)
+    model = ET.fromstring(text).find("CoSimulation").get("modelIdentifier")
+    xml, guid = native_xml(text, sources_hash)
+    vs = variables(text)
+    exact = None if xml_starts else exact_starts(fmu, vs)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "modelDescription.xml").write_text(xml, encoding="utf-8")
+    (out / "model_variables.hpp").write_text(
+        header(model, guid, vs, joints(vs), log_categories(text), exact), encoding="utf-8")
+    return {"model": model, "guid": guid, "joints": joints(vs), "variables": len(vs)}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("fmu", type=Path, help="the pythonfmu FMU (.fmu or extracted folder)")
+    parser.add_argument("out", type=Path, help="folder for modelDescription.xml, model_variables.hpp")
+    parser.add_argument("--sources-hash", default="", help="hash of the native sources (GUID)")
+    parser.add_argument("--xml-starts", action="store_true",
+                        help="take start values from the XML text, not from the running twin")
+    args = parser.parse_args(argv)
+    info = generate(args.fmu, args.out, args.sources_hash, args.xml_starts)
+    print(f"{info['model']}: {info['variables']} variables, n = {info['joints']}, "
+          f"GUID {info['guid']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,199 @@
+// pinocchio, C++ API. Build options (native/CMakeLists.txt):
+//   NATIVE_BASE_SPHERICAL = 1: base = JointModelTranslation + JointModelSphericalZYX (same
+//       coordinates, fewer joints; rounding differs from the twin's chain)
+//   NATIVE_SMALL_COLLECTION = 1: the templates are instantiated for a joint collection of only
+//       the joints used here instead of pinocchio's 25 (same numbers, much shorter compile)
+#include "core/dynamics.hpp"
+
+#include <cmath>
+#include <vector>
+
+// pinocchio asks boost::get for joint types (mimic) that a small collection does not hold; the
+// relaxed get answers "not this type" instead of refusing to compile.
+#define BOOST_VARIANT_USE_RELAXED_GET_BY_DEFAULT
+#include <pinocchio/multibody.hpp>
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+#include <pinocchio/algorithm/kinematics.hpp>
+#include <pinocchio/algorithm/frames.hpp>
+#include <pinocchio/algorithm/centroidal.hpp>
+#include <pinocchio/algorithm/energy.hpp>
+
+#ifndef NATIVE_BASE_SPHERICAL
+#define NATIVE_BASE_SPHERICAL 0
+#endif
+#ifndef NATIVE_SMALL_COLLECTION
+#define NATIVE_SMALL_COLLECTION 1
+#endif
+
+namespace core {
+
+#if NATIVE_SMALL_COLLECTION
+// Only the joints this robot can be made of; everything else in pinocchio's default collection
+// (free-flyer, planar, composite, mimic, helical, ...) is left out of the boost::variant, so the
+// algorithms' visitors are instantiated for 8 joint types instead of 25.
+template <typename _Scalar, int _Options>
+struct SpaceRobotJointCollectionTpl {
+    typedef _Scalar Scalar;
+    static constexpr int Options = _Options;
+    typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 0> JointModelRX;
+    typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 1> JointModelRY;
+    typedef pinocchio::JointModelRevoluteTpl<Scalar, Options, 2> JointModelRZ;
+    typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 0> JointModelPX;
+    typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 1> JointModelPY;
+    typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 2> JointModelPZ;
+    typedef pinocchio::JointModelTranslationTpl<Scalar, Options> JointModelTranslation;
+    typedef pinocchio::JointModelSphericalZYXTpl<Scalar, Options> JointModelSphericalZYX;
+    typedef boost::variant<JointModelRX, JointModelRY, JointModelRZ, JointModelPX, JointModelPY,
+                           JointModelPZ, JointModelTranslation, JointModelSphericalZYX>
+        JointModelVariant;
+    typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 0> JointDataRX;
+    typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 1> JointDataRY;
+    typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 2> JointDataRZ;
+    typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 0> JointDataPX;
+    typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 1> JointDataPY;
+    typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 2> JointDataPZ;
+    typedef pinocchio::JointDataTranslationTpl<Scalar, Options> JointDataTranslation;
+    typedef pinocchio::JointDataSphericalZYXTpl<Scalar, Options> JointDataSphericalZYX;
+    typedef boost::variant<JointDataRX, JointDataRY, JointDataRZ, JointDataPX, JointDataPY,
+                           JointDataPZ, JointDataTranslation, JointDataSphericalZYX>
+        JointDataVariant;
+};
+typedef pinocchio::ModelTpl<double, 0, SpaceRobotJointCollectionTpl> Model;
+#define NATIVE_COLLECTION_NAME "8 joint types"
+#else
+typedef pinocchio::Model Model;
+#define NATIVE_COLLECTION_NAME "pinocchio's default joint collection"
+#endif
+typedef Model::Data Data;
+typedef Model::JointModel JointModel;
+typedef Model::SE3 SE3;
+typedef Model::Inertia Inertia;
+typedef Model::Frame Frame;
+typedef Eigen::VectorXd Vector;
+
+namespace {
+constexpr int kBase = 6;
+
+// Constant part Tz(d) Tx(l) Rx(alpha) of a DH transform (dynamics._dh_placement).
+SE3 dh_placement(const Link& link) {
+    const double ca = std::cos(link.alpha), sa = std::sin(link.alpha);
+    Eigen::Matrix3d rot;
+    rot << 1.0, 0.0, 0.0, 0.0, ca, -sa, 0.0, sa, ca;
+    return SE3(rot, Eigen::Vector3d(link.l, 0.0, link.d));
+}
+
+Eigen::Matrix3d inertia_matrix(const RigidBody& b) {
+    Eigen::Matrix3d m;
+    m << b.inertia[0], b.products[0], b.products[1],
+         b.products[0], b.inertia[1], b.products[2],
+         b.products[1], b.products[2], b.inertia[2];
+    return m;
+}
+}  // namespace
+
+struct Dynamics::Impl {
+    Model model;
+    Data data;
+    pinocchio::FrameIndex ee = 0;
+    std::vector<int> perm;  // paper <-> chain, its own inverse
+    Vector q, v, w;         // chain-order scratch
+
+    explicit Impl(const RobotDescription& desc) {
+        model.gravity.setZero();
+        pinocchio::JointIndex parent = 0;
+#if NATIVE_BASE_SPHERICAL
+        parent = model.addJoint(parent, JointModel(typename Model::JointCollection::JointModelTranslation()),
+                                SE3::Identity(), "base_xyz");
+        parent = model.addJoint(parent, JointModel(typename Model::JointCollection::JointModelSphericalZYX()),
+                                SE3::Identity(), "base_zyx");
+#else
+        typedef typename Model::JointCollection JC;
+        parent = model.addJoint(parent, JointModel(typename JC::JointModelPX()), SE3::Identity(), "base_x");
+        parent = model.addJoint(parent, JointModel(typename JC::JointModelPY()), SE3::Identity(), "base_y");
+        parent = model.addJoint(parent, JointModel(typename JC::JointModelPZ()), SE3::Identity(), "base_z");
+        parent = model.addJoint(parent, JointModel(typename JC::JointModelRZ()), SE3::Identity(), "base_yaw");
+        parent = model.addJoint(parent, JointModel(typename JC::JointModelRY()), SE3::Identity(), "base_pitch");
+        parent = model.addJoint(parent, JointModel(typename JC::JointModelRX()), SE3::Identity(), "base_roll");
+#endif
+        model.appendBodyToJoint(parent, Inertia(desc.base.mass, Eigen::Vector3d::Zero(), inertia_matrix(desc.base)),
+                                SE3::Identity());
+        SE3 placement(Eigen::Matrix3d::Identity(), Eigen::Vector3d(desc.mount[0], desc.mount[1], desc.mount[2]));
+        int i = 1;
+        for (const Link& link : desc.links) {
+            parent = model.addJoint(parent, JointModel(typename Model::JointCollection::JointModelRZ()), placement,
+                                    "joint" + std::to_string(i++));
+            const SE3 to_dh_frame = dh_placement(link);
+            const Inertia inertia_dh(link.body.mass, Eigen::Vector3d(link.com[0], link.com[1], link.com[2]),
+                                     inertia_matrix(link.body));
+            model.appendBodyToJoint(parent, to_dh_frame.act(inertia_dh), SE3::Identity());
+            placement = to_dh_frame;
+        }
+        ee = model.addFrame(Frame("end_effector", parent, placement, pinocchio::OP_FRAME));
+        data = Data(model);
+        perm = {0, 1, 2, 5, 4, 3};
+        for (int j = 0; j < desc.n_joints(); ++j) perm.push_back(kBase + j);
+        q.resize(model.nq);
+        v.resize(model.nv);
+        w.resize(model.nv);
+    }
+
+    void load(Vector& dst, const double* src) const {
+        for (int k = 0; k < dst.size(); ++k) dst[k] = src[perm[k]];
+    }
+    void store(const Vector& src, double* dst) const {
+        for (int k = 0; k < src.size(); ++k) dst[perm[k]] = src[k];
+    }
+};
+
+Dynamics::Dynamics(const RobotDescription& desc) : impl_(new Impl(desc)), nq_(impl_->model.nq) {}
+Dynamics::~Dynamics() = default;
+
+void Dynamics::forward_dynamics(const double* q, const double* qd, const double* force, double* qdd) {
+    Impl& m = *impl_;
+    m.load(m.q, q);
+    m.load(m.v, qd);
+    m.load(m.w, force);
+    m.store(pinocchio::aba(m.model, m.data, m.q, m.v, m.w), qdd);
+}
+
+void Dynamics::inverse_dynamics(const double* q, const double* qd, const double* qdd, double* force) {
+    Impl& m = *impl_;
+    m.load(m.q, q);
+    m.load(m.v, qd);
+    m.load(m.w, qdd);
+    m.store(pinocchio::rnea(m.model, m.data, m.q, m.v, m.w), force);
+}
+
+void Dynamics::end_effector_position(const double* q, double* p) {
+    Impl& m = *impl_;
+    m.load(m.q, q);
+    pinocchio::forwardKinematics(m.model, m.data, m.q);
+    const Eigen::Vector3d t = pinocchio::updateFramePlacement(m.model, m.data, m.ee).translation();
+    for (int a = 0; a < 3; ++a) p[a] = t[a];
+}
+
+void Dynamics::momentum(const double* q, const double* qd, double* linear, double* angular) {
+    Impl& m = *impl_;
+    m.load(m.q, q);
+    m.load(m.v, qd);
+    const auto& hg = pinocchio::computeCentroidalMomentum(m.model, m.data, m.q, m.v);
+    for (int a = 0; a < 3; ++a) {
+        linear[a] = hg.linear()[a];
+        angular[a] = hg.angular()[a];
+    }
+}
+
+double Dynamics::kinetic_energy(const double* q, const double* qd) {
+    Impl& m = *impl_;
+    m.load(m.q, q);
+    m.load(m.v, qd);
+    return pinocchio::computeKineticEnergy(m.model, m.data, m.q, m.v);
+}
+
+std::string Dynamics::variant() {
+    return std::string(NATIVE_BASE_SPHERICAL ? "base Translation + SphericalZYX" : "base chain PX PY PZ RZ RY RX") +
+           ", " NATIVE_COLLECTION_NAME;
+}
+
+}  // namespace core

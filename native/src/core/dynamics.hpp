@@ -1,0 +1,47 @@
+// Rigid-body dynamics of the free-flying robot in the paper's coordinates (spacerobot/dynamics.py),
+// zero gravity:  H(q) qdd + C(q, qd) qd = Q,  q = [x, y, z, phi, theta, psi, th1..thn].
+//
+// The engine is pinocchio's C++ API; the model is built exactly as build_model does it (base
+// chain PX PY PZ RZ RY RX carrying the base body, revolute joints placed by the DH table, an
+// end-effector frame). pinocchio's chain order is (x, y, z, psi, theta, phi, th...): every method
+// takes and returns paper-order arrays and permutes at its boundary. The heavy pinocchio headers
+// stay inside dynamics.cpp (one translation unit, shared by the Plant and the Controller).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "core/robot.hpp"
+
+namespace core {
+
+class Dynamics {
+public:
+    explicit Dynamics(const RobotDescription& desc);
+    ~Dynamics();
+    Dynamics(const Dynamics&) = delete;
+    Dynamics& operator=(const Dynamics&) = delete;
+
+    int nq() const { return nq_; }
+    // qdd = H^-1 (Q - C qd): articulated-body algorithm (pinocchio::aba)
+    void forward_dynamics(const double* q, const double* qd, const double* force, double* qdd);
+    // Q = H qdd + C qd: recursive Newton-Euler (pinocchio::rnea)
+    void inverse_dynamics(const double* q, const double* qd, const double* qdd, double* force);
+    // end-effector position (m, inertial frame): origin of the last DH frame
+    void end_effector_position(const double* q, double* p);
+    // total linear momentum (kg m/s), angular momentum about the system CoM (kg m^2/s), inertial
+    void momentum(const double* q, const double* qd, double* linear, double* angular);
+    // T = qd^T H qd / 2 (J)
+    double kinetic_energy(const double* q, const double* qd);
+
+    // How the base is modelled in this build ("chain PX PY PZ RZ RY RX" or
+    // "Translation + SphericalZYX") and which joint collection the templates use.
+    static std::string variant();
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    int nq_;
+};
+
+}  // namespace core

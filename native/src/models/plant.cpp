@@ -1,0 +1,100 @@
+// Plant FMU (fmus/plant/plant.py): the free-flying robot, RK4 inside. Equations:
+// fmus/plant/README.md.
+#include <memory>
+
+#include "core/blocks.hpp"
+#include "models/common.hpp"
+
+namespace native {
+namespace {
+
+class Plant : public Model {
+public:
+    explicit Plant(Instance& fmu)
+        : Model(fmu), n_(fmu.info.joints), nq_(6 + n_), coords_(coordinates(n_)),
+          q_(fmu.group("q", coords_)), qd_(fmu.group("qd", coords_)), q0_(fmu.group("q0", coords_)),
+          qd0_(fmu.group("qd0", coords_)), u_(fmu.group("u", channels(n_))), d_(fmu.group("d", channels(n_))),
+          ee_(fmu.group("ee", {"x", "y", "z"})), momentum_(fmu.group("momentum", {"x", "y", "z"})),
+          angular_(fmu.group("angular_momentum", {"x", "y", "z"})), kinetic_(fmu.vr("kinetic_energy")),
+          max_step_(fmu.vr("max_step")), robot_names_(core::robot_parameter_names(n_)) {
+        for (const auto& name : robot_names_) fmu.vr(name);  // every robot parameter exists
+        derived_.assign(fmu.reals.size(), false);
+        for (const auto* group : {&ee_, &momentum_, &angular_})
+            for (fmi2ValueReference v : *group) derived_[v] = true;
+        derived_[kinetic_] = true;
+        u_sum_.resize(nq_);
+    }
+
+    // PlantConfig.from_parameters, RobotDynamics, and the initial state while not initialized
+    void configure() override {
+        check_finite_parameters(fmu_);
+        const double max_step = fmu_.reals[max_step_];
+        if (!(max_step > 0)) throw core::ParameterError("max_step = " + core::py_repr(max_step) + ": must be > 0 s");
+        const core::RobotDescription robot =
+            core::robot_from_parameters([this](const std::string& name) { return fmu_.real(name); }, n_);
+        plant_.reset(new core::PlantCore(robot));
+        max_step_value_ = max_step;
+        if (!fmu_.initialized) {
+            state_.resize(2 * nq_);
+            load(fmu_, q0_, state_.data());
+            load(fmu_, qd0_, state_.data() + nq_);
+            try {
+                core::check_state(state_, fmu_.time, nullptr);
+            } catch (const core::SimulationError& exc) {
+                throw core::ParameterError(exc.what());
+            }
+        }
+    }
+
+    void compute_outputs() override {
+        store(fmu_, q_, state_.data());
+        store(fmu_, qd_, state_.data() + nq_);
+    }
+
+    bool is_derived(fmi2ValueReference vr) const override { return vr < derived_.size() && derived_[vr]; }
+
+    void compute_derived() override {
+        if (!plant_) throw std::runtime_error("the model is not configured");
+        const double* q = state_.data();
+        const double* qd = state_.data() + nq_;
+        double p[3], linear[3], angular[3];
+        plant_->dyn.end_effector_position(q, p);
+        plant_->dyn.momentum(q, qd, linear, angular);
+        store(fmu_, ee_, p);
+        store(fmu_, momentum_, linear);
+        store(fmu_, angular_, angular);
+        fmu_.reals[kinetic_] = plant_->dyn.kinetic_energy(q, qd);
+    }
+
+    void advance(double t, double h) override {
+        for (int i = 0; i < nq_; ++i) u_sum_[i] = fmu_.reals[u_[i]] + fmu_.reals[d_[i]];
+        std::vector<double> x = state_;
+        try {
+            plant_->integrate(t, x, u_sum_.data(), h, max_step_value_);
+            core::check_state(x, t + h, &state_);
+        } catch (const core::SimulationError& exc) {
+            throw StepError(exc.what());
+        }
+        state_.swap(x);
+    }
+
+    std::vector<double> internal_state() const override { return state_; }
+    void restore_internal_state(const std::vector<double>& s) override { state_ = s; }
+
+private:
+    const int n_, nq_;
+    const std::vector<std::string> coords_;
+    const std::vector<fmi2ValueReference> q_, qd_, q0_, qd0_, u_, d_, ee_, momentum_, angular_;
+    const fmi2ValueReference kinetic_, max_step_;
+    const std::vector<std::string> robot_names_;
+    std::vector<bool> derived_;
+    std::unique_ptr<core::PlantCore> plant_;
+    double max_step_value_ = 1e-3;
+    std::vector<double> state_, u_sum_;
+};
+
+}  // namespace
+
+std::unique_ptr<Model> create_model(Instance& fmu) { return std::unique_ptr<Model>(new Plant(fmu)); }
+
+}  // namespace native
