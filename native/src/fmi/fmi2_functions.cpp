@@ -152,7 +152,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     auto refuse = [&](const std::string& why) -> fmi2Component {
         if (callbacks.logger)
             callbacks.logger(callbacks.componentEnvironment, instanceName ? instanceName : "", fmi2Error,
-                             "logStatusError", "%s", why.c_str());
+                             "logStatusError", why.find('%') == std::string::npos ? why.c_str() : "%s", why.c_str());
         else
             std::fprintf(stderr, "%s\n", why.c_str());
         return nullptr;

@@ -116,9 +116,14 @@ void Instance::log(fmi2Status status, const std::string& message) const {
             break;
         }
     }
-    // the logger is printf-like: the message goes in as an argument, never as the format
-    callbacks_.logger(callbacks_.componentEnvironment, name.c_str(), status, category, "%s",
-                      (name + ": " + message).c_str());
+    // The logger is printf-like. Hosts differ: some format (fmpy's proxy), some print the format
+    // string as it is; the text with '%' doubled reads right in both.
+    std::string text;
+    for (char ch : name + ": " + message) {
+        text += ch;
+        if (ch == '%') text += '%';
+    }
+    callbacks_.logger(callbacks_.componentEnvironment, name.c_str(), status, category, text.c_str());
 }
 
 bool Instance::set_debug_logging(bool on, size_t n, const fmi2String categories[]) {
