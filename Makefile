@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus systems -type f \( -name '*.py' -o -name '*.toml' -o -name '*.ssd' -o -name '*.ssv' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate campaign clean
+.PHONY: setup build run test bench validate campaign clean native
 
 setup: $(STAMP)
 
@@ -29,6 +29,16 @@ test: build
 
 bench: build
 	$(PY) -m cosim.bench --ssp build/SpaceRobot.ssp --out results/bench.json
+
+# Native (C++) twins of the four FMUs and their SSP, in build/native/ (native/README.md)
+NATIVE_SOURCES := $(shell find native -type f -not -path '*__pycache__*')
+
+native: build/native/SpaceRobot.ssp
+
+build/native/SpaceRobot.ssp: build/SpaceRobot.ssp $(NATIVE_SOURCES)
+	@command -v $${CXX:-c++} >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1 || \
+		{ echo "make native: no C++ compiler found (install g++, or set CXX)" >&2; exit 1; }
+	$(PY) native/build.py --jobs 2
 
 campaign: build
 	$(PY) -m cosim.campaign run campaigns/example.toml --out results/campaign --if-changed restart

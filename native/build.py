@@ -174,10 +174,10 @@ def shared_libraries(options: dict) -> list[Path]:
         return []
     lib = prefix() / "lib"
     out = [lib / "libpinocchio_default.so", *sorted(lib.glob("libboost_serialization.so.*"))]
-    for name in ("libstdc++.so.6", "libgcc_s.so.1"):
-        found = subprocess.run(["g++", f"-print-file-name={name}"], capture_output=True,
+    for name in ("libstdc++.so.6", "libgcc_s.so.1"):  # libpinocchio_default.so needs them
+        found = subprocess.run([compiler(), f"-print-file-name={name}"], capture_output=True,
                                text=True).stdout.strip()
-        out.append(Path(os.path.realpath(found)).with_name(name) if False else Path(found))
+        out.append(Path(found))
     return [p for p in out if p.is_file()]
 
 

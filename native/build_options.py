@@ -58,19 +58,19 @@ def measure(name: str, options: dict, out: Path, stop: float) -> dict:
     for model in native_build.MODELS:
         native_build.generate.generate(ROOT / "build" / f"{model}.fmu", folder / "gen" / model, digest)
     definitions = {
-        "CMAKE_BUILD_TYPE": "Release", "NATIVE_PREFIX": str(native_build.prefix()),
+        "CMAKE_CXX_COMPILER": native_build.compiler(), "CMAKE_BUILD_TYPE": "Release", "NATIVE_PREFIX": str(native_build.prefix()),
         "NATIVE_GEN_DIR": str(folder / "gen"),
         "NATIVE_SMALL_COLLECTION": "ON" if options["collection"] == "small" else "OFF",
         "NATIVE_BASE_SPHERICAL": "ON" if options["base"] == "spherical" else "OFF",
         "NATIVE_PINOCCHIO": options["pinocchio"]}
-    subprocess.run(["cmake", "-S", str(HERE), "-B", str(work)]
+    subprocess.run(["cmake", "-S", str(HERE), "-B", str(work), "-G", "Unix Makefiles"]
                    + [f"-D{k}={v}" for k, v in definitions.items()], check=True,
                    stdout=subprocess.DEVNULL)
     row["dynamics_tu_s"], row["dynamics_tu_gb"] = timed(
         ["cmake", "--build", str(work), "--target", "native_dynamics", "--parallel", "1"])
     tic = time.perf_counter()
     native_build.build(ROOT / "build", folder, options, jobs=2)
-    row["rest_of_build_s"] = time.perf_counter() - tic
+    row["rest_of_build_s"] = time.perf_counter() - tic  # the other TUs, generation, packaging
     # 2. sizes and dependencies
     sizes, needs = {}, set()
     for model in native_build.MODELS:

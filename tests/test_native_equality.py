@@ -1,0 +1,90 @@
+"""The native FMUs compute what their pythonfmu twins compute.
+
+1. Each FMU alone on its cross-check input (fmus/<block>/crosscheck/, driven with fmpy exactly
+   as tests/test_crosscheck.py does): native against twin, and native against the committed
+   reference within the cross-check's tolerance.
+2. The six closed-loop cases of SpaceRobot.ssp through our master for 30 s: the largest
+   |native - twin| of every output group, and the ITAE of the tracking error.
+
+Both are ports in the same floating-point order (docs/fmus.md, "The native FMUs"): on this
+machine the differences are exactly zero. The asserted bounds leave room for another libm or
+compiler (FSMC: 1e-9 on the states, 1e-9 relative on ITAE). SMC's sgn(s) switches on the sign of
+a sliding surface that is ~0 once sliding: a difference of one rounding unit in s can flip a
+switching decision and change u by the full switching amplitude G * H (tens of N) for one step,
+so for SMC only the states are bounded (1e-6), and u and s are reported, not bounded.
+"""
+from __future__ import annotations
+
+import json
+import os
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
+
+import cosim
+from cosim import crosscheck, metrics
+from native_helpers import MODELS, ROOT, native_dir  # noqa: F401
+
+pytestmark = pytest.mark.fmu
+CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
+         "fsmc-parametric", "smc-parametric")
+STOP = 30.0
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_crosscheck_native_equals_twin(fmu_dir, native_dir, model):  # noqa: F811
+    exp = crosscheck.EXPERIMENTS[model]
+    opt = crosscheck.read_opt(exp.path("ref.opt"))
+    inp = exp.path("in.csv") if exp.inputs is not None else None
+    python = crosscheck.simulate(exp, fmu_dir / f"{model}.fmu", inp, opt)
+    native = crosscheck.simulate(exp, native_dir / f"{model}.fmu", inp, opt)
+    diff = crosscheck.max_relative_difference(native, python)
+    assert max(diff.values()) <= 1e-12, diff  # measured: 0.0 for all four
+    ref = read_csv(str(exp.path("ref.csv")))
+    assert max(crosscheck.max_relative_difference(native, ref).values()) <= crosscheck.TOL
+
+
+def groups(a: dict, b: dict) -> dict[str, float]:
+    """Largest |a - b| per output group (``Component.group``) over the whole run."""
+    out: dict[str, float] = {}
+    for key in a:
+        if key == "time":
+            continue
+        group = key.rsplit(".", 1)[0] if key.count(".") > 1 else key
+        out[group] = max(out.get(group, 0.0), float(np.max(np.abs(a[key] - b[key]))))
+    return out
+
+
+def itae(r: dict) -> np.ndarray:
+    return metrics.itae(r["time"], metrics.tracking_error(r))
+
+
+@pytest.fixture(scope="module")
+def closed_loops(fmu_dir, native_dir):  # noqa: F811
+    out = {}
+    for case in CASES:
+        python = cosim.simulate(fmu_dir / "SpaceRobot.ssp", variant=case, stop=STOP)
+        native = cosim.simulate(native_dir / "SpaceRobot.ssp", variant=case, stop=STOP)
+        assert np.array_equal(python["time"], native["time"])
+        rel = np.abs(itae(native) / itae(python) - 1)
+        out[case] = {"groups": groups(native, python), "itae_rel": float(rel.max())}
+    report = os.environ.get("NATIVE_EQUALITY_REPORT")
+    if report:  # the numbers of docs/fmus.md
+        with open(report, "w") as f:
+            json.dump(out, f, indent=1)
+    return out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", CASES)
+def test_closed_loop_native_equals_twin(closed_loops, case):
+    r = closed_loops[case]
+    states = max(v for g, v in r["groups"].items() if g in ("Plant.q", "Plant.qd"))
+    if case.startswith("fsmc"):
+        assert states <= 1e-9, r
+        assert r["itae_rel"] <= 1e-9, r
+        assert max(r["groups"].values()) <= 1e-9, r
+    else:
+        assert states <= 1e-6, r
+        assert r["itae_rel"] <= 1e-6, r
