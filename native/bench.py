@@ -5,9 +5,9 @@
 
 1. the compiled floor: ``native_floor``, the same closed loop in C++ without FMI, built from the
    same sources as the FMUs (native/floor/floor.cpp);
-2. the native FMUs through our master (``cosim.bench.master``: set-up, run, recording the
+2. the native FMUs through our master (``verification.bench.master``: set-up, run, recording the
    floor's variables, free), and where its time goes per FMU and call kind
-   (``cosim.bench.breakdown``), per call;
+   (``verification.bench.breakdown``), per call;
 3. the native FMUs in libcosim (libcosimpy), if installed;
 4. for scale, the pythonfmu FMUs through our master.
 
@@ -39,7 +39,7 @@ def floor(binary: Path, stop: float, step: float) -> float:
 def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = ROOT / "build" /
             "SpaceRobot.ssp", stop: float = 20.0, step: float = 1e-3, repeat: int = 3) -> dict:
     """The numbers of the module docstring (seconds; per-call microseconds)."""
-    from cosim import bench
+    from verification import bench
 
     ssp = native / "SpaceRobot.ssp"
     out: dict = {"stop_s": stop, "step_s": step, "steps": int(round(stop / step))}

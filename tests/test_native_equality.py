@@ -23,7 +23,8 @@ import pytest
 from fmpy.util import read_csv
 
 import cosim
-from cosim import crosscheck, metrics
+from spacerobot import metrics
+from verification import crosscheck
 from native_helpers import MODELS, ROOT, native_dir  # noqa: F401
 
 pytestmark = pytest.mark.fmu

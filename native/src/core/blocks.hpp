@@ -23,31 +23,41 @@ public:
 };
 
 constexpr double kSingularityCos = 1e-6;  // integrator.SINGULARITY_COS
-constexpr double kMaxSubsteps = 1e6;     // refuse a doStep that needs more RK4 substeps than this
-
-std::string singularity_message(double theta, double t, const char* where = "");
+constexpr double kMaxAngleStep = 0.1;     // integrator.MAX_ANGLE_STEP (rad per internal step)
+constexpr double kMaxSubsteps = 1e6;      // integrator.MAX_SUBSTEPS (bounds the work of a call)
+constexpr int kTheta = 4;                 // index of the pitch in x = [q, qd]
 
 // integrator.check_state: finite, not at (or, since `previous`, across) theta = +-pi/2.
-void check_state(const std::vector<double>& x, double t, const std::vector<double>* previous);
+void check_state(const double* x, int n, double t, const double* previous);
+inline void check_state(const std::vector<double>& x, double t, const std::vector<double>* previous) {
+    check_state(x.data(), static_cast<int>(x.size()), t, previous ? previous->data() : nullptr);
+}
+// integrator.check_stage: an RK4 stage state (stage 2, 3, 4) must be finite and off the singularity.
+void check_stage(const double* x, int n, double t, int stage);
+// integrator.check_resolved: no angle may move more than kMaxAngleStep in one internal step.
+void check_resolved(const double* previous, const double* x, int n, const std::vector<int>& angles, double t,
+                    double h);
 
 class PlantCore {
 public:
     explicit PlantCore(const RobotDescription& robot) : dyn(robot), nq(dyn.nq()) {
-        for (auto* v : {&k1, &k2, &k3, &k4, &stage, &force}) v->resize(2 * nq);
+        for (auto* v : {&k1, &k2, &k3, &k4, &stage, &force, &previous}) v->resize(2 * nq);
+        for (int i = 3; i < nq; ++i) angles.push_back(i);  // phi, theta, psi, th1..thn (rad)
     }
     Dynamics dyn;
     const int nq;
+    std::vector<int> angles;  // RobotDynamics.angles: the coordinates in rad
 
-    // dx/dt = [qd, qdd] under the physical actuation u (integrator.plant_rhs), after checking
-    // the stage state against the singularity (theta0: pitch at the start of the substep).
-    void rhs(const double* x, const double* u, double* dx, double theta0, double t);
+    // dx/dt = [qd, qdd] under the physical actuation u (integrator.plant_rhs)
+    void rhs(const double* x, const double* u, double* dx);
+    // integrator.rk4_step, checking every stage state (check_stage)
     void rk4_step(double t, std::vector<double>& x, const double* u, double h);
-    static long substeps(double step, double max_step);  // throws SimulationError above the limit
-    // integrator.integrate over one communication step, in place
+    // integrator.integrate over one communication step, in place: substep count bounded, every
+    // substep checked (check_state against the previous one, check_resolved)
     void integrate(double t, std::vector<double>& x, const double* u, double step, double max_step);
 
 private:
-    std::vector<double> k1, k2, k3, k4, stage, force;
+    std::vector<double> k1, k2, k3, k4, stage, force, previous;
 };
 
 struct Gains {

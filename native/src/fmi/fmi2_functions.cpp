@@ -44,10 +44,18 @@ Instance* lookup(fmi2Component c, const char* function) {
     return nullptr;
 }
 
+// Refused with the twins' wording: getters and setters are the families fmi2Get / fmi2Set.
 bool allowed(Instance* s, unsigned mask, const char* function) {
     if (s->state & mask) return true;
-    s->log(fmi2Error, std::string(function) + ": illegal call in state " + state_name(s->state) +
-                          " (the FMI 2.0 state table allows it in: " + state_names(mask) + ")");
+    const std::string f(function);
+    std::string family = f;
+    if (f.rfind("fmi2Get", 0) == 0 && f.find("FMUstate") == std::string::npos && f.find("Status") == std::string::npos)
+        family = "fmi2Get";
+    if (f.rfind("fmi2Set", 0) == 0 && f != "fmi2SetupExperiment" && f != "fmi2SetDebugLogging" &&
+        f != "fmi2SetFMUstate")
+        family = "fmi2Set";
+    s->log(fmi2Error, (family == f ? "" : f + ": ") + family + " is not allowed in state " + state_name(s->state) +
+                          " (FMI 2.0 allows it in: " + state_names(mask) + ")");
     return false;
 }
 
@@ -89,12 +97,13 @@ bool settable(Instance* S, const char* function, const fmi2ValueReference vr[], 
         }
         if (v->causality == native::Causality::Input) continue;
         if (v->causality != native::Causality::Parameter) {
-            S->log(fmi2Error, std::string(function) + ": " + v->name + " is an output (or local): it cannot be set");
+            S->log(fmi2Error, std::string(function) + ": " + v->name + ": outputs cannot be set (only inputs and "
+                                  "parameters)");
             return false;
         }
         if (S->state == StepComplete && v->variability != native::Variability::Tunable) {
             S->log(fmi2Error, std::string(function) + ": " + v->name +
-                                  ": fixed parameters cannot change after initialization; nothing was set");
+                                  ": fixed parameters cannot change after initialization (nothing was set)");
             return false;
         }
     }

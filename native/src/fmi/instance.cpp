@@ -11,9 +11,10 @@ namespace native {
 
 namespace {
 constexpr double kTimeEps = 1e-9;  // relative tolerance on communication points (slave.TIME_EPS)
-const char* const kStateNames[] = {"StartAndEnd", "Instantiated", "InitializationMode", "StepComplete",
-                                   "StepInProgress", "StepFailed", "StepCanceled", "Terminated",
-                                   "Error", "Fatal"};
+// the names of the standard's state machine, as the twins' messages write them
+const char* const kStateNames[] = {"startAndEnd", "instantiated", "initializationMode", "stepComplete",
+                                   "stepInProgress", "stepFailed", "stepCanceled", "terminated",
+                                   "error", "fatal"};
 }  // namespace
 
 const char* state_name(unsigned state) {
@@ -216,7 +217,7 @@ fmi2Status Instance::exit_initialization() {
 
 // doStep (slave.do_step): argument checks, input checks, transactional advance, new outputs.
 fmi2Status Instance::do_step(double t, double h) {
-    try {
+    try {  // a refused request changes nothing, not even the state (slave._check_step)
         if (!bad_outputs.empty()) throw StepError(bad_outputs);
         if (!(std::isfinite(h) && h > 0))
             throw StepError("communicationStepSize = " + core::py_repr(h) + ": must be a finite number > 0 s");
@@ -226,6 +227,11 @@ fmi2Status Instance::do_step(double t, double h) {
                             " s (the end of the previous step)");
         if (has_stop && t + h > stop + tol)
             throw StepError("step to " + core::py_repr(t + h) + " s passes the stop time " + core::py_repr(stop) + " s");
+    } catch (const StepError& exc) {
+        log(fmi2Discard, "doStep at t = " + core::py_repr(t) + ": " + exc.what());
+        return fmi2Discard;
+    }
+    try {
         check_finite(inputs_, "input ");
         model->advance(t, h);
         time = next_time(t, h);
@@ -242,6 +248,8 @@ fmi2Status Instance::do_step(double t, double h) {
     } catch (const std::exception& exc) {  // never let an exception reach the host
         log(fmi2Discard, "doStep at t = " + core::py_repr(t) + " failed: " + exc.what());
     }
+    // the state is as before the step (transactional), but FMI 2.0 allows only get, terminate,
+    // reset or fmi2SetFMUstate after a discarded step
     state = StepFailed;
     return fmi2Discard;
 }

@@ -24,32 +24,10 @@ public:
 
     bool feedthrough() const override { return true; }
 
-    // ControllerConfig.from_parameters + SlidingModeController
+    // ControllerConfig.from_parameters + SlidingModeController, checks in the twin's order:
+    // finite, the nominal model, the fuzzy map, the mode, the gains
     void configure() override {
         check_finite_parameters(fmu_);
-        const std::string& mode = fmu_.strings[mode_];
-        if (mode != "FSMC" && mode != "SMC")
-            throw core::ParameterError("mode = " + py_string_repr(mode) + ": must be one of FSMC, SMC");
-        core::Gains gains;
-        const char* labels[] = {"Kp", "Ki", "Ks", "G"};
-        std::vector<double>* vectors[] = {&gains.kp, &gains.ki, &gains.ks, &gains.g};
-        const std::vector<fmi2ValueReference>* vrs[] = {&kp_, &ki_, &ks_, &g_};
-        for (int k = 0; k < 4; ++k) {  // Gains.validate
-            vectors[k]->resize(nq_);
-            load(fmu_, *vrs[k], vectors[k]->data());
-            for (int i = 0; i < nq_; ++i) {
-                const double v = (*vectors[k])[i];
-                const bool g = k == 3;
-                if (!std::isfinite(v) || v < 0 || (v == 0 && !g))
-                    throw core::ParameterError(std::string(labels[k]) + "." + coords_[i] + " = " + core::py_repr(v) +
-                                               ": gain must be finite and " + (g ? ">= 0" : "> 0"));
-            }
-        }
-        core::FuzzyMap fuzzy;
-        fuzzy.input_range = fmu_.reals[input_range_];
-        fuzzy.width = fmu_.reals[width_];
-        fuzzy.output_range = fmu_.reals[output_range_];
-        fuzzy.configure();
         core::RobotDescription model;
         try {
             model = core::robot_from_parameters([this](const std::string& name) { return fmu_.real("model." + name); },
@@ -57,6 +35,35 @@ public:
         } catch (const core::ParameterError& exc) {
             throw core::ParameterError(std::string("model.") + exc.what());
         }
+        core::FuzzyMap fuzzy;
+        fuzzy.input_range = fmu_.reals[input_range_];
+        fuzzy.width = fmu_.reals[width_];
+        fuzzy.output_range = fmu_.reals[output_range_];
+        fuzzy.configure();
+        const std::string& mode = fmu_.strings[mode_];
+        if (mode != "FSMC" && mode != "SMC")
+            throw core::ParameterError("mode = " + py_string_repr(mode) + ": must be one of FSMC, SMC");
+        core::Gains gains;  // Gains.validate: Kp > 0; Ki, Ks, G >= 0; Ks + G > 0
+        const char* labels[] = {"Kp", "Ki", "Ks", "G"};
+        std::vector<double>* vectors[] = {&gains.kp, &gains.ki, &gains.ks, &gains.g};
+        const std::vector<fmi2ValueReference>* vrs[] = {&kp_, &ki_, &ks_, &g_};
+        for (int k = 0; k < 4; ++k) {
+            vectors[k]->resize(nq_);
+            load(fmu_, *vrs[k], vectors[k]->data());
+            for (int i = 0; i < nq_; ++i) {
+                const double v = (*vectors[k])[i];
+                const std::string name = std::string(labels[k]) + "." + coords_[i];
+                if (!std::isfinite(v))
+                    throw core::ParameterError(name + " = " + core::py_repr(v) + ": must be a finite number");
+                if (v < 0 || (v == 0 && k == 0))
+                    throw core::ParameterError(name + " = " + core::py_repr(v) + ": gain must be finite and " +
+                                               (k == 0 ? "> 0" : ">= 0"));
+            }
+        }
+        for (int i = 0; i < nq_; ++i)
+            if (gains.ks[i] == 0 && gains.g[i] == 0)
+                throw core::ParameterError("Ks." + coords_[i] + " = 0.0 and G." + coords_[i] +
+                                           " = 0.0: at least one reaching gain must be > 0");
         law_.reset(new core::ControllerLaw(model, std::move(gains), mode == "SMC", std::move(fuzzy)));
     }
 

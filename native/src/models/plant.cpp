@@ -28,10 +28,11 @@ public:
     // PlantConfig.from_parameters, RobotDynamics, and the initial state while not initialized
     void configure() override {
         check_finite_parameters(fmu_);
-        const double max_step = fmu_.reals[max_step_];
-        if (!(max_step > 0)) throw core::ParameterError("max_step = " + core::py_repr(max_step) + ": must be > 0 s");
         const core::RobotDescription robot =
             core::robot_from_parameters([this](const std::string& name) { return fmu_.real(name); }, n_);
+        const double max_step = fmu_.reals[max_step_];  // PlantConfig.MAX_STEP_RANGE
+        if (!(1e-6 <= max_step && max_step <= 1.0))
+            throw core::ParameterError("max_step = " + core::py_repr(max_step) + ": must be in [1e-06, 1] s");
         plant_.reset(new core::PlantCore(robot));
         max_step_value_ = max_step;
         if (!fmu_.initialized) {

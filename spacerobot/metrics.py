@@ -1,14 +1,13 @@
-"""Performance measures of a recorded run: ITAE, steady-state bounds, chattering.
+"""Performance measures of a sampled signal: ITAE, steady-state peak, chattering.
 
 All functions take plain arrays (time in s, signals sampled at the recorded communication
 points), so they apply equally to a CSV of the co-simulation (``cosim.recorder.read_csv``) and to
-the monolithic reference (``spacerobot.simulation.simulate``).
+the monolithic reference (``spacerobot.simulation.simulate``). Which columns of a run are the
+tracking error or the actuation is the study's business (``study.metrics``).
 """
 from __future__ import annotations
 
 import numpy as np
-
-from spacerobot.config import CHANNELS, COORDINATES
 
 
 def itae(t, e, horizon: float | None = None) -> np.ndarray:
@@ -27,17 +26,6 @@ def itae(t, e, horizon: float | None = None) -> np.ndarray:
                          f"e {e.shape}")
     weight = t.reshape((-1,) + (1,) * (e.ndim - 1))
     return np.trapezoid(weight * np.abs(e), t, axis=0)
-
-
-def tracking_error(data: dict) -> np.ndarray:
-    """e = q_des - q of a co-simulation result, shape (N, 9), paper order."""
-    return np.column_stack([data[f"Trajectory.q_des.{c}"] - data[f"Plant.q.{c}"]
-                            for c in COORDINATES])
-
-
-def control(data: dict) -> np.ndarray:
-    """Actuation u of a co-simulation result, shape (N, 9), channel order."""
-    return np.column_stack([data[f"Controller.u.{c}"] for c in CHANNELS])
 
 
 def window(t, last: float) -> np.ndarray:
