@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus systems -type f \( -name '*.py' -o -name '*.toml' -o -name '*.ssd' -o -name '*.ssv' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate campaign clean
+.PHONY: setup build run test bench validate campaign clean c-host
 
 setup: $(STAMP)
 
@@ -25,7 +25,13 @@ run: build
 	$(PY) -m cosim.study --ssp build/SpaceRobot.ssp --out results
 
 test: build
+	@tests/hosts/build.sh || echo "make test: no C host (see above); tests/test_c_host.py will skip"
 	$(PY) -m pytest
+
+# The C FMI host of tests/test_c_host.py (tests/hosts/fmi2host.c -> build/hosts/fmi2host). As root
+# with apt-get (CI) it installs its build dependencies itself; otherwise it names what is missing.
+c-host:
+	tests/hosts/build.sh
 
 bench: build
 	$(PY) -m cosim.bench --ssp build/SpaceRobot.ssp --out results/bench.json

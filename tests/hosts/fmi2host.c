@@ -1,0 +1,648 @@
+/* fmi2host: a small FMI 2.0 co-simulation host in C, for tests (tests/test_c_host.py).
+ *
+ * It is what a non-Python tool does with an FMU: unzip it, read modelDescription.xml, dlopen
+ * binaries/linux64/<modelIdentifier>.so, resolve the fmi2 functions, instantiate with
+ * file://<unzipped>/resources, set start values, step with a fixed communication step while
+ * applying an input CSV, record the outputs into a CSV, and tear down. No Python anywhere.
+ *
+ *   fmi2host [options] FMU          (FMU: a .fmu file or an unzipped FMU folder)
+ *
+ * The options follow fmusim's (Reference-FMUs) where they overlap. The calling sequence and the
+ * recording order are fmpy's simulateCS (fmpy 0.3.32), which wrote the cross-check references:
+ *   fmi2SetupExperiment(tolerance?, start, stop) -> start values -> fmi2EnterInitializationMode
+ *   -> inputs(t0) -> fmi2ExitInitializationMode -> record(t0) -> loop { inputs(t_n);
+ *   fmi2DoStep(t_n, h); t_n+1 = start + (n+1) h; record(t_n+1) } -> fmi2Terminate
+ * Outputs are read after fmi2DoStep and before the inputs of the new instant are set.
+ * Inputs are interpolated as fmpy does (input_value below); outside the file the nearest row
+ * is held; a step ends early at an input time event (rows with equal times).
+ *
+ * Unlike fmusim, every failure is reported on stderr with its cause (dlerror() at dlopen, the
+ * fmi2 function and the status it returned), and the exit status says where it failed:
+ *   0 ok | 1 usage, file or model description | 2 the shared library (dlopen, dlsym)
+ *   3 fmi2Instantiate returned NULL | 4 an fmi2 call returned fmi2Error/fmi2Fatal
+ *   5 fmi2DoStep returned fmi2Discard (the rows up to the last good time are written)
+ *
+ * --teardown selects how the host ends, for the diagnosis in docs/fmus.md ("C hosts"):
+ *   full (default)  fmi2Terminate, fmi2FreeInstance, dlclose, return from main
+ *   keep-library    fmi2Terminate, fmi2FreeInstance, no dlclose, return from main
+ *   no-free         fmi2Terminate, neither fmi2FreeInstance nor dlclose, return from main
+ *   quick-exit      fmi2Terminate, fmi2FreeInstance, dlclose, then _exit(): no atexit
+ *                   handlers and no destructors of libraries still loaded
+ *
+ * Build: tests/hosts/build.sh (make c-host) -> build/hosts/fmi2host. Needs libxml2 and minizip.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <errno.h>
+#include <ftw.h>
+#include <limits.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <libxml/parser.h>
+#include <libxml/tree.h>
+#include <unzip.h>
+
+/* ---- the FMI 2.0 C API, as far as this host uses it (types as the standard defines them) */
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef const char *fmi2String;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime,
+               fmi2Terminated } fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String,
+                                   fmi2String, ...);
+typedef struct {
+    fmi2CallbackLogger logger;
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+typedef struct {
+    fmi2Component (*Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String,
+                                 const fmi2CallbackFunctions *, fmi2Boolean, fmi2Boolean);
+    void (*FreeInstance)(fmi2Component);
+    fmi2Status (*SetupExperiment)(fmi2Component, fmi2Boolean, fmi2Real, fmi2Real, fmi2Boolean,
+                                  fmi2Real);
+    fmi2Status (*EnterInitializationMode)(fmi2Component);
+    fmi2Status (*ExitInitializationMode)(fmi2Component);
+    fmi2Status (*Terminate)(fmi2Component);
+    fmi2Status (*GetReal)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Real *);
+    fmi2Status (*GetInteger)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Integer *);
+    fmi2Status (*GetBoolean)(fmi2Component, const fmi2ValueReference *, size_t, fmi2Boolean *);
+    fmi2Status (*SetReal)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2Real *);
+    fmi2Status (*SetInteger)(fmi2Component, const fmi2ValueReference *, size_t,
+                             const fmi2Integer *);
+    fmi2Status (*SetBoolean)(fmi2Component, const fmi2ValueReference *, size_t,
+                             const fmi2Boolean *);
+    fmi2Status (*SetString)(fmi2Component, const fmi2ValueReference *, size_t,
+                            const fmi2String *);
+    fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
+    fmi2Status (*GetRealStatus)(fmi2Component, fmi2StatusKind, fmi2Real *);
+    fmi2Status (*GetBooleanStatus)(fmi2Component, fmi2StatusKind, fmi2Boolean *);
+} Fmi2Api;
+
+/* ---- model description -------------------------------------------------------------- */
+typedef enum { T_REAL, T_INTEGER, T_BOOLEAN, T_STRING, T_ENUM } VarType;
+typedef struct {
+    char *name;
+    fmi2ValueReference vr;
+    VarType type;
+    int is_output, is_input;
+} Variable;
+
+typedef struct {
+    char *identifier, *guid;
+    double start, stop, step;
+    int has_start, has_stop, has_step;
+    Variable *vars;
+    size_t nvars;
+} Model;
+
+static char extracted_dir[PATH_MAX]; /* removed at exit, if the host unzipped the FMU */
+static void remove_extracted(void);
+
+static const char *STATUS[] = {"OK", "Warning", "Discard", "Error", "Fatal", "Pending"};
+static const char *status_name(int s) { return s >= 0 && s <= 5 ? STATUS[s] : "?"; }
+
+static void die(int code, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    fprintf(stderr, "fmi2host: ");
+    vfprintf(stderr, fmt, ap);
+    fputc('\n', stderr);
+    va_end(ap);
+    remove_extracted();
+    exit(code);
+}
+
+static char *xstrdup(const char *s) {
+    char *d = strdup(s ? s : "");
+    if (!d) die(1, "out of memory");
+    return d;
+}
+
+static char *attr(xmlNode *n, const char *name) {
+    xmlChar *v = xmlGetProp(n, (const xmlChar *)name);
+    char *s = v ? xstrdup((const char *)v) : NULL;
+    xmlFree(v);
+    return s;
+}
+
+static int attr_double(xmlNode *n, const char *name, double *out) {
+    char *s = attr(n, name);
+    if (!s) return 0;
+    *out = strtod(s, NULL);
+    free(s);
+    return 1;
+}
+
+static void read_model(const char *dir, Model *m) {
+    char path[PATH_MAX + 32];
+    snprintf(path, sizeof path, "%s/modelDescription.xml", dir);
+    xmlDoc *doc = xmlReadFile(path, NULL, XML_PARSE_NONET);
+    if (!doc) die(1, "cannot read %s", path);
+    xmlNode *root = xmlDocGetRootElement(doc);
+    char *version = attr(root, "fmiVersion");
+    if (!version || strcmp(version, "2.0") != 0)
+        die(1, "%s: fmiVersion %s, this host runs FMI 2.0 only", path, version ? version : "?");
+    free(version);
+    m->guid = attr(root, "guid");
+    size_t cap = 0;
+    for (xmlNode *n = root->children; n; n = n->next) {
+        if (n->type != XML_ELEMENT_NODE) continue;
+        const char *tag = (const char *)n->name;
+        if (!strcmp(tag, "CoSimulation")) {
+            m->identifier = attr(n, "modelIdentifier");
+        } else if (!strcmp(tag, "DefaultExperiment")) {
+            m->has_start = attr_double(n, "startTime", &m->start);
+            m->has_stop = attr_double(n, "stopTime", &m->stop);
+            m->has_step = attr_double(n, "stepSize", &m->step);
+        } else if (!strcmp(tag, "ModelVariables")) {
+            for (xmlNode *v = n->children; v; v = v->next) {
+                if (v->type != XML_ELEMENT_NODE || strcmp((const char *)v->name, "ScalarVariable"))
+                    continue;
+                if (m->nvars == cap) {
+                    cap = cap ? 2 * cap : 64;
+                    m->vars = realloc(m->vars, cap * sizeof *m->vars);
+                    if (!m->vars) die(1, "out of memory");
+                }
+                Variable *var = &m->vars[m->nvars++];
+                memset(var, 0, sizeof *var);
+                var->name = attr(v, "name");
+                char *vr = attr(v, "valueReference"), *causality = attr(v, "causality");
+                var->vr = vr ? (fmi2ValueReference)strtoul(vr, NULL, 10) : 0;
+                var->is_output = causality && !strcmp(causality, "output");
+                var->is_input = causality && !strcmp(causality, "input");
+                free(vr);
+                free(causality);
+                var->type = T_REAL;
+                for (xmlNode *t = v->children; t; t = t->next) {
+                    if (t->type != XML_ELEMENT_NODE) continue;
+                    const char *k = (const char *)t->name;
+                    var->type = !strcmp(k, "Integer") ? T_INTEGER : !strcmp(k, "Boolean") ? T_BOOLEAN
+                              : !strcmp(k, "String") ? T_STRING : !strcmp(k, "Enumeration") ? T_ENUM
+                              : T_REAL;
+                    break;
+                }
+            }
+        }
+    }
+    xmlFreeDoc(doc);
+    if (!m->identifier) die(1, "%s: no <CoSimulation modelIdentifier=...>: not a co-simulation FMU",
+                            path);
+}
+
+static Variable *find_var(Model *m, const char *name) {
+    for (size_t i = 0; i < m->nvars; i++)
+        if (!strcmp(m->vars[i].name, name)) return &m->vars[i];
+    return NULL;
+}
+
+/* ---- unzip -------------------------------------------------------------------------- */
+static void mkdirs(char *path) { /* mkdir -p of the folders in path (up to the last '/') */
+    for (char *p = path + 1; *p; p++) {
+        if (*p != '/') continue;
+        *p = '\0';
+        if (mkdir(path, 0755) != 0 && errno != EEXIST) die(1, "mkdir %s: %s", path, strerror(errno));
+        *p = '/';
+    }
+}
+
+static void unzip_fmu(const char *fmu, const char *dest) {
+    unzFile z = unzOpen64(fmu);
+    if (!z) die(1, "%s: not a zip file (an FMU is a zip archive)", fmu);
+    char name[PATH_MAX], path[2 * PATH_MAX], buf[65536];
+    for (int rc = unzGoToFirstFile(z); rc == UNZ_OK; rc = unzGoToNextFile(z)) {
+        unz_file_info64 info;
+        if (unzGetCurrentFileInfo64(z, &info, name, sizeof name, NULL, 0, NULL, 0) != UNZ_OK)
+            die(1, "%s: unreadable zip entry", fmu);
+        if (strstr(name, "..")) die(1, "%s: entry %s leaves the archive", fmu, name);
+        snprintf(path, sizeof path, "%s/%s", dest, name);
+        mkdirs(path);
+        size_t len = strlen(name);
+        if (len && name[len - 1] == '/') continue;
+        if (unzOpenCurrentFile(z) != UNZ_OK) die(1, "%s: cannot open entry %s", fmu, name);
+        FILE *out = fopen(path, "wb");
+        if (!out) die(1, "%s: %s", path, strerror(errno));
+        int n;
+        while ((n = unzReadCurrentFile(z, buf, sizeof buf)) > 0) fwrite(buf, 1, (size_t)n, out);
+        if (n < 0) die(1, "%s: corrupt entry %s", fmu, name);
+        fclose(out);
+        unzCloseCurrentFile(z);
+    }
+    unzClose(z);
+}
+
+static int remove_entry(const char *path, const struct stat *st, int flag, struct FTW *ftw) {
+    (void)st; (void)flag; (void)ftw;
+    return remove(path);
+}
+
+static void remove_extracted(void) {
+    if (extracted_dir[0]) nftw(extracted_dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS);
+    extracted_dir[0] = '\0';
+}
+
+/* ---- CSV input ---------------------------------------------------------------------- */
+typedef struct {
+    size_t ncols, nrows;
+    Variable **cols; /* column j + 1 (column 0 is time) */
+    double *data;    /* nrows x (ncols + 1) */
+    size_t cursor;   /* row of the last look-up (time only moves forward) */
+} Input;
+
+static char *unquote(char *s) {
+    while (*s == ' ' || *s == '\t') s++;
+    size_t n = strlen(s);
+    while (n && (s[n - 1] == '\n' || s[n - 1] == '\r' || s[n - 1] == ' ')) s[--n] = '\0';
+    if (n >= 2 && s[0] == '"' && s[n - 1] == '"') { s[n - 1] = '\0'; s++; }
+    return s;
+}
+
+static void read_input(const char *file, Model *m, Input *in) {
+    FILE *f = fopen(file, "r");
+    if (!f) die(1, "%s: %s", file, strerror(errno));
+    size_t cap = 1 << 16;
+    char *line = malloc(cap);
+    if (!line || !fgets(line, (int)cap, f)) die(1, "%s: empty input file", file);
+    char *save, *tok = strtok_r(line, ",", &save);
+    if (!tok || strcmp(unquote(tok), "time")) die(1, "%s: the first column must be time", file);
+    while ((tok = strtok_r(NULL, ",", &save))) {
+        char *name = unquote(tok);
+        Variable *v = find_var(m, name);
+        if (!v) die(1, "%s: %s is not a variable of %s", file, name, m->identifier);
+        if (!v->is_input) die(1, "%s: %s is not an input of %s", file, name, m->identifier);
+        if (v->type == T_STRING) die(1, "%s: String input %s is not supported", file, name);
+        in->cols = realloc(in->cols, (in->ncols + 1) * sizeof *in->cols);
+        in->cols[in->ncols++] = v;
+    }
+    size_t width = in->ncols + 1, rows_cap = 0;
+    while (fgets(line, (int)cap, f)) {
+        if (strspn(line, " \r\n") == strlen(line)) continue;
+        if (in->nrows == rows_cap) {
+            rows_cap = rows_cap ? 2 * rows_cap : 1024;
+            in->data = realloc(in->data, rows_cap * width * sizeof(double));
+            if (!in->data) die(1, "out of memory");
+        }
+        double *row = in->data + in->nrows * width;
+        char *p = line;
+        for (size_t j = 0; j < width; j++) {
+            char *end;
+            row[j] = strtod(p, &end);
+            if (end == p) die(1, "%s: row %zu, column %zu is not a number", file, in->nrows + 2, j + 1);
+            p = end;
+            while (*p == ' ' || *p == '"') p++;
+            if (j + 1 < width) {
+                if (*p != ',') die(1, "%s: row %zu has %zu columns, expected %zu", file,
+                                   in->nrows + 2, j + 1, width);
+                p++;
+            }
+        }
+        in->nrows++;
+    }
+    free(line);
+    fclose(f);
+    if (!in->nrows) die(1, "%s: no rows", file);
+}
+
+static int isclose(double a, double b) { /* Python's math.isclose, rel_tol = 1e-9 */
+    return a == b || fabs(a - b) <= 1e-9 * fmax(fabs(a), fabs(b));
+}
+
+/* Value of column j at time t, computed as fmpy's Input.interpolate does (so that a result
+ * can equal fmpy's to the bit): i0 = first row with time >= t; before the first row or after
+ * the last, hold it; at a time event (several rows at t), the first row of the event, or with
+ * after_event the last; otherwise w0 = (t1 - t) / (t1 - t0), v = w0 v0 + (1 - w0) v1. */
+static double input_value(Input *in, size_t j, double t, int after_event) {
+    size_t w = in->ncols + 1, n = in->nrows, i0 = in->cursor;
+    const double *d = in->data;
+    if (n < 2) return d[j + 1];
+    if (i0 > 0 && d[(i0 - 1) * w] >= t) i0 = 0;
+    while (i0 < n && d[i0 * w] < t) i0++;
+    in->cursor = i0 > 0 ? i0 - 1 : 0;
+    if (i0 == 0) return d[j + 1];
+    if (i0 == n) return d[(n - 1) * w + j + 1];
+    if (isclose(t, d[i0 * w]) && i0 < n - 1 && isclose(d[i0 * w], d[(i0 + 1) * w])) {
+        if (after_event)
+            while (i0 < n - 1 && isclose(d[i0 * w], d[(i0 + 1) * w])) i0++;
+        return d[i0 * w + j + 1];
+    }
+    size_t i = i0 - 1;
+    double t0 = d[i * w], t1 = d[(i + 1) * w];
+    double w0 = (t1 - t) / (t1 - t0), w1 = 1 - w0;
+    return w0 * d[i * w + j + 1] + w1 * d[(i + 1) * w + j + 1];
+}
+
+/* the first input time event after t (rows with equal times), or +inf */
+static double next_event(const Input *in, double t) {
+    size_t w = in->ncols + 1;
+    for (size_t i = 0; i + 1 < in->nrows; i++) {
+        double ti = in->data[i * w];
+        if (isclose(ti, in->data[(i + 1) * w]) && ti > t && !isclose(ti, t)) return ti;
+    }
+    return INFINITY;
+}
+
+/* ---- the simulation ----------------------------------------------------------------- */
+static Fmi2Api api;
+static fmi2Component comp;
+
+static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    (void)env;
+    char text[8192];
+    va_list ap;
+    va_start(ap, message);
+    vsnprintf(text, sizeof text, message ? message : "", ap);
+    va_end(ap);
+    fprintf(stderr, "[%s] %s%s%s: %s\n", status_name(status), instance ? instance : "",
+            category ? " " : "", category ? category : "", text);
+}
+
+static void check(fmi2Status s, const char *call) {
+    if (s == fmi2OK || s == fmi2Warning) return;
+    fprintf(stderr, "fmi2host: %s returned fmi2%s\n", call, status_name(s));
+    if (s == fmi2Error || s == fmi2Fatal) {
+        if (s == fmi2Error) api.FreeInstance(comp); /* after fmi2Fatal only exit is allowed */
+        remove_extracted();
+        exit(4);
+    }
+}
+
+static void *sym(void *lib, const char *name, int required) {
+    void *f = dlsym(lib, name);
+    if (!f && required) die(2, "dlsym(%s): %s", name, dlerror());
+    return f;
+}
+
+static void set_value(Variable *v, const char *text) {
+    fmi2ValueReference vr = v->vr;
+    if (v->type == T_REAL) {
+        fmi2Real x = strtod(text, NULL);
+        check(api.SetReal(comp, &vr, 1, &x), "fmi2SetReal");
+    } else if (v->type == T_INTEGER || v->type == T_ENUM) {
+        fmi2Integer x = (fmi2Integer)strtol(text, NULL, 10);
+        check(api.SetInteger(comp, &vr, 1, &x), "fmi2SetInteger");
+    } else if (v->type == T_BOOLEAN) {
+        fmi2Boolean x = !strcmp(text, "true") || !strcmp(text, "1");
+        check(api.SetBoolean(comp, &vr, 1, &x), "fmi2SetBoolean");
+    } else {
+        fmi2String x = text;
+        check(api.SetString(comp, &vr, 1, &x), "fmi2SetString");
+    }
+}
+
+static void apply_input(Input *in, double t, int after_event) {
+    for (size_t j = 0; j < in->ncols; j++) {
+        Variable *v = in->cols[j];
+        double x = input_value(in, j, t, after_event);
+        fmi2ValueReference vr = v->vr;
+        if (v->type == T_REAL) {
+            check(api.SetReal(comp, &vr, 1, &x), "fmi2SetReal");
+        } else if (v->type == T_BOOLEAN) {
+            fmi2Boolean b = x != 0;
+            check(api.SetBoolean(comp, &vr, 1, &b), "fmi2SetBoolean");
+        } else {
+            fmi2Integer i = (fmi2Integer)lround(x);
+            check(api.SetInteger(comp, &vr, 1, &i), "fmi2SetInteger");
+        }
+    }
+}
+
+static void record(FILE *out, Variable **vars, size_t n, double t) {
+    if (!out) return;
+    fprintf(out, "%.17g", t);
+    for (size_t i = 0; i < n; i++) {
+        fmi2ValueReference vr = vars[i]->vr;
+        if (vars[i]->type == T_REAL) {
+            fmi2Real x;
+            check(api.GetReal(comp, &vr, 1, &x), "fmi2GetReal");
+            fprintf(out, ",%.17g", x);
+        } else if (vars[i]->type == T_BOOLEAN) {
+            fmi2Boolean x;
+            check(api.GetBoolean(comp, &vr, 1, &x), "fmi2GetBoolean");
+            fprintf(out, ",%d", x ? 1 : 0);
+        } else {
+            fmi2Integer x;
+            check(api.GetInteger(comp, &vr, 1, &x), "fmi2GetInteger");
+            fprintf(out, ",%d", x);
+        }
+    }
+    fputc('\n', out);
+}
+
+static void usage(void) {
+    fputs("usage: fmi2host [options] FMU\n"
+          "  --start-time T            (default: DefaultExperiment, else 0)\n"
+          "  --stop-time T             (default: DefaultExperiment, else 1)\n"
+          "  --output-interval H       communication step (default: DefaultExperiment stepSize)\n"
+          "  --tolerance R             passed to fmi2SetupExperiment\n"
+          "  --start-value NAME VALUE  set before initialization (repeatable)\n"
+          "  --input-file CSV          time + input columns\n"
+          "  --output-file CSV         time + outputs (default: all outputs)\n"
+          "  --output-variable NAME    record NAME (repeatable)\n"
+          "  --logging-on              loggingOn = fmi2True in fmi2Instantiate\n"
+          "  --instance-name NAME      (default: the model identifier)\n"
+          "  --instances N             instantiate, run and free N times in turn (default 1)\n"
+          "  --teardown full|keep-library|no-free|quick-exit   (default: full)\n"
+          "  --dlopen-global           dlopen with RTLD_GLOBAL (default RTLD_LOCAL)\n"
+          "  --finalize-python         call a pythonfmu FMU's finalizePythonInterpreter() after\n"
+          "                            the last fmi2FreeInstance (a host-side workaround)\n",
+          stderr);
+    exit(1);
+}
+
+int main(int argc, char **argv) {
+    const char *fmu = NULL, *input_file = NULL, *output_file = NULL, *instance = NULL;
+    const char *teardown = "full";
+    double start = NAN, stop = NAN, step = NAN, tolerance = NAN;
+    int logging = 0, global = 0, finalize_python = 0;
+    long instances = 1;
+    const char **start_names = calloc((size_t)argc, sizeof(char *));
+    const char **start_values = calloc((size_t)argc, sizeof(char *));
+    const char **out_names = calloc((size_t)argc, sizeof(char *));
+    size_t nstart = 0, nout = 0;
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        int more = i + 1 < argc;
+        if (!strcmp(a, "--start-time") && more) start = strtod(argv[++i], NULL);
+        else if (!strcmp(a, "--stop-time") && more) stop = strtod(argv[++i], NULL);
+        else if (!strcmp(a, "--output-interval") && more) step = strtod(argv[++i], NULL);
+        else if (!strcmp(a, "--tolerance") && more) tolerance = strtod(argv[++i], NULL);
+        else if (!strcmp(a, "--input-file") && more) input_file = argv[++i];
+        else if (!strcmp(a, "--output-file") && more) output_file = argv[++i];
+        else if (!strcmp(a, "--output-variable") && more) out_names[nout++] = argv[++i];
+        else if (!strcmp(a, "--instance-name") && more) instance = argv[++i];
+        else if (!strcmp(a, "--teardown") && more) teardown = argv[++i];
+        else if (!strcmp(a, "--instances") && more) instances = strtol(argv[++i], NULL, 10);
+        else if (!strcmp(a, "--start-value") && i + 2 < argc) {
+            start_names[nstart] = argv[++i];
+            start_values[nstart++] = argv[++i];
+        } else if (!strcmp(a, "--logging-on")) logging = 1;
+        else if (!strcmp(a, "--dlopen-global")) global = 1;
+        else if (!strcmp(a, "--finalize-python")) finalize_python = 1;
+        else if (a[0] == '-' || fmu) usage();
+        else fmu = a;
+    }
+    if (!fmu) usage();
+    if (strcmp(teardown, "full") && strcmp(teardown, "keep-library") && strcmp(teardown, "no-free")
+        && strcmp(teardown, "quick-exit"))
+        usage();
+    if (instances < 1) usage();
+
+    /* unzip (or take the folder as it is) */
+    struct stat st;
+    if (stat(fmu, &st) != 0) die(1, "%s: %s", fmu, strerror(errno));
+    char dir[PATH_MAX], tmpl[PATH_MAX];
+    if (!S_ISDIR(st.st_mode)) {
+        const char *tmp = getenv("TMPDIR");
+        snprintf(tmpl, sizeof tmpl, "%s/fmi2host.XXXXXX", tmp && *tmp ? tmp : "/tmp");
+        if (!mkdtemp(tmpl)) die(1, "mkdtemp %s: %s", tmpl, strerror(errno));
+        snprintf(extracted_dir, sizeof extracted_dir, "%s", tmpl);
+        unzip_fmu(fmu, tmpl);
+        if (!realpath(tmpl, dir)) die(1, "%s: %s", tmpl, strerror(errno));
+    } else if (!realpath(fmu, dir)) {
+        die(1, "%s: %s", fmu, strerror(errno));
+    }
+
+    Model m = {0};
+    read_model(dir, &m);
+    if (isnan(start)) start = m.has_start ? m.start : 0.0;
+    if (isnan(stop)) stop = m.has_stop ? m.stop : 1.0;
+    if (isnan(step)) step = m.has_step ? m.step : (stop - start) / 500;
+    if (!(step > 0) || !(stop >= start)) die(1, "need stop >= start and a step > 0");
+
+    Variable **outs;
+    if (nout) {
+        outs = calloc(nout, sizeof *outs);
+        for (size_t i = 0; i < nout; i++)
+            if (!(outs[i] = find_var(&m, out_names[i])))
+                die(1, "%s is not a variable of %s", out_names[i], m.identifier);
+    } else {
+        outs = calloc(m.nvars + 1, sizeof *outs);
+        for (size_t i = 0; i < m.nvars; i++)
+            if (m.vars[i].is_output && m.vars[i].type != T_STRING) outs[nout++] = &m.vars[i];
+    }
+    Input in = {0};
+    if (input_file) read_input(input_file, &m, &in);
+
+    /* load */
+    char lib_path[PATH_MAX + 64];
+    snprintf(lib_path, sizeof lib_path, "%s/binaries/linux64/%s.so", dir, m.identifier);
+    void *lib = dlopen(lib_path, RTLD_NOW | (global ? RTLD_GLOBAL : RTLD_LOCAL));
+    if (!lib) die(2, "cannot load %s: %s", lib_path, dlerror());
+    api.Instantiate = sym(lib, "fmi2Instantiate", 1);
+    api.FreeInstance = sym(lib, "fmi2FreeInstance", 1);
+    api.SetupExperiment = sym(lib, "fmi2SetupExperiment", 1);
+    api.EnterInitializationMode = sym(lib, "fmi2EnterInitializationMode", 1);
+    api.ExitInitializationMode = sym(lib, "fmi2ExitInitializationMode", 1);
+    api.Terminate = sym(lib, "fmi2Terminate", 1);
+    api.GetReal = sym(lib, "fmi2GetReal", 1);
+    api.GetInteger = sym(lib, "fmi2GetInteger", 1);
+    api.GetBoolean = sym(lib, "fmi2GetBoolean", 1);
+    api.SetReal = sym(lib, "fmi2SetReal", 1);
+    api.SetInteger = sym(lib, "fmi2SetInteger", 1);
+    api.SetBoolean = sym(lib, "fmi2SetBoolean", 1);
+    api.SetString = sym(lib, "fmi2SetString", 1);
+    api.DoStep = sym(lib, "fmi2DoStep", 1);
+    api.GetRealStatus = sym(lib, "fmi2GetRealStatus", 0);
+    api.GetBooleanStatus = sym(lib, "fmi2GetBooleanStatus", 0);
+
+    /* instantiate: file:// URI of the resources folder (percent-encoded) */
+    char uri[3 * PATH_MAX + 32], *u = uri;
+    u += sprintf(u, "file://");
+    for (const unsigned char *p = (const unsigned char *)dir; *p; p++)
+        u += (strchr("-._~/", *p) || (*p >= '0' && *p <= '9') || ((*p | 32) >= 'a' && (*p | 32) <= 'z'))
+                 ? sprintf(u, "%c", *p) : sprintf(u, "%%%02X", *p);
+    sprintf(u, "/resources");
+    int code = 0;
+    for (long k = 0; k < instances && code == 0; k++) { /* --instances: one after the other */
+    in.cursor = 0;
+    static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    comp = api.Instantiate(instance ? instance : m.identifier, fmi2CoSimulation, m.guid, uri,
+                           &callbacks, 0, logging);
+    if (!comp)
+        die(3, "fmi2Instantiate returned NULL%s", logging ? "" :
+            " (the FMU's messages are shown only with --logging-on)");
+
+    /* initialize */
+    int has_tol = !isnan(tolerance);
+    check(api.SetupExperiment(comp, has_tol, has_tol ? tolerance : 0.0, start, 1, stop),
+          "fmi2SetupExperiment");
+    for (size_t i = 0; i < nstart; i++) {
+        Variable *v = find_var(&m, start_names[i]);
+        if (!v) die(1, "%s is not a variable of %s", start_names[i], m.identifier);
+        set_value(v, start_values[i]);
+    }
+    check(api.EnterInitializationMode(comp), "fmi2EnterInitializationMode");
+    if (in.nrows) apply_input(&in, start, 0);
+    check(api.ExitInitializationMode(comp), "fmi2ExitInitializationMode");
+
+    FILE *out = NULL;
+    if (output_file) {
+        out = fopen(output_file, "w");
+        if (!out) die(1, "%s: %s", output_file, strerror(errno));
+        fprintf(out, "\"time\"");
+        for (size_t i = 0; i < nout; i++) fprintf(out, ",\"%s\"", outs[i]->name);
+        fputc('\n', out);
+    }
+    double t = start;
+    record(out, outs, nout, t);
+    for (long n = 0;;) { /* fmpy's simulateCS loop; n counts the regular steps */
+        if (t > stop || isclose(t, stop)) break;
+        double regular = start + (double)(n + 1) * step, next = regular;
+        double event = in.nrows ? next_event(&in, t) : INFINITY;
+        if (next > event && !isclose(next, event)) next = event;
+        if (next > stop && !isclose(next, stop)) next = stop;
+        if (in.nrows) apply_input(&in, t, 1);
+        fmi2Status s = api.DoStep(comp, t, next - t, 1);
+        if (s == fmi2Discard) {
+            fmi2Real last = t;
+            fmi2Boolean terminated = 0;
+            if (api.GetBooleanStatus) api.GetBooleanStatus(comp, fmi2Terminated, &terminated);
+            if (api.GetRealStatus) api.GetRealStatus(comp, fmi2LastSuccessfulTime, &last);
+            fprintf(stderr, "fmi2host: fmi2DoStep(%.17g, %.17g) returned fmi2Discard "
+                    "(terminated = %d, last successful time = %.17g)\n", t, next - t, terminated,
+                    last);
+            code = 5;
+            break;
+        }
+        check(s, "fmi2DoStep");
+        t = next;
+        record(out, outs, nout, t);
+        if (isclose(t, regular)) n++;
+    }
+    if (out) fclose(out);
+    check(api.Terminate(comp), "fmi2Terminate");
+
+    if (strcmp(teardown, "no-free")) api.FreeInstance(comp);
+    } /* instances */
+
+    /* tear down */
+    if (finalize_python) { /* pythonfmu's exported clean-up, before any exit handler runs */
+        void (*finalize)(void) = (void (*)(void))dlsym(lib, "finalizePythonInterpreter");
+        if (!finalize) die(2, "--finalize-python: %s has no finalizePythonInterpreter", lib_path);
+        finalize();
+    }
+    if (!strcmp(teardown, "full") || !strcmp(teardown, "quick-exit")) {
+        if (dlclose(lib) != 0) fprintf(stderr, "fmi2host: dlclose: %s\n", dlerror());
+    }
+    remove_extracted();
+    fflush(stdout);
+    fflush(stderr);
+    if (!strcmp(teardown, "quick-exit")) _exit(code);
+    return code;
+}
