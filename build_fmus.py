@@ -22,6 +22,8 @@ from pathlib import Path
 
 from pythonfmu import FmuBuilder
 
+from fmus.common.embedded import wrap_script
+
 ROOT = Path(__file__).resolve().parent
 CORE = ROOT / "spacerobot"
 COMMON = ROOT / "fmus" / "common"
@@ -69,6 +71,8 @@ def stage(identifier: str, script: Path, staging: Path) -> tuple[Path, list[Path
     text = re.sub(r"^from spacerobot(\.| )", rf"from {core_name}\1", text, flags=re.M)
     if re.search(r"^(import|from) (spacerobot|fmus)\b", text, flags=re.M):
         raise SystemExit(f"{script}: unsupported import form of spacerobot/fmus")
+    # the imports run under a guard for non-Python hosts (fmus/common/embedded.py)
+    text = wrap_script(text, identifier, common_name)
     staged = staging / f"{identifier.lower()}_fmu_{tag}.py"
     staged.write_text(text)
     return staged, [staging / core_name, staging / common_name]
