@@ -1,6 +1,6 @@
-"""The paper's system and its six cases, written as tool-neutral SSP files.
+"""The paper's system written as tool-neutral SSP files: components, wiring, the six cases.
 
-    python -m cosim.cases            # (re)write systems/SpaceRobot/
+    python -m fmus.system            # (re)write systems/SpaceRobot/
 
 writes ``SystemStructure.ssd`` (the default variant, ``fsmc-nominal``), one ``<case>.ssd`` variant
 per case, and for each case one parameter set per component under ``parameters/<case>/``.
@@ -8,7 +8,7 @@ The committed files are what every runner reads (our master, libcosim, the monol
 reference); a test checks they equal what this script writes, so they cannot drift.
 
 The wiring mirrors the paper's block diagram (Fig. 4): trajectory and plant into the controller,
-controller and disturbance into the plant.
+controller and disturbance into the plant. The case values: ``spacerobot.scenarios``.
 """
 from __future__ import annotations
 
@@ -16,12 +16,8 @@ import sys
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
 
-import numpy as np
-
-from spacerobot import config as cfg
-from spacerobot import robot
-from spacerobot.disturbance import DisturbanceProfile
-from spacerobot.simulation import Scenario
+from spacerobot import robot as robot_mod
+from spacerobot.scenarios import INITIAL_DEVIATION, STEP, STOP_TIME, case_parameters, cases
 
 SYSTEM_DIR = Path(__file__).resolve().parent.parent / "systems" / "SpaceRobot"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -29,32 +25,20 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "osp": "https://opensimulationplatform.com/SSP/OSPAnnotations"}
 COMPONENTS = ("Trajectory", "Plant", "Controller", "Disturbance")
-#: Horizon of every case (s): the 20 s manoeuvre plus 10 s of hold, the window of the
-#: steady-state bounds. The paper does not state the horizon of its ITAE; with the fitted
-#: deviation the nominal errors are gone (e ~ exp(-0.63 t)) well before 20 s, so the nominal
-#: rows barely depend on it, the disturbance rows grow with it (docs/reproduction.md).
-STOP_TIME = 30.0
-STEP = 1e-3
-
-#: Initial deviation of the plant from the start of the desired trajectory, q0 = Q_START + this
-#: (paper order, m and rad). The paper does not give it. Fitted to the FSMC-nominal row of
-#: Table 4 only (``python -m cosim.fit``): there each error obeys the same linear ODE, so
-#: ITAE_i = K |dev_i| with K = 2.0012 s^2 at 30 s, and dev_i = Table4_i / K_i (4 digits).
-#: The sign is not identifiable from that row; we take every deviation positive (the plant
-#: starts above the start of the manoeuvre); the other rows change by a few % with the sign
-#: (docs/reproduction.md, "Initial deviation").
-INITIAL_DEVIATION = np.array([0.02525, 0.07576, 0.05047, 0.02874, 0.02086, 0.0141, 0.02203,
-                              0.08809, 0.04406])
-
-CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
-         "fsmc-parametric", "smc-parametric")
-DEFAULT_CASE = "fsmc-nominal"
 
 
-def connectors() -> dict[str, list[tuple[str, str]]]:
-    """Connectors of each component as (name, kind) pairs; all are Real."""
-    v = cfg.vector_names
-    ch = lambda p: v(p, cfg.CHANNELS)  # noqa: E731
+def _names(desc):
+    """``v(prefix)`` over the coordinates and ``ch(prefix)`` over the channels of ``desc``."""
+    desc = desc or robot_mod.nominal()
+    coords = [c.name for c in desc.coordinates()]
+    channels = [c.name for c in desc.channels()]
+    return (lambda p: [f"{p}.{c}" for c in coords]), (lambda p: [f"{p}.{c}" for c in channels])
+
+
+def connectors(desc=None) -> dict[str, list[tuple[str, str]]]:
+    """Connectors of each component as (name, kind) pairs; all are Real. ``desc``: the robot
+    the FMUs are built for (default: the paper's)."""
+    v, ch = _names(desc)
     return {
         "Trajectory": [(n, "output") for n in v("q_des") + v("qd_des") + v("qdd_des")],
         "Plant": [(n, "input") for n in ch("u") + ch("d")]
@@ -65,51 +49,17 @@ def connectors() -> dict[str, list[tuple[str, str]]]:
     }
 
 
-def connections() -> list[tuple[str, str, str, str]]:
+def connections(desc=None) -> list[tuple[str, str, str, str]]:
     """(startElement, startConnector, endElement, endConnector) of the paper's diagram."""
-    v = cfg.vector_names
+    v, ch = _names(desc)
     out = []
     for group in ("q_des", "qd_des", "qdd_des"):
         out += [("Trajectory", n, "Controller", n) for n in v(group)]
     for group in ("q", "qd"):
         out += [("Plant", n, "Controller", n) for n in v(group)]
-    out += [("Controller", n, "Plant", n) for n in v("u", cfg.CHANNELS)]
-    out += [("Disturbance", d, "Plant", d) for d in v("d", cfg.CHANNELS)]
+    out += [("Controller", n, "Plant", n) for n in ch("u")]
+    out += [("Disturbance", d, "Plant", d) for d in ch("d")]
     return out
-
-
-def case_parameters(case: str, deviation=INITIAL_DEVIATION) -> dict[str, dict]:
-    """Parameter values per component of one case. Every case states the same names, so
-    applying any one parameter set fully determines what differs between cases."""
-    mode, variant = case.split("-")
-    plant_robot = robot.parametric_change() if variant == "parametric" else robot.nominal()
-    plant = {k: v for k, v in plant_robot.to_parameters().items()
-             if k.startswith(("base.mass", "base.I", "link3.mass", "link3.I"))}
-    plant.update(cfg.vector_parameters("q0", cfg.Q_START + np.asarray(deviation)))
-    return {
-        "Trajectory": cfg.TrajectoryConfig().to_parameters(),
-        "Plant": plant,
-        "Controller": {"mode": mode.upper()},
-        "Disturbance": {"enabled": variant == "disturbance"},
-    }
-
-
-def scenario(case: str, deviation=INITIAL_DEVIATION) -> Scenario:
-    """The monolithic twin of one case (``spacerobot.simulation``): each block's FMU defaults
-    overridden by the case's parameter sets, exactly as a master applies the .ssv files."""
-    params = case_parameters(case, deviation)
-
-    def merged(defaults: dict, block: str) -> dict:
-        return {**defaults, **params[block]}
-
-    return Scenario(
-        plant=cfg.PlantConfig.from_parameters(merged(cfg.PlantConfig().to_parameters(), "Plant")),
-        trajectory=cfg.TrajectoryConfig.from_parameters(
-            merged(cfg.TrajectoryConfig().to_parameters(), "Trajectory")),
-        controller=cfg.ControllerConfig.from_parameters(
-            merged(cfg.ControllerConfig().to_parameters(), "Controller")),
-        disturbance=cfg.disturbance_from_parameters(
-            merged(cfg.disturbance_parameters(DisturbanceProfile()), "Disturbance")))
 
 
 def _q(prefix: str, tag: str) -> str:
@@ -131,15 +81,16 @@ def parameter_set_xml(name: str, values: dict) -> Element:
     return root
 
 
-def system_xml(case: str) -> Element:
-    """The SSD of one variant: components, connectors, the case's bindings, connections."""
+def system_xml(case: str, desc=None, bound=COMPONENTS) -> Element:
+    """The SSD of one variant: components, connectors, the case's bindings (for the
+    components in ``bound``), connections."""
     root = Element(_q("ssd", "SystemStructureDescription"),
                    {"version": "1.0", "name": f"SpaceRobot {case}"})
     system = SubElement(root, _q("ssd", "System"), {
         "name": "SpaceRobot",
         "description": "Free-flying space robot under SMC/FSMC, Shibabw & Tamiru (Fig. 4)"})
     elements = SubElement(system, _q("ssd", "Elements"))
-    for name, conns in connectors().items():
+    for name, conns in connectors(desc).items():
         comp = SubElement(elements, _q("ssd", "Component"),
                           {"name": name, "source": f"resources/{name}.fmu",
                            "type": "application/x-fmu-sharedlibrary"})
@@ -147,11 +98,12 @@ def system_xml(case: str) -> Element:
         for cname, kind in conns:
             SubElement(SubElement(cs, _q("ssd", "Connector"), {"name": cname, "kind": kind}),
                        _q("ssc", "Real"))
-        bindings = SubElement(comp, _q("ssd", "ParameterBindings"))
-        SubElement(bindings, _q("ssd", "ParameterBinding"),
-                   {"source": f"parameters/{case}/{name}.ssv"})
+        if name in bound:
+            bindings = SubElement(comp, _q("ssd", "ParameterBindings"))
+            SubElement(bindings, _q("ssd", "ParameterBinding"),
+                       {"source": f"parameters/{case}/{name}.ssv"})
     links = SubElement(system, _q("ssd", "Connections"))
-    for a, ac, b, bc in connections():
+    for a, ac, b, bc in connections(desc):
         SubElement(links, _q("ssd", "Connection"), {"startElement": a, "startConnector": ac,
                                                     "endElement": b, "endConnector": bc})
     experiment = SubElement(root, _q("ssd", "DefaultExperiment"),
@@ -171,12 +123,16 @@ def _serialize(element: Element) -> bytes:
     return tostring(element, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def render(deviation=INITIAL_DEVIATION) -> dict[str, bytes]:
-    """All files of systems/SpaceRobot/, by relative path."""
-    files = {"SystemStructure.ssd": _serialize(system_xml(DEFAULT_CASE))}
-    for case in CASES:
-        files[f"{case}.ssd"] = _serialize(system_xml(case))
-        for comp, values in case_parameters(case, deviation).items():
+def render(deviation=INITIAL_DEVIATION, desc=None) -> dict[str, bytes]:
+    """All files of the system (systems/SpaceRobot/ for the paper's robot), by relative path.
+    The first case is also the default variant SystemStructure.ssd."""
+    files = {}
+    for case in cases(desc):
+        params = case_parameters(case, deviation, desc)
+        xml = _serialize(system_xml(case, desc, bound=tuple(params)))
+        files.setdefault("SystemStructure.ssd", xml)
+        files[f"{case}.ssd"] = xml
+        for comp, values in params.items():
             files[f"parameters/{case}/{comp}.ssv"] = _serialize(parameter_set_xml(case, values))
     return files
 
