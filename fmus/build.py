@@ -33,6 +33,7 @@ from spacerobot import config, robot
 from spacerobot.parameters import ParameterError
 
 from . import system
+from .common.embedded import wrap_script
 
 HERE = Path(__file__).resolve().parent
 CORE = Path(spacerobot.__file__).resolve().parent
@@ -115,6 +116,8 @@ def stage(identifier: str, script: Path, staging: Path,
     text = re.sub(r"^from spacerobot(\.| )", rf"from {core_name}\1", text, flags=re.M)
     if re.search(r"^(import|from) (spacerobot|fmus)\b", text, flags=re.M):
         raise SystemExit(f"{script}: unsupported import form of spacerobot/fmus")
+    # the imports run under a guard for non-Python hosts (fmus/common/embedded.py)
+    text = wrap_script(text, identifier, common_name)
     staged = staging / f"{identifier.lower()}_fmu_{tag}.py"
     staged.write_text(text)
     return staged, [staging / core_name, staging / common_name]
