@@ -1,11 +1,14 @@
 """A generic FMI 2.0 co-simulation master for systems described in SSP 1.0.
 
 It knows no robot and no paper: it reads a system description, loads its FMUs with fmpy,
-steps them with a fixed-step algorithm and records the outputs. Modules, one concept each:
-    ``ssd``        reading an SSP system description into typed dataclasses
-    ``fmu``        one FMU instance (fmpy underneath, batched transfers, errors)
-    ``algorithm``  the fixed-step stepping algorithms (Gauss-Seidel by feedthrough, Jacobi)
-    ``recorder``   where rows go: CSV (streaming, atomic) or memory
+steps them with a fixed-step algorithm and records the outputs. Modules, one concept each
+(as libcosim separates algorithm, observer and execution):
+    ``ssd``        reading an SSP system description, strictly, into typed dataclasses
+    ``fmu``        one FMU instance (fmpy underneath, batched typed transfers, errors)
+    ``algorithm``  the stepping algorithms behind one interface (Gauss-Seidel by feedthrough,
+                   libcosim's Jacobi)
+    ``execution``  ``CoSimulation``: checks the SSD against the FMUs, plans, runs the loop
+    ``recorder``   where rows go: CSV (streaming, block-formatted, atomic, locked) or memory
     ``__main__``   the command line, ``python -m cosim run ...``
 
 Typical use::
@@ -17,17 +20,26 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .algorithm import CoSimulation
-from .fmu import FmiError
-from .recorder import CsvRecorder, MemoryRecorder, read_csv
+from .algorithm import ALGORITHMS, Algorithm, GaussSeidel, Jacobi
+from .execution import CoSimulation, Interrupted, RecordingError
+from .fmu import FmiError, NonFiniteOutput, SimulationError
+from .recorder import CsvRecorder, MemoryRecorder, OutputError, read_csv
 from .ssd import SystemDescriptionError, read_system_description
 
-__all__ = ["CoSimulation", "CsvRecorder", "FmiError", "MemoryRecorder", "SystemDescriptionError",
-           "read_csv", "read_system_description", "simulate"]
+__all__ = ["ALGORITHMS", "Algorithm", "CoSimulation", "CsvRecorder", "FmiError", "GaussSeidel",
+           "Interrupted", "Jacobi", "MemoryRecorder", "NonFiniteOutput", "OutputError",
+           "RecordingError", "SimulationError", "SystemDescriptionError", "read_csv",
+           "read_system_description", "simulate"]
 
 
 def simulate(system: str | Path, variant: str | None = None, stop: float | None = None,
-             step: float | None = None, record: list[str] | None = None) -> dict:
-    """Run an SSP system (variant) and return ``{"time": ..., "Component.variable": ...}`` arrays."""
-    sim = CoSimulation(read_system_description(system, variant), record=record)
-    return sim.run(stop=stop, step=step, recorder=MemoryRecorder()).result()
+             step: float | None = None, record: list[str] | None = None,
+             algorithm: str | Algorithm = "gauss-seidel", start: float | None = None) -> dict:
+    """Run an SSP system (variant) and return ``{"time": ..., "Component.variable": ...}`` arrays.
+
+    ``algorithm`` is ``"gauss-seidel"`` (default: feedthrough order, no hidden delay) or
+    ``"jacobi"`` (libcosim's schedule); times in s; defaults from the SSD's DefaultExperiment.
+    """
+    sim = CoSimulation(read_system_description(system, variant), record=record,
+                       algorithm=algorithm)
+    return sim.run(stop=stop, step=step, start=start, recorder=MemoryRecorder()).result()

@@ -1,8 +1,13 @@
-"""One FMU instance as the master sees it: fmpy underneath, batched numpy get/set on top.
+"""One FMU instance as the master sees it: fmpy underneath, batched typed get/set on top.
 
 Every FMI call goes through ``FmuInstance._check``: a status worse than fmi2Warning raises
 ``FmiError`` naming the component, the function, the simulation time and the FMU's last log
 messages. After fmi2Fatal nothing else is called on the instance (the standard forbids it).
+
+Transfers are prepared once per run (value references, ctypes buffers and C pointers) and
+called several times per communication step: ``getter``/``setter`` move numbers (Real,
+Integer, Enumeration, Boolean) between the FMU and float64 numpy buffers, ``string_getter``/
+``string_setter`` move String values through a Python list.
 """
 from __future__ import annotations
 
@@ -10,7 +15,7 @@ import collections
 import ctypes
 import shutil
 import tempfile
-from ctypes import POINTER, byref, c_double
+from ctypes import POINTER, byref, c_char_p, c_double, c_int
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +26,9 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FATAL = 4
+#: FMI type -> (C type of its buffer, numpy dtype, name part of fmi2Get*/fmi2Set*).
+NUMERIC = {"Real": (c_double, np.float64, "Real"), "Integer": (c_int, np.int32, "Integer"),
+           "Enumeration": (c_int, np.int32, "Integer"), "Boolean": (c_int, np.int32, "Boolean")}
 
 # fmpy's native logger proxy (which formats printf-style messages) keeps ONE Python logger for
 # the whole process, the last one registered. So every instance registers the same dispatcher
@@ -38,31 +46,91 @@ def _dispatch(env, instance, status, category, message):
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
 
 
-class FmiError(RuntimeError):
+class SimulationError(RuntimeError):
+    """A run stopped before its stop time: ``component`` (or None for the master itself),
+    ``function`` (the call or stage that failed), ``time`` (s, the communication point) and
+    the FMU's last log ``messages``. ``reason`` names the kind for the status sidecar."""
+
+    reason = "simulation"
+
+    def __init__(self, component: str | None, function: str, time: float | None,
+                 messages: list[str] | None = None, what: str = ""):
+        super().__init__(component, function, time)
+        self.component, self.function, self.time = component, function, time
+        self.messages, self.what = list(messages or []), what
+        self.notes: list[str] = []  # what else went wrong while stopping
+
+    def headline(self) -> str:
+        """The one-line description (no FMU log)."""
+        when = "" if self.time is None else f" at t = {self.time:.9g} s"
+        who = f"{self.component}: " if self.component else ""
+        return f"{who}{self.describe(when)}" + "".join(f"; {n}" for n in self.notes)
+
+    def describe(self, when: str) -> str:
+        """What went wrong, with ``when`` (" at t = ... s" or "") where the time belongs."""
+        return f"{self.function}{when}: {self.what}"
+
+    def __str__(self) -> str:
+        if self.component is None:
+            return self.headline()
+        log = ("".join(f"\n    {m}" for m in self.messages[-5:])
+               or "\n    (the FMU logged nothing)")
+        return f"{self.headline()}; FMU log:{log}"
+
+
+class FmiError(SimulationError):
     """An FMI call returned a status worse than fmi2Warning."""
+
+    reason = "fmu"
 
     def __init__(self, component: str, function: str, status: int, time: float | None,
                  messages: list[str]):
-        super().__init__(component, function, status, time)
-        self.component, self.function, self.status = component, function, status
-        self.time, self.messages = time, messages
+        super().__init__(component, function, time, messages)
+        self.status = status
 
-    def __str__(self) -> str:
-        when = "" if self.time is None else f" at t = {self.time:.9g} s"
-        log = ("".join(f"\n    {m}" for m in self.messages[-5:])
-               or "\n    (the FMU logged nothing)")
+    def describe(self, when: str) -> str:
         status = STATUS[self.status] if 0 <= self.status < 6 else self.status
-        return f"{self.component}: {self.function}{when} returned fmi2{status}; FMU log:{log}"
+        return f"{self.function}{when} returned fmi2{status}"
+
+
+class NonFiniteOutput(SimulationError):
+    """An FMU returned NaN or infinity for a Real output (the master refuses to pass it on)."""
+
+    reason = "non-finite output"
+
+    def __init__(self, component: str, variable: str, value: float, messages: list[str]):
+        super().__init__(component, "fmi2GetReal", None, messages)
+        self.variable, self.value = variable, value
+
+    def describe(self, when: str) -> str:
+        return f"output {self.variable} = {self.value!r}{when} is not finite (fmi2GetReal)"
+
+
+def unit_of(variable) -> str:
+    """Declared unit of an fmpy model variable ('' if none), directly or through its type."""
+    return variable.unit or getattr(variable.declaredType, "unit", "") or ""
 
 
 class FmuInstance:
-    """A co-simulation FMU loaded with fmpy and instantiated with logging on."""
+    """A co-simulation FMU loaded with fmpy and instantiated with logging on.
+
+    Raises ValueError (one line naming the file) if ``path`` is not a readable FMI 2.0
+    co-simulation FMU.
+    """
 
     def __init__(self, name: str, path: Path | str, log_size: int = 50):
         self.name = name
         self.path = Path(path)
-        self.model = read_model_description(str(path), validate=False)
+        try:
+            self.model = read_model_description(str(path), validate=False)
+        except Exception as exc:  # noqa: BLE001 - fmpy raises many kinds for a bad file
+            raise ValueError(f"{path}: not a readable FMU ({type(exc).__name__}: {exc})") \
+                from None
+        if self.model.fmiVersion != "2.0" or self.model.coSimulation is None:
+            raise ValueError(f"{path}: FMI {self.model.fmiVersion} without co-simulation; "
+                             "the master runs FMI 2.0 co-simulation FMUs")
         self.variables = {v.name: v for v in self.model.modelVariables}
+        self.units = {u.name: u.baseUnit for u in self.model.unitDefinitions}
         self.log = collections.deque(maxlen=log_size)
         self.time: float | None = None
         self.fatal = False
@@ -75,7 +143,12 @@ class FmuInstance:
         instantiate (loggingOn = true, messages kept in ``self.log``)."""
         if unzip_dir is None:
             unzip_dir = self._scratch = Path(tempfile.mkdtemp(prefix=f"fmu_{self.name}_"))
-        folder = extract(str(self.path), unzipdir=str(unzip_dir))
+        try:
+            folder = extract(str(self.path), unzipdir=str(unzip_dir))
+        except Exception as exc:  # noqa: BLE001 - zipfile/OS errors of a damaged archive
+            raise FmiError(self.name, "fmi2Instantiate", FATAL, None,
+                           [f"cannot extract {self.path}: {type(exc).__name__}: {exc}"]) \
+                from None
         cs = self.model.coSimulation
         self.slave = FMU2Slave(guid=self.model.guid, unzipDirectory=folder,
                                modelIdentifier=cs.modelIdentifier, instanceName=self.name)
@@ -94,6 +167,7 @@ class FmuInstance:
         try:
             self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
         except Exception as exc:
+            self.slave = None
             raise FmiError(self.name, "fmi2Instantiate", FATAL, None, list(self.log)) from exc
         self.component = self.slave.component
 
@@ -120,35 +194,102 @@ class FmuInstance:
         self.call("fmi2EnterInitializationMode")
 
     def set_start_values(self, values: dict) -> None:
-        """Set parameters/inputs by name, each with the setter of its declared type."""
+        """Set parameters/inputs by name, each with the setter of its declared type (values
+        already checked against the types by ``cosim.algorithm.check_against_models``;
+        Enumeration values by item name or number)."""
         for name, value in values.items():
-            kind = self.variables[name].type
+            var = self.variables[name]
             vr = self.value_references([name])
-            if kind == "Real":
+            if var.type == "Real":
                 self.call("fmi2SetReal", vr, 1, (c_double * 1)(float(value)))
-            elif kind in ("Integer", "Enumeration"):
-                self.call("fmi2SetInteger", vr, 1, (ctypes.c_int * 1)(int(value)))
-            elif kind == "Boolean":
-                self.call("fmi2SetBoolean", vr, 1, (ctypes.c_int * 1)(int(bool(value))))
+            elif var.type == "Enumeration":
+                self.call("fmi2SetInteger", vr, 1, (c_int * 1)(enumeration_value(var, value)))
+            elif var.type in ("Integer", "Boolean"):
+                self.call(f"fmi2Set{var.type}", vr, 1, (c_int * 1)(int(value)))
             else:
-                self.call("fmi2SetString", vr, 1, (ctypes.c_char_p * 1)(str(value).encode()))
+                self.call("fmi2SetString", vr, 1, (c_char_p * 1)(str(value).encode()))
 
-    def real_transfer(self, function: str, names, buffer: np.ndarray):
-        """A no-argument function calling fmi2GetReal or fmi2SetReal for ``names`` with the
-        contiguous float64 ``buffer`` (which must outlive it). Value references, the C pointer
-        and the call are prepared once: this runs several times per communication step."""
-        if not (buffer.flags.c_contiguous and buffer.dtype == np.float64):
-            raise TypeError("buffer must be a contiguous float64 array")
-        c_function, component = self._fn[function], self.component
+    def _batched(self, function: str, c_type, names, array: np.ndarray):
+        """A no-argument function calling ``function`` (an fmi2Get*/fmi2Set*) for ``names`` on
+        the memory of the numpy ``array`` (which must outlive it); value references, the C
+        pointer and the call are prepared once, as this runs several times per step."""
+        c_function, component, check = self._fn[function], self.component, self._check
         vrs, n = self.value_references(names), len(names)
-        pointer = buffer.ctypes.data_as(POINTER(c_double))
-        check = self._check
+        pointer = array.ctypes.data_as(POINTER(c_type))
 
         def transfer():
             status = c_function(component, vrs, n, pointer)
             if status > 1:
                 check(function, status)
         return transfer
+
+    def getter(self, kind: str, names, out: np.ndarray, check_finite: bool = True):
+        """A no-argument function reading the ``kind`` variables ``names`` into the contiguous
+        float64 view ``out`` (which must outlive it). Real outputs that come back non-finite
+        raise NonFiniteOutput naming the first one (unless ``check_finite`` is false)."""
+        c_type, dtype, part = NUMERIC[kind]
+        _check_buffer(out)
+        if kind == "Real":
+            transfer = self._batched("fmi2GetReal", c_double, names, out)
+            if not check_finite:
+                return transfer
+            isfinite, names = np.isfinite, list(names)
+
+            def get_real():
+                transfer()
+                if not isfinite(out).all():
+                    i = int(np.flatnonzero(~isfinite(out))[0])
+                    raise NonFiniteOutput(self.name, names[i], float(out[i]), list(self.log))
+            return get_real
+        scratch = np.zeros(len(names), dtype=dtype)
+        transfer, copyto = self._batched(f"fmi2Get{part}", c_type, names, scratch), np.copyto
+
+        def get_numbers():
+            transfer()
+            copyto(out, scratch)
+        return get_numbers
+
+    def setter(self, kind: str, names, values: np.ndarray):
+        """A no-argument function writing the contiguous float64 ``values`` (which must outlive
+        it) to the ``kind`` inputs ``names`` (Integer/Boolean: converted to C int)."""
+        c_type, dtype, part = NUMERIC[kind]
+        _check_buffer(values)
+        if kind == "Real":
+            return self._batched("fmi2SetReal", c_double, names, values)
+        scratch = np.zeros(len(names), dtype=dtype)
+        transfer, copyto = self._batched(f"fmi2Set{part}", c_type, names, scratch), np.copyto
+
+        def set_numbers():
+            copyto(scratch, values, casting="unsafe")
+            transfer()
+        return set_numbers
+
+    def string_getter(self, names, store: list, index: list[int]):
+        """A no-argument function reading the String variables ``names`` into
+        ``store[index[i]]`` (as bytes, copied out of the FMU's memory)."""
+        c_function, component, check = self._fn["fmi2GetString"], self.component, self._check
+        vrs, n = self.value_references(names), len(names)
+        buffer = (c_char_p * n)()
+
+        def get_strings():
+            status = c_function(component, vrs, n, buffer)
+            if status > 1:
+                check("fmi2GetString", status)
+            for i, k in enumerate(index):
+                store[k] = buffer[i] or b""
+        return get_strings
+
+    def string_setter(self, names, store: list, index: list[int]):
+        """A no-argument function writing ``store[index[i]]`` (bytes) to String inputs."""
+        c_function, component, check = self._fn["fmi2SetString"], self.component, self._check
+        vrs, n = self.value_references(names), len(names)
+
+        def set_strings():
+            buffer = (c_char_p * n)(*[store[k] for k in index])
+            status = c_function(component, vrs, n, buffer)
+            if status > 1:
+                check("fmi2SetString", status)
+        return set_strings
 
     def stepper(self):
         """A function ``step(t, h)`` calling fmi2DoStep, bound once (the per-step hot path)."""
@@ -176,3 +317,19 @@ class FmuInstance:
             if self._scratch is not None:
                 shutil.rmtree(self._scratch, ignore_errors=True)
                 self._scratch = None
+
+
+def enumeration_value(variable, value) -> int:
+    """The integer of an Enumeration value given as an item name or a number (ValueError)."""
+    if isinstance(value, str):
+        items = {i.name: i.value for i in getattr(variable.declaredType, "items", None) or []}
+        if value not in items:
+            raise ValueError(f"{variable.name}: {value!r} is not an item of its enumeration "
+                             f"({', '.join(items) or 'none'})")
+        return int(items[value])
+    return int(value)
+
+
+def _check_buffer(buffer: np.ndarray) -> None:
+    if not (buffer.flags.c_contiguous and buffer.dtype == np.float64):
+        raise TypeError("buffer must be a contiguous float64 array")

@@ -1,10 +1,22 @@
 """Recorders: where the master puts the values of each communication point.
 
 A recorder has three methods: ``open(columns, units)``, ``record(t, row)`` (``row`` is a fresh
-array the recorder may keep) and ``close(status)``. ``CsvRecorder`` streams to disk (memory stays
-flat in the run length) and is atomic: rows go to ``<name>.partial`` which is renamed to the
-final name when the run ends, and a sidecar ``<name>.json`` tells whether the run completed, and
-if not, which FMU failed when and why. ``MemoryRecorder`` keeps numpy arrays, for tests and the library API.
+array the recorder may keep) and ``close(status)``. ``MemoryRecorder`` keeps numpy arrays, for
+tests and the library API. ``CsvRecorder`` streams to disk (memory stays flat in the run
+length) and is
+
+* *cheap*: rows are copied into a preallocated block and each full block is formatted with one
+  ``%`` operation (``%.17g``: 17 significant digits, which read back as the same double) and
+  written with one system call, instead of one text join per row;
+* *atomic*: rows go to ``<name>.partial``, renamed to the final name when the run ends, with a
+  sidecar ``<name>.json`` that says whether the run completed, and if not what happened (which
+  FMU failed when and why, an interruption, a full disk) and how many rows the file holds;
+* *exclusive*: the ``.partial`` file is locked (``fcntl.flock``) for the whole run, so a second
+  run into the same file is refused with ``OutputError`` instead of mixing its rows or its
+  sidecar with the first one's; a run that starts removes the previous result of that name, so
+  a CSV and a sidecar of two different runs are never side by side;
+* *whole rows only*: a block that cannot be written (ENOSPC) is cut off again, so the file
+  holds whole rows, as many as the sidecar says.
 """
 from __future__ import annotations
 
@@ -13,6 +25,15 @@ import os
 from pathlib import Path
 
 import numpy as np
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not on Windows: runs into one file are not locked
+    fcntl = None
+
+
+class OutputError(ValueError):
+    """The output file cannot be written (used by another run, not writable): nothing ran."""
 
 
 class MemoryRecorder:
@@ -40,45 +61,151 @@ class MemoryRecorder:
 
 def atomic_write_text(path: Path, text: str) -> Path:
     """Write ``text`` to ``path`` through a hidden, process-unique temporary file and a rename,
-    so a reader never sees half a file and two writers never share a temporary; return path."""
+    so a reader never sees half a file and two writers never share a temporary; return path.
+    On failure (OSError) the temporary file is removed and ``path`` is left as it was."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 
 class CsvRecorder:
-    """Streams rows to a CSV whose header is ``name [unit]``, with full float precision."""
+    """Streams rows to a CSV whose header is ``name [unit]``, in blocks of ``block_rows``
+    rows, with full float precision (see the module docstring)."""
 
-    def __init__(self, path: Path | str, flush_every: int = 1000):
+    def __init__(self, path: Path | str, block_rows: int = 1000):
         self.path = Path(path)
-        self.flush_every = flush_every
+        self.block_rows = block_rows
+        self._fd: int | None = None
 
     @property
     def sidecar(self) -> Path:
         """The JSON status file written beside the CSV."""
         return self.path.with_suffix(".json")
 
+    @property
+    def partial(self) -> Path:
+        """Where the rows go while the run lasts."""
+        return self.path.with_name(self.path.name + ".partial")
+
     def open(self, columns: list[str], units: list[str]) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._partial = self.path.with_name(self.path.name + ".partial")
-        self._file = open(self._partial, "w", buffering=1 << 20)
-        header = ["time [s]"] + [f"{c} [{u}]" if u else c for c, u in zip(columns, units)]
-        self._file.write(",".join(header) + "\n")
-        self._rows = 0
+        """Lock and start ``<name>.partial`` (OutputError if busy or not writable) and remove
+        the previous result of this name."""
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fd = self._lock()
+            os.ftruncate(self._fd, 0)
+            self.path.unlink(missing_ok=True)
+            self.sidecar.unlink(missing_ok=True)
+            self._row_format = ",".join(["%.17g"] * (len(columns) + 1)) + "\n"
+            self._block_format = self._row_format * self.block_rows
+            self._block = np.empty((self.block_rows, len(columns) + 1))
+            self._pending = 0  # rows in the block, not yet written
+            self._rows, self._size, self._last_time = 0, 0, None
+            self._failed: OSError | None = None
+            header = ["time [s]"] + [f"{c} [{u}]" if u else c for c, u in zip(columns, units)]
+            self._write((",".join(header) + "\n").encode())
+        except OSError as exc:
+            self._release()
+            raise OutputError(f"cannot write {self.partial}: {exc.strerror or exc}") from None
+
+    def _lock(self) -> int:
+        """An open, locked descriptor of ``self.partial`` (the same file as the path names)."""
+        for _ in range(10):
+            fd = os.open(self.partial, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0),
+                         0o644)
+            if fcntl is None:
+                return fd
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                raise OutputError(f"{self.path}: another run is writing it (its "
+                                  f"{self.partial.name} is locked); wait for that run or "
+                                  "choose another output folder or name") from None
+            try:
+                same = os.path.samestat(os.fstat(fd), os.stat(self.partial))
+            except FileNotFoundError:
+                same = False
+            if same:
+                return fd
+            os.close(fd)  # the run that held it renamed it meanwhile: take the new file
+        raise OutputError(f"{self.partial}: could not be locked (renamed 10 times meanwhile)")
+
+    def _release(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+
+    def _write(self, data: bytes) -> None:
+        view = memoryview(data)
+        try:
+            while view:
+                view = view[os.write(self._fd, view):]
+        except OSError as exc:
+            self._failed = exc
+            try:  # cut the incomplete block off again: the file holds whole rows only
+                os.ftruncate(self._fd, self._size)
+                os.lseek(self._fd, self._size, os.SEEK_SET)
+            except OSError:
+                pass
+            raise
+        self._size += len(data)
 
     def record(self, t: float, row: np.ndarray) -> None:
-        self._file.write(repr(t) + "," + ",".join(map(repr, row.tolist())) + "\n")
-        self._rows += 1
-        if self._rows % self.flush_every == 0:
-            self._file.flush()
+        i = self._pending
+        self._block[i, 0] = t
+        self._block[i, 1:] = row
+        self._pending = i + 1
+        if self._pending == self.block_rows:
+            self._flush()
+
+    def _flush(self) -> None:
+        n, self._pending = self._pending, 0
+        if n == 0:
+            return
+        fmt = self._block_format if n == self.block_rows else self._row_format * n
+        self._write((fmt % tuple(self._block[:n].ravel().tolist())).encode())
+        self._rows += n
+        self._last_time = float(self._block[n - 1, 0])
 
     def close(self, status: dict) -> None:
-        self._file.close()
-        os.replace(self._partial, self.path)
-        atomic_write_text(self.sidecar, json.dumps({**status, "rows": self._rows,
-                                                    "csv": self.path.name}, indent=2) + "\n")
+        """Write the last rows and the sidecar, then rename the CSV to its final name.
+
+        If a write failed (now or during the run) the sidecar says ``complete: false`` with
+        the error, and the OSError is raised after it is written. If the sidecar itself
+        cannot be written the rows stay in ``.partial`` (no CSV under the final name without
+        its sidecar) and an OSError says so."""
+        if self._fd is None:
+            return
+        error = None  # a write that fails now (one that failed in record was raised there)
+        try:
+            if self._failed is None:
+                try:
+                    self._flush()
+                except OSError as exc:
+                    error = exc
+            final = {**status, "rows": self._rows, "last_time": self._last_time,
+                     "csv": self.path.name}
+            if self._failed is not None:
+                final.update(complete=False, recorder_error=str(self._failed))
+                final.setdefault("reason", "recorder")
+            try:
+                atomic_write_text(self.sidecar, json.dumps(final, indent=2) + "\n")
+            except OSError as exc:
+                raise OSError(exc.errno, f"the status sidecar {self.sidecar} could not be "
+                              f"written ({exc.strerror or exc}); the {self._rows} rows so far "
+                              f"stay in {self.partial}") from None
+            os.replace(self.partial, self.path)
+        finally:
+            self._release()
+        if error is not None:
+            raise error
 
 
 def read_csv(path: Path | str) -> dict[str, np.ndarray]:

@@ -2,16 +2,23 @@
 
 ``read_system_description(path, variant)`` takes an ``.ssp`` archive, a folder holding
 ``SystemStructure.ssd``, or an ``.ssd`` file, and returns typed, immutable dataclasses named as
-in the standard. Problems found in the files (missing FMU or parameter file, a connection to an
-unknown component or connector, an input with two sources) are collected and raised together in
-one ``SystemDescriptionError``, one line per problem naming the element. Checks that need the
-FMUs' model descriptions live in ``cosim.algorithm``.
+in the standard. The files are read strictly against SSP 1.0: every attribute the standard
+requires must be there, every value must have the lexical form of its XML Schema type
+(``xs:double``, ``xs:int``, ``xs:boolean``: "true", "false", "1" or "0", nothing else), and an
+element this reader does not implement (a nested system, a signal dictionary, a parameter
+mapping, a unit conversion on a connection, ...) is refused instead of ignored. Problems (also
+a missing FMU or parameter file, a connection to an unknown component or connector, an input
+with two sources) are collected and raised together in one ``SystemDescriptionError``, one
+line per problem naming the file, the element and the attribute. Checks that need the FMUs'
+model descriptions (types, causalities, units, parameter values) live in ``cosim.algorithm``.
 """
 from __future__ import annotations
 
 import atexit
 import dataclasses
 import functools
+import math
+import re
 import shutil
 import tempfile
 import zipfile
@@ -22,8 +29,18 @@ from xml.etree import ElementTree as ET
 SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"
 SSC = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
 SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
+SSM = "{http://ssp-standard.org/SSP1/SystemStructureParameterMapping}"
 OSP = "{https://opensimulationplatform.com/SSP/OSPAnnotations}"
 TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
+KINDS = ("input", "output", "inout", "parameter", "calculatedParameter")
+FMU_TYPE = "application/x-fmu-sharedlibrary"
+PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
+BASE_UNIT = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+
+# XML Schema lexical forms (after whitespace collapse), XSD 1.0 part 2, 3.2.5, 3.3.17, 3.2.2.
+_DOUBLE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|[+-]?INF|NaN")
+_INT = re.compile(r"[+-]?\d+")
+_BOOLEAN = {"true": True, "1": True, "false": False, "0": False}
 
 
 class ProblemsError(ValueError):
@@ -44,21 +61,36 @@ class SystemDescriptionError(ProblemsError):
 
 @dataclass(frozen=True)
 class Connector:
-    """A component's port: name (the FMU variable), kind (input/output/parameter), type."""
+    """A component's port: name (the FMU variable), kind (input/output/parameter/...), type
+    (None if the SSD does not say: the FMU's type applies) and unit (None if not given)."""
 
     name: str
     kind: str
-    type: str
+    type: str | None
+    unit: str | None = None
+
+
+@dataclass(frozen=True)
+class ParameterSource:
+    """Where a parameter value came from: the SSV element's type (Real, Integer, ...; None for
+    a value given through ``with_parameters``), its unit attribute, and the file and element
+    (``origin``), for error messages."""
+
+    type: str | None
+    unit: str | None
+    origin: str
 
 
 @dataclass(frozen=True)
 class Component:
-    """An FMU instance: name, absolute path of its FMU, connectors, bound parameter values."""
+    """An FMU instance: name, absolute path of its FMU, connectors, bound parameter values
+    (``parameters``: name -> float, int, bool or str) and where each came from."""
 
     name: str
     source: Path
     connectors: tuple[Connector, ...]
     parameters: dict = field(default_factory=dict)
+    parameter_sources: dict = field(default_factory=dict)
 
     def connector(self, name: str) -> Connector | None:
         """The connector called ``name``, or None."""
@@ -90,39 +122,69 @@ class DefaultExperiment:
 
 @dataclass(frozen=True)
 class SystemDescription:
-    """A whole system: components by name (in file order), connections, default experiment."""
+    """A whole system: components by name (in file order), connections, default experiment,
+    and the SSD's unit definitions (name -> base-unit exponents, factor and offset)."""
 
     name: str
     components: dict[str, Component]
     connections: tuple[Connection, ...]
     experiment: DefaultExperiment
     path: Path
+    units: dict = field(default_factory=dict)
+
+
+# -- files ----------------------------------------------------------------------------------
+#: extraction folder -> the .ssp it came from, to name files as "x.ssp:parameters/a.ssv".
+_ARCHIVES: dict[Path, Path] = {}
+
+
+def display(path: Path) -> str:
+    """``path`` as a user knows it: inside an extracted .ssp as ``archive.ssp:member``."""
+    path = Path(path)
+    for folder, ssp in _ARCHIVES.items():
+        if path.is_relative_to(folder):
+            return f"{ssp}:{path.relative_to(folder).as_posix()}"
+    return str(path)
 
 
 def _extract(ssp: Path) -> Path:
     """Extract an .ssp once per process and content (path, size, mtime); removed at exit."""
     stat = ssp.stat()
-    return _extract_cached(ssp.resolve(), stat.st_size, stat.st_mtime_ns)
+    return _extract_cached(ssp.resolve(), stat.st_size, stat.st_mtime_ns, str(ssp))
 
 
 @functools.lru_cache(maxsize=16)
-def _extract_cached(ssp: Path, size: int, mtime_ns: int) -> Path:
+def _extract_cached(ssp: Path, size: int, mtime_ns: int, shown: str) -> Path:
     folder = Path(tempfile.mkdtemp(prefix="ssp_"))
     atexit.register(shutil.rmtree, folder, True)
-    with zipfile.ZipFile(ssp) as z:
-        z.extractall(folder)
+    try:
+        with zipfile.ZipFile(ssp) as z:
+            z.extractall(folder)
+    except (zipfile.BadZipFile, zipfile.LargeZipFile, OSError, EOFError, ValueError) as exc:
+        shutil.rmtree(folder, ignore_errors=True)
+        raise SystemDescriptionError(
+            [f"{shown}: not a readable SSP archive (a zip file): {exc}"]) from None
+    _ARCHIVES[folder] = Path(shown)
     return folder
 
 
 def locate_ssd(path: Path | str, variant: str | None = None) -> Path:
     """Path of the ``.ssd`` to read: ``variant.ssd`` (default ``SystemStructure.ssd``) inside an
-    ``.ssp`` (extracted to a temporary folder) or a folder, or ``path`` itself if an ``.ssd``."""
+    ``.ssp`` (extracted to a temporary folder) or a folder, or ``path`` itself if an ``.ssd``
+    (then ``variant``, if given, must be that file's own name: an ``.ssd`` holds one variant)."""
     path = Path(path)
     if not path.exists():
         raise SystemDescriptionError([f"system description {path} does not exist"])
-    if path.suffix == ".ssd":
+    if path.is_file() and path.suffix == ".ssd":
+        if variant is not None and variant != path.stem:
+            raise SystemDescriptionError([
+                f"variant {variant!r} cannot apply to {path}: an .ssd file is one variant "
+                f"({path.stem}); give the .ssp or the folder that holds {variant}.ssd"])
         return path
-    folder = _extract(path) if path.suffix == ".ssp" else path
+    if path.is_file() and path.suffix != ".ssp":
+        raise SystemDescriptionError([f"{path}: not a system description (give an .ssp, an "
+                                      ".ssd, or a folder holding SystemStructure.ssd)"])
+    folder = _extract(path) if path.is_file() else path
     ssd = folder / f"{variant or 'SystemStructure'}.ssd"
     if not ssd.is_file():
         found = sorted(p.stem for p in folder.glob("*.ssd"))
@@ -130,84 +192,335 @@ def locate_ssd(path: Path | str, variant: str | None = None) -> Path:
     return ssd
 
 
-def parameter_values(parameter_set: ET.Element) -> dict:
-    """Values of an ssv:ParameterSet element by parameter name (float, int, bool or str)."""
-    convert = {"Real": float, "Integer": int, "String": str,
-               "Boolean": lambda v: v.strip().lower() in ("true", "1")}
-    values = {}
+def _parse(path: Path, problems: list[str]):
+    """The root element of an XML file, or None (with a problem) if it cannot be read."""
+    try:
+        return ET.parse(path).getroot()
+    except ET.ParseError as exc:
+        problems.append(f"{display(path)}: not well-formed XML: {exc}")
+    except OSError as exc:
+        problems.append(f"{display(path)}: cannot be read: {exc.strerror or exc}")
+    return None
+
+
+# -- strict values ----------------------------------------------------------------------------
+def _where(file: str, node: ET.Element) -> str:
+    label = node.tag.split("}")[-1]
+    prefix = {SSD: "ssd:", SSC: "ssc:", SSV: "ssv:", OSP: "osp:"}.get(
+        node.tag[:node.tag.find("}") + 1], "")
+    name = node.get("name")
+    return f"{file}: {prefix}{label}" + (f" name={name!r}" if name is not None else "")
+
+
+def required(node: ET.Element, attribute: str, file: str, problems: list[str]) -> str | None:
+    """The value of a required attribute, or None with a problem naming it."""
+    value = node.get(attribute)
+    if value is None:
+        problems.append(f"{_where(file, node)}: required attribute {attribute} is missing")
+    return value
+
+
+def typed_value(kind: str, text: str):
+    """``text`` as the SSP value type ``kind`` (Real -> float, Integer -> int, Boolean ->
+    bool, String/Enumeration -> str); ValueError naming the expected form."""
+    collapsed = " ".join(text.split()) if kind not in ("String",) else text
+    if kind == "Real":
+        if not _DOUBLE.fullmatch(collapsed):
+            raise ValueError("is not an xs:double (a decimal or scientific number, INF, -INF "
+                             "or NaN)")
+        return float(collapsed.replace("INF", "inf"))
+    if kind == "Integer":
+        if not _INT.fullmatch(collapsed) or not -2**31 <= int(collapsed) < 2**31:
+            raise ValueError("is not an xs:int (a whole number in [-2^31, 2^31 - 1])")
+        return int(collapsed)
+    if kind == "Boolean":
+        if collapsed not in _BOOLEAN:
+            raise ValueError('is not an xs:boolean ("true", "false", "1" or "0")')
+        return _BOOLEAN[collapsed]
+    return text
+
+
+def _double_attribute(node, attribute: str, file: str, problems: list[str],
+                      default: float | None = None, positive: bool = False) -> float | None:
+    text = node.get(attribute)
+    if text is None:
+        return default
+    try:
+        value = typed_value("Real", text)
+    except ValueError as exc:
+        problems.append(f"{_where(file, node)}: {attribute}={text!r} {exc}")
+        return default
+    if not math.isfinite(value) or (positive and value <= 0):
+        problems.append(f"{_where(file, node)}: {attribute}={text!r} must be a finite number"
+                        + (" > 0" if positive else ""))
+        return default
+    return value
+
+
+def _refuse_unsupported(node, file: str, problems: list[str], allowed: set[str]) -> None:
+    """A problem for every child element that is neither ``allowed`` nor an annotation."""
+    for child in node:
+        tag = child.tag if isinstance(child.tag, str) else ""
+        if tag not in allowed and tag not in (f"{SSD}Annotations", f"{SSC}Annotations"):
+            problems.append(f"{_where(file, node)}: element {_qname(tag)} is not supported "
+                            "by this master")
+
+
+def _qname(tag: str) -> str:
+    for ns, prefix in ((SSD, "ssd:"), (SSC, "ssc:"), (SSV, "ssv:"), (SSM, "ssm:")):
+        if tag.startswith(ns):
+            return prefix + tag[len(ns):]
+    return tag
+
+
+def _check_version(root, file: str, problems: list[str]) -> None:
+    version = required(root, "version", file, problems)
+    if version is not None and version != "1.0":
+        problems.append(f"{_where(file, root)}: version={version!r}; this reader implements "
+                        "SSP 1.0")
+
+
+# -- parameter sets ---------------------------------------------------------------------------
+def parameter_values(parameter_set: ET.Element, file: str = "ssv:ParameterSet",
+                     problems: list[str] | None = None,
+                     sources: dict | None = None) -> dict:
+    """Values of an ssv:ParameterSet element by parameter name (float, int, bool or str).
+
+    Problems are appended to ``problems``; if it is None they are raised as a
+    SystemDescriptionError. ``sources`` (if given) receives a ParameterSource per name."""
+    own = problems is None
+    problems = [] if own else problems
+    if parameter_set.tag != f"{SSV}ParameterSet":
+        problems.append(f"{file}: the root element is {_qname(parameter_set.tag)}, "
+                        "not ssv:ParameterSet")
+        parameter_set = ET.Element(f"{SSV}ParameterSet")
+    else:
+        _check_version(parameter_set, file, problems)
+        required(parameter_set, "name", file, problems)
+    _refuse_unsupported(parameter_set, file, problems, {f"{SSV}Parameters", f"{SSV}Units"})
+    values: dict = {}
     for p in parameter_set.iter(f"{SSV}Parameter"):
-        (typed,) = list(p)
-        values[p.get("name")] = convert[typed.tag.removeprefix(SSV)](typed.get("value"))
+        name = required(p, "name", file, problems)
+        typed = [c for c in p if isinstance(c.tag, str) and c.tag.startswith(SSV)
+                 and c.tag != f"{SSV}Annotations"]
+        if len(typed) != 1:
+            problems.append(f"{_where(file, p)}: needs exactly one value element (ssv:Real, "
+                            f"ssv:Integer, ...), has {len(typed)}")
+            continue
+        (node,) = typed
+        kind = node.tag.removeprefix(SSV)
+        if kind not in TYPES or kind == "Binary":
+            problems.append(f"{_where(file, p)}: value element ssv:{kind} is not supported")
+            continue
+        text = node.get("value")
+        if text is None:
+            problems.append(f"{_where(file, p)}: ssv:{kind}: required attribute value is "
+                            "missing")
+        if text is None or name is None:
+            continue
+        try:
+            value = typed_value(kind, text)
+        except ValueError as exc:
+            problems.append(f"{_where(file, p)}: ssv:{kind} value={text!r} {exc}")
+            continue
+        if name in values:
+            problems.append(f"{_where(file, p)}: given twice in one parameter set")
+        values[name] = value
+        if sources is not None:
+            sources[name] = ParameterSource(kind, node.get("unit"), f"{file} ({name})")
+    if own and problems:
+        raise SystemDescriptionError(problems)
     return values
 
 
-def read_parameter_set(path: Path) -> dict:
-    """Values of an ``.ssv`` file by parameter name."""
-    return parameter_values(ET.parse(path).getroot())
+def read_parameter_set(path: Path, problems: list[str] | None = None,
+                       sources: dict | None = None) -> dict:
+    """Values of an ``.ssv`` file by parameter name (see ``parameter_values``)."""
+    own = problems is None
+    problems = [] if own else problems
+    root = _parse(path, problems)
+    values = {} if root is None else parameter_values(root, display(path), problems, sources)
+    if own and problems:
+        raise SystemDescriptionError(problems)
+    return values
 
 
-def _component(node, base: Path, problems: list[str]) -> Component:
-    name = node.get("name")
-    source = (base / node.get("source", "")).resolve()
+# -- system structure -------------------------------------------------------------------------
+def _connector(c, file: str, problems: list[str]) -> Connector | None:
+    name = required(c, "name", file, problems)
+    kind = required(c, "kind", file, problems)
+    if kind is not None and kind not in KINDS:
+        problems.append(f"{_where(file, c)}: kind={kind!r} is not one of {', '.join(KINDS)}")
+    types = [child for child in c if isinstance(child.tag, str) and child.tag.startswith(SSC)
+             and child.tag != f"{SSC}Annotations"]
+    ctype = unit = None
+    if len(types) > 1:
+        problems.append(f"{_where(file, c)}: has {len(types)} type elements, at most one")
+    elif types:
+        ctype = types[0].tag.removeprefix(SSC)
+        if ctype not in TYPES:
+            problems.append(f"{_where(file, c)}: type element ssc:{ctype} is not an SSP type")
+        unit = types[0].get("unit")
+    if name is None or kind is None:
+        return None
+    return Connector(name, kind, ctype, unit)
+
+
+def _component(node, base: Path, file: str, problems: list[str]) -> Component | None:
+    name = required(node, "name", file, problems)
+    src = required(node, "source", file, problems)
+    ctype = node.get("type", FMU_TYPE)
+    if ctype != FMU_TYPE:
+        problems.append(f"{_where(file, node)}: type={ctype!r}; this master runs FMUs "
+                        f"({FMU_TYPE}) only")
+    if node.get("implementation", "CoSimulation") not in ("CoSimulation", "any"):
+        problems.append(f"{_where(file, node)}: implementation="
+                        f"{node.get('implementation')!r}; this master runs co-simulation")
+    _refuse_unsupported(node, file, problems, {f"{SSD}Connectors", f"{SSD}ParameterBindings",
+                                               f"{SSD}ElementGeometry"})
+    if name is None or src is None:
+        return None
+    source = (base / src).resolve()
     if not source.is_file():
-        problems.append(f"component {name}: FMU {node.get('source')!r} not found ({source})")
-    connectors = []
-    for c in node.iter(f"{SSD}Connector"):
-        kinds = [child.tag.removeprefix(SSC) for child in c if child.tag.startswith(SSC)]
-        connectors.append(Connector(c.get("name"), c.get("kind"), kinds[0] if kinds else "Real"))
+        problems.append(f"component {name}: FMU {src!r} not found ({display(source)})")
+    connectors = [c for c in (_connector(c, file, problems)
+                              for c in node.iter(f"{SSD}Connector")) if c is not None]
+    seen = set()
+    for c in connectors:
+        if c.name in seen:
+            problems.append(f"{file}: component {name}: connector {c.name!r} defined twice")
+        seen.add(c.name)
     parameters: dict = {}
+    sources: dict = {}
     for binding in node.iter(f"{SSD}ParameterBinding"):
-        ssv = binding.get("source")
-        if ssv is None:
-            inline = binding.find(f"{SSD}ParameterValues/{SSV}ParameterSet")
-            if inline is not None:
-                parameters.update(parameter_values(inline))
-            continue
-        ssv_path = base / ssv
-        if not ssv_path.is_file():
-            problems.append(f"component {name}: parameter set {ssv!r} not found")
-            continue
-        parameters.update(read_parameter_set(ssv_path))
-    return Component(name, source, tuple(connectors), parameters)
+        _parameter_binding(binding, base, file, problems, parameters, sources, name)
+    return Component(name, source, tuple(connectors), parameters, sources)
 
 
-def _experiment(root) -> DefaultExperiment:
+def _parameter_binding(binding, base: Path, file: str, problems: list[str],
+                       parameters: dict, sources: dict, component: str) -> None:
+    where = f"{file}: component {component}: ssd:ParameterBinding"
+    if binding.get("type", PARAMETER_SET_TYPE) != PARAMETER_SET_TYPE:
+        problems.append(f"{where}: type={binding.get('type')!r} is not supported "
+                        f"(only {PARAMETER_SET_TYPE})")
+        return
+    for attribute, default in (("prefix", ""), ("sourceBase", "SSD")):
+        if binding.get(attribute, default) != default:
+            problems.append(f"{where}: {attribute}={binding.get(attribute)!r} is not supported")
+            return
+    if binding.find(f"{SSD}ParameterMapping") is not None:
+        problems.append(f"{where}: ssd:ParameterMapping is not supported")
+        return
+    ssv = binding.get("source")
+    if ssv is None:
+        inline = binding.find(f"{SSD}ParameterValues/{SSV}ParameterSet")
+        if inline is None:
+            problems.append(f"{where}: neither a source nor inline ssd:ParameterValues")
+            return
+        parameters.update(parameter_values(inline, f"{file} (inline parameter set)", problems,
+                                           sources))
+        return
+    ssv_path = base / ssv
+    if not ssv_path.is_file():
+        problems.append(f"component {component}: parameter set {ssv!r} not found")
+        return
+    parameters.update(read_parameter_set(ssv_path, problems, sources))
+
+
+def _experiment(root, file: str, problems: list[str]) -> DefaultExperiment:
     node = root.find(f"{SSD}DefaultExperiment")
     if node is None:
         return DefaultExperiment()
-    step = node.find(f".//{OSP}FixedStepAlgorithm")
-    stop = node.get("stopTime")
-    return DefaultExperiment(float(node.get("startTime", 0.0)),
-                             None if stop is None else float(stop),
-                             None if step is None else float(step.get("baseStepSize")))
+    start = _double_attribute(node, "startTime", file, problems, 0.0)
+    stop = _double_attribute(node, "stopTime", file, problems)
+    if stop is not None and start is not None and stop <= start:
+        problems.append(f"{_where(file, node)}: stopTime={stop!r} must be > startTime={start!r}")
+    step_node = node.find(f".//{OSP}FixedStepAlgorithm")
+    step = None
+    if step_node is not None:
+        if step_node.get("baseStepSize") is None:
+            problems.append(f"{_where(file, step_node)}: required attribute baseStepSize is "
+                            "missing")
+        step = _double_attribute(step_node, "baseStepSize", file, problems, positive=True)
+    return DefaultExperiment(start, stop, step)
+
+
+def _units(root, file: str, problems: list[str]) -> dict:
+    units = {}
+    for unit in root.iterfind(f"{SSD}Units/{SSC}Unit"):
+        name = required(unit, "name", file, problems)
+        base = unit.find(f"{SSC}BaseUnit")
+        if name is None or base is None:
+            if name is not None:
+                problems.append(f"{_where(file, unit)}: no ssc:BaseUnit")
+            continue
+        exponents = []
+        for attribute in BASE_UNIT:
+            text = base.get(attribute, "0")
+            try:
+                exponents.append(typed_value("Integer", text))
+            except ValueError as exc:
+                problems.append(f"{_where(file, base)}: {attribute}={text!r} {exc}")
+        factor = _double_attribute(base, "factor", file, problems, 1.0)
+        offset = _double_attribute(base, "offset", file, problems, 0.0)
+        units[name] = (*exponents, factor, offset)
+    return units
 
 
 def read_system_description(path: Path | str, variant: str | None = None) -> SystemDescription:
     """Read and check a system description; raise SystemDescriptionError listing all problems."""
     ssd = locate_ssd(path, variant)
-    try:
-        root = ET.parse(ssd).getroot()
-    except ET.ParseError as exc:
-        raise SystemDescriptionError([f"{ssd}: not well-formed XML: {exc}"]) from None
+    file = display(ssd)
     problems: list[str] = []
+    root = _parse(ssd, problems)
+    if root is None:
+        raise SystemDescriptionError(problems)
+    if root.tag != f"{SSD}SystemStructureDescription":
+        raise SystemDescriptionError([f"{file}: the root element is {_qname(root.tag)}, not "
+                                      "ssd:SystemStructureDescription"])
+    _check_version(root, file, problems)
+    required(root, "name", file, problems)
     system = root.find(f"{SSD}System")
     if system is None:
-        raise SystemDescriptionError([f"{ssd}: no ssd:System element"])
+        raise SystemDescriptionError(problems + [f"{file}: no ssd:System element"])
+    if system.find(f"{SSD}Connectors") is not None:
+        problems.append(f"{file}: ssd:System has connectors of its own; this master runs "
+                        "closed systems (every connection between two components)")
+    elements = system.find(f"{SSD}Elements")
+    if elements is not None:
+        _refuse_unsupported(elements, file, problems, {f"{SSD}Component"})
     components = {}
-    for node in system.iter(f"{SSD}Component"):
-        comp = _component(node, ssd.parent, problems)
+    for node in system.iterfind(f"{SSD}Elements/{SSD}Component"):
+        comp = _component(node, ssd.parent, file, problems)
+        if comp is None:
+            continue
         if comp.name in components:
             problems.append(f"component {comp.name}: defined twice")
         components[comp.name] = comp
-    connections = tuple(
-        Connection(c.get("startElement"), c.get("startConnector"),
-                   c.get("endElement"), c.get("endConnector"))
-        for c in system.iter(f"{SSD}Connection"))
+    connections = []
+    for c in system.iterfind(f"{SSD}Connections/{SSD}Connection"):
+        ends = [c.get(a) for a in ("startElement", "startConnector", "endElement",
+                                   "endConnector")]
+        for attribute, value in zip(("startConnector", "endConnector"), (ends[1], ends[3])):
+            if value is None:
+                problems.append(f"{file}: ssd:Connection: required attribute {attribute} is "
+                                "missing")
+        if None in (ends[1], ends[3]):
+            continue
+        if ends[0] is None or ends[2] is None:
+            problems.append(f"{file}: ssd:Connection to {ends[1] if ends[0] is None else ends[3]}"
+                            " without startElement/endElement: system connectors are not "
+                            "supported")
+            continue
+        _refuse_unsupported(c, file, problems, set())
+        connections.append(Connection(*ends))
     problems += _check_connections(components, connections)
+    experiment = _experiment(root, file, problems)
+    units = _units(root, file, problems)
     if problems:
         raise SystemDescriptionError(problems)
-    return SystemDescription(system.get("name") or root.get("name"), components, connections,
-                             _experiment(root), ssd)
+    return SystemDescription(system.get("name") or root.get("name"), components,
+                             tuple(connections), experiment, ssd, units)
 
 
 def _check_connections(components: dict, connections) -> list[str]:
@@ -231,7 +544,8 @@ def _check_connections(components: dict, connections) -> list[str]:
         ports = [components[e].connector(n) for e, n in ((c.start_element, c.start_connector),
                                                         (c.end_element, c.end_connector))
                  if e in components]
-        if len(ports) == 2 and None not in ports and ports[0].type != ports[1].type:
+        if (len(ports) == 2 and None not in ports and None not in (ports[0].type, ports[1].type)
+                and ports[0].type != ports[1].type):
             problems.append(f"connection {c}: connects a {ports[0].type} to a {ports[1].type}")
         key = (c.end_element, c.end_connector)
         if key in sources:
@@ -243,7 +557,8 @@ def _check_connections(components: dict, connections) -> list[str]:
 
 def with_parameters(system: SystemDescription, values: dict) -> SystemDescription:
     """A copy of ``system`` with parameter values overridden, given as
-    ``{"Component.variable": value}`` (applied after the component's own parameter sets)."""
+    ``{"Component.variable": value}`` (applied after the component's own parameter sets; the
+    values are checked against the FMUs' types when a CoSimulation is made of it)."""
     components = dict(system.components)
     problems = []
     for key, value in values.items():
@@ -252,8 +567,10 @@ def with_parameters(system: SystemDescription, values: dict) -> SystemDescriptio
         if comp is None or not variable:
             problems.append(f"parameter {key!r}: no component {name!r} in {system.name}")
             continue
-        components[name] = dataclasses.replace(comp, parameters={**comp.parameters,
-                                                                 variable: value})
+        components[name] = dataclasses.replace(
+            comp, parameters={**comp.parameters, variable: value},
+            parameter_sources={**comp.parameter_sources,
+                               variable: ParameterSource(None, None, f"override {key}")})
     if problems:
         raise SystemDescriptionError(problems)
     return dataclasses.replace(system, components=components)

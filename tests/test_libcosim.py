@@ -2,9 +2,10 @@
 
 libcosim's fixed-step algorithm is a Jacobi scheme (all FMUs step, then outputs are transferred;
 src/cosim/algorithm/fixed_step_algorithm.cpp): from the second step on, the plant integrates the
-control of the previous communication point. Our master is Gauss-Seidel by feedthrough. So:
-libcosim must equal a replay of its schedule with fmpy exactly, and differ from our master by a
-first-order amount that halves with the step.
+control of the previous communication point. Our master's default is Gauss-Seidel by
+feedthrough; its ``algorithm="jacobi"`` is libcosim's schedule. So: libcosim must equal our
+Jacobi exactly (every output and the time grid, bit for bit), and differ from our Gauss-Seidel
+by a first-order amount that halves with the step.
 """
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ pytest.importorskip("libcosimpy")
 
 import cosim  # noqa: E402
 from spacerobot import scenarios as cases  # noqa: E402
-from verification.libcosim_run import GROUPS, compare, run_jacobi, run_libcosim  # noqa: E402
+from verification.libcosim_run import GROUPS, compare, run_libcosim  # noqa: E402
 from spacerobot import config as cfg  # noqa: E402
 
 pytestmark = pytest.mark.fmu
@@ -40,10 +41,12 @@ def test_libcosim_runs_the_ssp_unchanged_and_differs_from_our_master_at_first_or
             np.testing.assert_allclose(lc[key], ours[key], rtol=0, atol=1e-15, err_msg=key)
     assert np.abs(lc["Disturbance.d.torque_x"]).max() > 0.1
 
-    # The difference is exactly libcosim's schedule: replayed with fmpy it gives the same bits.
-    replay = run_jacobi(ssp, CASE, STOP, 1e-3)
+    # The difference is exactly libcosim's schedule: our Jacobi algorithm gives the same bits,
+    # time grid included (libcosim's integer nanoseconds).
+    jacobi = cosim.simulate(ssp, variant=CASE, stop=STOP, step=1e-3, algorithm="jacobi")
+    assert set(jacobi) == set(lc)
     for key in lc:
-        np.testing.assert_array_equal(lc[key], replay[key], err_msg=key)
+        np.testing.assert_array_equal(lc[key], jacobi[key], err_msg=key)
 
     # ... and it is first order in h: halving the step halves it (observed ratio 2.00 in every
     # group; [1.8, 2.2] allows for the second-order remainder), and at h = 1 ms its size is that

@@ -102,9 +102,12 @@ def _edited_system(fmu_dir, tmp_path, edit) -> Path:
      "Controller has no connector 'q.nope'"),
     (lambda s: s.replace('endConnector="q.y"', 'endConnector="q.x"', 1),
      "input Controller.q.x has two sources"),
+    (lambda s: s.replace('startElement="Plant" startConnector="qd.x"',
+                         'startElement="Controller" startConnector="s.x"'),
+     "algebraic loop: direct feedthrough around Controller -> Controller"),
     (lambda s: s.replace('startElement="Plant" startConnector="q.x"',
                          'startElement="Controller" startConnector="u.force_x"'),
-     "algebraic loop: direct feedthrough around Controller -> Controller"),
+     r"connection Controller.u.force_x -> Controller.q.x: units differ, 'N' -> 'm'"),
 ])
 def test_inconsistent_systems_are_refused_before_running(fmu_dir, tmp_path, edit, message):
     folder = _edited_system(fmu_dir, tmp_path, edit)

@@ -27,6 +27,11 @@ parallel. Our FMUs compute their outputs in Initialization Mode from what is set
 (fmus/common/slave.py), so libcosim's first control is u(t0) of the real initial state, as ours;
 the one-step delay starts at the second step.
 
+Our master's ``--algorithm jacobi`` (``cosim.algorithm.Jacobi``) is that schedule, with
+libcosim's integer-nanosecond time; on the same SSP it gives libcosim's results bit for bit
+(``--replay``, tests/test_libcosim.py), so the difference is the schedule, not the FMUs or the
+SSP reading.
+
 Time in libcosim is an integer number of nanoseconds: h must be a whole number of ns.
 """
 from __future__ import annotations
@@ -62,9 +67,10 @@ def _libcosim():
 
 
 def to_ns(seconds: float, what: str) -> int:
-    """Seconds as whole nanoseconds (libcosim's time type); ValueError if not whole."""
-    ns = round(seconds * NS)
-    if ns <= 0 or abs(ns - seconds * NS) > 1e-6 * max(1, ns):
+    """Seconds as whole nanoseconds (libcosim's time type); ValueError if not whole or <= 0."""
+    from cosim.algorithm import whole_ns
+    ns = whole_ns(seconds, what)
+    if ns <= 0:
         raise ValueError(f"{what} = {seconds!r} s is not a positive whole number of ns")
     return ns
 
@@ -142,104 +148,18 @@ def run_libcosim(ssp: Path | str, case: str = "fsmc-nominal", stop: float = 30.0
             if "time" not in out:
                 if not np.array_equal(steps, np.arange(n_steps + 1)):
                     raise RuntimeError("libcosim samples are not steps 0..N")
-                out["time"] = np.arange(n_steps + 1) * step
+                out["time"] = t  # libcosim's own communication points, n h_ns / 1e9 s
             out[key] = values
         del execution, observer  # frees the FMU instances now
     return dict(sorted(out.items(), key=lambda kv: (kv[0] != "time", kv[0])))
 
 
-def run_jacobi(ssp: Path | str, case: str, stop: float, step: float) -> dict[str, np.ndarray]:
-    """libcosim's schedule replayed with fmpy, to prove where the difference comes from.
-
-    The steps of ``fixed_step_algorithm::impl::initialize`` and ``do_step`` in that order: apply
-    the parameter set, fmi2SetupExperiment + fmi2EnterInitializationMode, N = (number of FMUs)
-    rounds of "get every output, set every connected input" in Initialization Mode,
-    fmi2ExitInitializationMode for all, get and transfer; then per step: fmi2DoStep on every FMU
-    (with the inputs transferred after the previous step), get every output, transfer. Times
-    are libcosim's: t_n = (n h_ns) / 1e9 and the step passed to fmi2DoStep is t_n+1 - t_n in
-    double (``to_double_duration`` in include/cosim/time.hpp).
-    """
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-
-    from cosim.ssd import read_system_description
-
-    system = read_system_description(ssp, case)
-    h_ns, stop_ns = to_ns(step, "step"), to_ns(stop, "stop")
-    n_steps = stop_ns // h_ns
-    models = {n: read_model_description(str(c.source)) for n, c in system.components.items()}
-    variables = {n: {v.name: v for v in md.modelVariables} for n, md in models.items()}
-    names = {n: [v.name for v in md.modelVariables if v.causality == "output"
-                 and v.type == "Real"] for n, md in models.items()}
-    out_vrs = {n: [variables[n][v].valueReference for v in names[n]] for n in models}
-    outputs = {n: [0.0] * len(v) for n, v in names.items()}
-    links = [(c.end_element, variables[c.end_element][c.end_connector].valueReference,
-              c.start_element, names[c.start_element].index(c.start_connector))
-             for c in system.connections]
-    rows = {n: np.empty((n_steps + 1, len(v))) for n, v in names.items()}
-    fmus, folders = {}, []
-
-    def get_all():
-        for n, f in fmus.items():
-            outputs[n] = f.getReal(out_vrs[n])
-
-    def transfer():
-        for target, vr, source, i in links:
-            fmus[target].setReal([vr], [outputs[source][i]])
-
-    try:
-        for n, comp in system.components.items():
-            folders.append(extract(str(comp.source)))
-            f = FMU2Slave(guid=models[n].guid, unzipDirectory=folders[-1], instanceName=n,
-                          modelIdentifier=models[n].coSimulation.modelIdentifier)
-            f.instantiate()
-            fmus[n] = f
-            for pname, value in comp.parameters.items():  # as libcosim: before setup
-                vr = [variables[n][pname].valueReference]
-                kind = variables[n][pname].type
-                if kind == "Real":
-                    f.setReal(vr, [float(value)])
-                elif kind == "Boolean":
-                    f.setBoolean(vr, [bool(value)])
-                elif kind == "String":
-                    f.setString(vr, [str(value)])
-                else:
-                    f.setInteger(vr, [int(value)])
-            f.setupExperiment(startTime=0.0)
-            f.enterInitializationMode()
-        for _ in range(len(fmus)):
-            get_all()
-            transfer()
-        for f in fmus.values():
-            f.exitInitializationMode()
-        get_all()
-        transfer()
-        for n in fmus:
-            rows[n][0] = outputs[n]
-        for k in range(n_steps):
-            t, t_next = (k * h_ns) / NS, ((k + 1) * h_ns) / NS
-            for f in fmus.values():
-                f.doStep(currentCommunicationPoint=t, communicationStepSize=t_next - t)
-            get_all()
-            transfer()
-            for n in fmus:
-                rows[n][k + 1] = outputs[n]
-    finally:
-        for f in fmus.values():
-            f.terminate()
-            f.freeInstance()
-        for folder in folders:
-            shutil.rmtree(folder, ignore_errors=True)
-    out = {"time": np.arange(n_steps + 1) * step}
-    for n, v in names.items():
-        out.update({f"{n}.{name}": rows[n][:, i] for i, name in enumerate(v)})
-    return dict(sorted(out.items(), key=lambda kv: (kv[0] != "time", kv[0])))
-
-
-def run_master(ssp: Path | str, case: str, stop: float, step: float) -> dict[str, np.ndarray]:
-    """Our master on the same variant (every output recorded)."""
+def run_master(ssp: Path | str, case: str, stop: float, step: float,
+               algorithm: str = "gauss-seidel") -> dict[str, np.ndarray]:
+    """Our master on the same variant (every output recorded); ``algorithm="jacobi"`` is
+    libcosim's schedule (cosim/algorithm.py) and gives libcosim's bits."""
     from cosim import simulate
-    return simulate(ssp, variant=case, stop=stop, step=step)
+    return simulate(ssp, variant=case, stop=stop, step=step, algorithm=algorithm)
 
 
 def compare(a: dict, b: dict, skip_first: bool = True) -> dict[str, float]:
@@ -289,8 +209,8 @@ def main(argv=None) -> int:
     parser.add_argument("--study", action="store_true",
                         help="also run h/2 and h/4 and print the observed order per group")
     parser.add_argument("--replay", action="store_true",
-                        help="also replay libcosim's schedule with fmpy (run_jacobi) and print "
-                             "its largest difference to libcosim over all outputs")
+                        help="also run libcosim's schedule in our master (--algorithm jacobi) "
+                             "and print its largest difference to libcosim over all outputs")
     args = parser.parse_args(argv)
     if not args.ssp.is_file():
         print(f"{args.ssp} not found: run `python build_fmus.py` first", file=sys.stderr)
@@ -312,8 +232,8 @@ def main(argv=None) -> int:
                       for g, (c, p) in GROUPS.items()}
                 print(_row("  (row t0 alone)", t0))
             if args.replay:
-                print(f"  replay of libcosim's schedule with fmpy, h = {h:g}: max |difference| "
-                      f"= {max_difference(lc, run_jacobi(args.ssp, case, args.stop, h)):.3g}")
+                print(f"  our master's jacobi algorithm, h = {h:g}: max |difference| = "
+                      f"{max_difference(lc, run_master(args.ssp, case, args.stop, h, 'jacobi')):.3g}")
         for i, (a, b) in enumerate(zip(table[case], table[case][1:])):
             o = {g: math.log2(a[g] / b[g]) if b[g] > 0 else float("nan") for g in COLUMNS}
             print(f"  order h/{2**i}->h/{2**(i + 1)}".ljust(22)

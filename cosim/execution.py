@@ -1,0 +1,466 @@
+"""The execution: an SSP system's FMUs, checked, planned and run with an algorithm and a recorder.
+
+``CoSimulation(system, record, algorithm)`` loads every FMU's model description, refuses every
+inconsistency between the system description and the FMUs before anything runs
+(``check_against_models``: unknown variables, causality, type and unit mismatches, parameter
+values of the wrong type, values for connected inputs, connections into fixed parameters), lets
+the algorithm order the FMUs (Gauss-Seidel refuses an algebraic loop) and plans the data: one
+float64 vector ``outputs`` holding every output read (recorded or connected; Real, Integer,
+Enumeration and Boolean as numbers, String outputs in a list apart), and prepared, batched
+transfers per FMU and type. ``run`` then initializes through the algorithm, records the row
+of t0, and per communication step calls fmi2DoStep on every FMU, the algorithm's exchange and
+the recorder.
+
+What is read: only the outputs that are recorded or connected. An output read from an FMU may
+cost it work (a diagnostic computed on demand), so nothing else is asked for.
+
+Failures end the run with the rows so far kept and a status handed to the recorder:
+an FMI call worse than fmi2Warning (``FmiError``), a Real output that comes back NaN or
+infinite (``NonFiniteOutput``: the FMU whose *output* went bad is named, not the one that
+would have received it), the recorder's own failure (``RecordingError``, e.g. a full disk) or
+Ctrl-C (``Interrupted``: the run stops at the next communication point, so an FMU is never
+interrupted inside a call). The FMUs are freed and their extraction folders removed in every
+case.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import threading
+from typing import Callable
+
+import numpy as np
+
+from .algorithm import Algorithm, algorithm_named
+from .fmu import NUMERIC, FmuInstance, SimulationError, enumeration_value, unit_of
+from .ssd import SystemDescription, SystemDescriptionError, display
+
+#: More communication steps than this in one run are refused up front (bounded work).
+MAX_STEPS = 10**9
+#: SSP value types (from an .ssv) each FMI type accepts.
+_SSV_TYPES = {"Real": {"Real"}, "Integer": {"Integer"}, "Boolean": {"Boolean"},
+              "String": {"String"}, "Enumeration": {"Enumeration", "Integer"}}
+
+
+class RecordingError(SimulationError):
+    """The recorder failed (for example the disk is full)."""
+
+    reason = "recorder"
+
+    def __init__(self, time: float | None, error: OSError):
+        super().__init__(None, "record", time, what=f"writing the results failed: {error}")
+
+
+class Interrupted(KeyboardInterrupt):
+    """The user pressed Ctrl-C; the run stopped at communication point ``time`` (s).
+
+    A KeyboardInterrupt, so code that catches Exception (a campaign storing failed samples)
+    lets it through, as any Ctrl-C."""
+
+    reason = "interrupted"
+    component = None
+    function = "run"
+
+    def __init__(self, time: float):
+        super().__init__(time)
+        self.time = time
+        self.notes: list[str] = []
+
+    def __str__(self) -> str:
+        return (f"interrupted by the user at t = {self.time:.9g} s"
+                + "".join(f"; {n}" for n in self.notes))
+
+
+class _CtrlC:
+    """While active: the first SIGINT sets ``pressed`` (the loop stops at the next
+    communication point); a second one raises KeyboardInterrupt at once. Installed only in the
+    main thread and only over Python's default handler (a program's own handler, or an
+    ignored SIGINT in a pool worker, is left alone)."""
+
+    def __enter__(self):
+        self.pressed = False
+        self._previous = None
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def _handler(self, signum, frame):
+        if self.pressed:
+            raise KeyboardInterrupt
+        self.pressed = True
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        return False
+
+
+def _same_unit(a: str, a_units: dict, b: str, b_units: dict) -> bool:
+    """Declared units agree: equal names, or definitions with equal base-unit exponents, factor
+    and offset (FMI 2.0 UnitDefinitions / ssc:Unit). An undeclared unit agrees with any."""
+    if not a or not b or a == b:
+        return True
+    da, db = a_units.get(a), b_units.get(b)
+    return da is not None and da == db
+
+
+def _fmu_units(fmu: FmuInstance) -> dict:
+    return {name: None if base is None else
+            (base.kg, base.m, base.s, base.A, base.K, base.mol, base.cd, base.rad, base.factor,
+             base.offset) for name, base in fmu.units.items()}
+
+
+def _value_problem(var, value, source) -> str | None:
+    """Why ``value`` (from ``source``, a ParameterSource or None) cannot go to ``var``."""
+    kind = var.type
+    if source is not None and source.type is not None:
+        if source.type not in _SSV_TYPES.get(kind, set()):
+            return f"ssv:{source.type} given for a {kind} variable"
+        if kind == "Enumeration":
+            try:
+                enumeration_value(var, value)
+            except ValueError as exc:
+                return str(exc)
+        return None
+    ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
+          "Integer": (isinstance(value, int) and not isinstance(value, bool))
+          or (isinstance(value, float) and value.is_integer()),
+          "Boolean": isinstance(value, (bool, np.bool_)),
+          "String": isinstance(value, str),
+          "Enumeration": isinstance(value, (int, str)) and not isinstance(value, bool)}
+    if not ok.get(kind, False):
+        return f"{value!r} ({type(value).__name__}) is not a {kind} value"
+    return None
+
+
+def check_against_models(system: SystemDescription, fmus: dict[str, FmuInstance]) -> list[str]:
+    """Problems between the SSD and the model descriptions, one line each (empty if none).
+
+    Connected ports must have the same FMI type and agreeing declared units (no conversion is
+    made; see ``_same_unit``); an SSD connector's type and unit must be the FMU's; a parameter
+    value must fit its variable's type (an .ssv element type strictly: ssv:Boolean for a Real is
+    refused), may not go to an input that a connection also sets, and connections may not end
+    at a fixed or constant parameter (which cannot change while the FMUs run)."""
+    problems = []
+    units = {name: _fmu_units(fmu) for name, fmu in fmus.items()}
+    for name, comp in system.components.items():
+        variables = fmus[name].variables
+        for port in comp.connectors:
+            var = variables.get(port.name)
+            if var is None:
+                problems.append(f"{name}: connector {port.name!r} is not a variable of "
+                                f"{display(comp.source)}")
+                continue
+            if var.causality != port.kind or (port.type is not None and var.type != port.type):
+                problems.append(f"{name}.{port.name}: the SSD says {port.kind} "
+                                f"{port.type or ''}".rstrip() + f", the FMU says "
+                                f"{var.causality} {var.type}")
+            if port.unit is not None and not _same_unit(port.unit, system.units,
+                                                        unit_of(var), units[name]):
+                problems.append(f"{name}.{port.name}: the SSD connector's unit is "
+                                f"{port.unit!r}, the FMU's is {unit_of(var)!r}")
+        connected = {c.end_connector for c in system.connections if c.end_element == name}
+        for pname, value in comp.parameters.items():
+            source = comp.parameter_sources.get(pname)
+            where = f"{name}.{pname}" + (f" ({source.origin})" if source else "")
+            var = variables.get(pname)
+            if var is None:
+                problems.append(f"{name}: parameter set names {pname!r}, which is not a "
+                                f"variable of {display(comp.source)}"
+                                + (f" ({source.origin})" if source else ""))
+                continue
+            if var.causality not in ("parameter", "input") or var.variability == "constant":
+                problems.append(f"{where}: parameter set gives a value to a "
+                                f"{var.variability} {var.causality}, which cannot be set")
+                continue
+            if pname in connected:
+                problems.append(f"{where}: parameter set gives a value to an input that a "
+                                "connection also sets; remove one of the two")
+            why = _value_problem(var, value, source)
+            if why is not None:
+                problems.append(f"{where}: {why}")
+            if (source is not None and source.unit is not None
+                    and not _same_unit(source.unit, system.units, unit_of(var), units[name])):
+                problems.append(f"{where}: the value's unit is {source.unit!r}, the FMU's is "
+                                f"{unit_of(var)!r}")
+    for c in system.connections:
+        start = fmus[c.start_element].variables.get(c.start_connector)
+        end = fmus[c.end_element].variables.get(c.end_connector)
+        if start is None or end is None:
+            continue  # reported above
+        if start.type != end.type and {start.type, end.type} != {"Integer", "Enumeration"}:
+            problems.append(f"connection {c}: connects a {start.type} to a {end.type}")
+        if not _same_unit(unit_of(start), units[c.start_element], unit_of(end),
+                          units[c.end_element]):
+            problems.append(f"connection {c}: units differ, {unit_of(start)!r} -> "
+                            f"{unit_of(end)!r} (the master converts no units)")
+        if end.causality == "parameter" and end.variability != "tunable":
+            problems.append(f"connection {c}: {c.end_element}.{c.end_connector} is a "
+                            f"{end.variability} parameter, which cannot change while the FMUs "
+                            "run; connect an input, or give the value in a parameter set")
+    return problems
+
+
+def check_run_arguments(start: float, stop: float, step: float) -> None:
+    """Raise ValueError unless start, stop and step (s) are finite, step > 0, stop > start,
+    stop - start a whole number of steps, at most MAX_STEPS of them, and the step large enough
+    to be resolved at the magnitude of the times."""
+    for name, value in (("start", start), ("stop", stop), ("step", step)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) \
+                or not math.isfinite(value):
+            raise ValueError(f"{name} = {value!r}: must be a finite number of seconds")
+    if step <= 0:
+        raise ValueError(f"step = {step!r}: must be > 0 s")
+    if stop <= start:
+        raise ValueError(f"stop = {stop!r}: must be > start = {start!r} s")
+    steps = (stop - start) / step
+    if not math.isfinite(steps) or steps > MAX_STEPS:
+        raise ValueError(f"stop - start = {stop - start!r} s in steps of {step!r} s is "
+                         f"{steps:.3g} steps; more than {MAX_STEPS:.0e} are refused")
+    scale = max(abs(start), abs(stop))
+    if abs((scale + step) - scale - step) > 1e-6 * step:
+        raise ValueError(f"step = {step!r} s is below the resolution of a double at "
+                         f"t = {scale!r} s")
+    if abs(steps - round(steps)) > 1e-6:
+        raise ValueError(f"stop - start = {stop - start!r} s is not a whole number of "
+                         f"steps of {step!r} s")
+
+
+class CoSimulation:
+    """A ready-to-run co-simulation of a system description.
+
+    Parameters
+    ----------
+    system : SystemDescription
+        From ``cosim.ssd.read_system_description``.
+    record : list of str, optional
+        ``"Component.variable"`` outputs to record; default: every numeric (Real, Integer,
+        Enumeration, Boolean) output of every FMU. String outputs can be connected but not
+        recorded (the recorders take rows of numbers).
+    algorithm : str or Algorithm
+        ``"gauss-seidel"`` (default) or ``"jacobi"``, see ``cosim.algorithm``.
+    """
+
+    def __init__(self, system: SystemDescription, record: list[str] | None = None,
+                 algorithm: str | Algorithm = "gauss-seidel"):
+        self.system = system
+        self.algorithm = algorithm_named(algorithm)
+        self.fmus: dict[str, FmuInstance] = {}
+        problems = []
+        for name, comp in system.components.items():
+            try:
+                self.fmus[name] = FmuInstance(name, comp.source)
+            except ValueError as exc:
+                problems.append(f"component {name}: {exc}")
+        problems = problems or check_against_models(system, self.fmus)
+        if problems:
+            raise SystemDescriptionError(problems)
+        self.order = self.algorithm.order(system, self.fmus)
+        self._plan(record)
+
+    # -- planning --------------------------------------------------------------------------
+    def _plan(self, record: list[str] | None) -> None:
+        numeric = set(NUMERIC)
+        if record is None:
+            wanted = {name: [v.name for v in fmu.model.modelVariables
+                             if v.causality == "output" and v.type in numeric]
+                      for name, fmu in self.fmus.items()}
+        else:
+            self._check_record(record)
+            wanted = {name: [r.split(".", 1)[1] for r in record if r.split(".", 1)[0] == name]
+                      for name in self.fmus}
+        for c in self.system.connections:
+            if c.start_connector not in wanted[c.start_element]:
+                wanted[c.start_element].append(c.start_connector)
+        self.columns, self.units, self.string_columns = [], [], []
+        self._reads: dict[str, list] = {}
+        for name in self.order:
+            fmu, reads = self.fmus[name], []
+            for kind in (*NUMERIC, "String"):
+                names = [v for v in wanted[name] if fmu.variables[v].type == kind]
+                if not names:
+                    continue
+                target = self.string_columns if kind == "String" else self.columns
+                first = len(target)
+                target += [f"{name}.{v}" for v in names]
+                if kind != "String":
+                    self.units += [unit_of(fmu.variables[v]) for v in names]
+                reads.append((kind, names, slice(first, len(target))))
+            self._reads[name] = reads
+        self.outputs = np.zeros(len(self.columns))
+        self.strings: list[bytes] = [b""] * len(self.string_columns)
+        self._record_index = np.arange(len(self.columns)) if record is None else np.array(
+            [self.columns.index(r) for r in record], dtype=np.intp)
+        self.record_columns = [self.columns[i] for i in self._record_index]
+        self.record_units = [self.units[i] for i in self._record_index]
+        self._incoming = {name: [c for c in self.system.connections if c.end_element == name]
+                          for name in self.fmus}
+
+    def _check_record(self, record: list[str]) -> None:
+        problems = []
+        for r in record:
+            comp, _, var = r.partition(".")
+            fmu = self.fmus.get(comp)
+            if fmu is None or var not in fmu.variables:
+                problems.append(f"record: {r!r} is not a Component.variable of this system")
+            elif fmu.variables[var].causality != "output":
+                problems.append(f"record: {r!r} is not an output")
+            elif fmu.variables[var].type not in NUMERIC:
+                problems.append(f"record: {r!r} is a {fmu.variables[var].type} output; only "
+                                "numbers are recorded")
+        if len(set(record)) != len(record):
+            problems.append("record: a variable is listed twice")
+        if problems:
+            raise SystemDescriptionError(problems)
+
+    def read_calls(self, name: str) -> list[tuple]:
+        """Prepared (name, "get", call) triples reading the FMU's planned outputs into its
+        slices of ``outputs`` (and ``strings``). Call after instantiation."""
+        fmu, calls = self.fmus[name], []
+        for kind, names, where in self._reads[name]:
+            if kind == "String":
+                call = fmu.string_getter(names, self.strings, list(range(where.start,
+                                                                          where.stop)))
+            else:
+                call = fmu.getter(kind, names, self.outputs[where])
+            calls.append((name, "get", call))
+        return calls
+
+    def write_calls(self, name: str, select: Callable[[str], bool] | None = None) -> list[tuple]:
+        """Prepared (name, "set", call) triples setting the FMU's connected inputs (those for
+        which ``select(input name)`` holds, default all) from the outputs they are connected
+        to, batched per type. Call after instantiation."""
+        fmu, calls = self.fmus[name], []
+        connections = [c for c in self._incoming[name]
+                       if select is None or select(c.end_connector)]
+        numeric_index = {c: i for i, c in enumerate(self.columns)}
+        string_index = {c: i for i, c in enumerate(self.string_columns)}
+        for kind in (*NUMERIC, "String"):
+            batch = [c for c in connections if fmu.variables[c.end_connector].type == kind]
+            if not batch:
+                continue
+            names = [c.end_connector for c in batch]
+            keys = [f"{c.start_element}.{c.start_connector}" for c in batch]
+            if kind == "String":
+                calls.append((name, "set", fmu.string_setter(
+                    names, self.strings, [string_index[k] for k in keys])))
+                continue
+            source = np.array([numeric_index[k] for k in keys], dtype=np.intp)
+            buffer = np.zeros(len(batch))
+            transfer = fmu.setter(kind, names, buffer)
+            calls.append((name, "set", _gather(self.outputs, source, buffer, transfer)))
+        return calls
+
+    # -- running ---------------------------------------------------------------------------
+    def initialize(self, start: float, stop: float) -> None:
+        """Bring every FMU to the end of initialization (the algorithm's ``initialize``)."""
+        self.algorithm.initialize(self, start, stop)
+
+    def _bind(self) -> None:
+        """Prepare the per-step calls: ``self.calls`` (FMU, kind, function), the algorithm's
+        exchange, and ``self.steppers`` (FMU, step(t, h)) in the algorithm's order."""
+        self.calls = self.algorithm.exchange(self)
+        self.steppers = [(name, self.fmus[name].stepper()) for name in self.order]
+
+    def exchange(self) -> None:
+        """Read outputs and set inputs at the current communication point."""
+        for _, _, call in self.calls:
+            call()
+
+    def do_step(self, t: float, h: float) -> None:
+        """Advance every FMU from t over h (s)."""
+        for _, step in self.steppers:
+            step(t, h)
+
+    def run(self, stop: float | None = None, step: float | None = None,
+            start: float | None = None, recorder=None,
+            progress: Callable[[int, int], None] | None = None):
+        """Initialize, run from start to stop with a fixed step, record, free the FMUs.
+
+        Defaults come from the SSD's DefaultExperiment. On a failure (SimulationError) or
+        Ctrl-C (Interrupted) the recorder is closed with ``complete = False`` and what happened,
+        who failed and when, then the exception is raised. Returns the recorder.
+        """
+        exp = self.system.experiment
+        start = exp.start_time if start is None else start
+        stop = exp.stop_time if stop is None else stop
+        step = exp.step_size if step is None else step
+        check_run_arguments(start, stop, step)
+        clock = self.algorithm.clock(start, step)
+        n_steps = int(round((stop - start) / step))
+        if recorder is not None:
+            recorder.open(self.record_columns, self.record_units)
+        status = {"complete": False, "algorithm": self.algorithm.name, "start": start,
+                  "stop": stop, "step": step}
+        t = last = clock.time(0)
+        record = recorder.record if recorder is not None else None
+        failure: SimulationError | Interrupted | None = None
+        with _CtrlC() as ctrl_c:
+            try:
+                self.initialize(start, stop)
+                self.exchange()
+                for n in range(n_steps + 1):
+                    if record is not None:
+                        try:
+                            record(t, self.outputs[self._record_index])
+                        except OSError as exc:
+                            raise RecordingError(t, exc) from exc
+                    last = t
+                    if progress is not None:
+                        progress(n, n_steps)
+                    if n == n_steps:
+                        break
+                    if ctrl_c.pressed:
+                        raise Interrupted(t)
+                    self.do_step(t, clock.step_size(n))
+                    t = clock.time(n + 1)
+                    self.exchange()
+                status["complete"] = True
+            except (SimulationError, KeyboardInterrupt) as exc:
+                # a second Ctrl-C raises inside an FMU call, which then fails: still the user's
+                interrupted = ctrl_c.pressed or isinstance(exc, KeyboardInterrupt)
+                failure = exc if isinstance(exc, Interrupted) or not interrupted \
+                    else Interrupted(last)
+                if isinstance(failure, SimulationError) and (
+                        failure.time is None or failure.function != "fmi2DoStep"):
+                    failure.time = t  # the communication point at which the call failed
+                status.update(reason=failure.reason, failed_component=failure.component,
+                              function=failure.function, time=failure.time,
+                              message=str(failure), interrupted=isinstance(failure, Interrupted))
+                if failure is not exc:
+                    raise failure from exc
+                raise
+            finally:
+                status["last_time"] = last
+                self._finish(recorder, status, failure)
+        return recorder
+
+    def _finish(self, recorder, status: dict, failure) -> None:
+        """Free the FMUs, then close the recorder; a recorder error is raised as
+        RecordingError, or noted on the failure already on its way."""
+        try:
+            self.close()
+        finally:
+            if recorder is not None:
+                try:
+                    recorder.close(status)
+                except OSError as exc:
+                    if failure is None:
+                        raise RecordingError(status["last_time"], exc) from exc
+                    failure.notes.append(f"also, closing the results failed: {exc}")
+
+    def close(self) -> None:
+        """Terminate and free every FMU instance."""
+        for fmu in self.fmus.values():
+            fmu.close()
+
+
+def _gather(outputs: np.ndarray, source: np.ndarray, buffer: np.ndarray, transfer):
+    """A no-argument call: gather ``outputs[source]`` into ``buffer``, then ``transfer()``."""
+    take = np.take
+
+    def push():
+        take(outputs, source, out=buffer)
+        transfer()
+    return push

@@ -1,0 +1,210 @@
+"""The master on its own: tiny mock FMUs (tests/master_mocks.py), no robot.
+
+Proves, for both algorithms: the feedthrough order (a gain's output seen in the same step by
+Gauss-Seidel), no hidden delay in Gauss-Seidel against the one-step delay of Jacobi, algebraic
+loops refused by Gauss-Seidel and broken by Jacobi's delay, faults reported with the FMU, the
+variable and the time (rows kept), every variable type across a connection, units compared,
+and that an output nobody records or connects is never read.
+"""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import cosim
+from cosim.__main__ import main as cli
+from cosim.recorder import read_csv
+from master_mocks import build_mocks, write_ssd
+
+pytestmark = pytest.mark.fmu
+H = 0.01  # the mocks' step (s), a whole number of ns for Jacobi
+
+
+@pytest.fixture(scope="session")
+def mocks(tmp_path_factory):
+    """``{name: .fmu path}`` of every mock, built once per session."""
+    return build_mocks(tmp_path_factory.mktemp("mocks"))
+
+
+def chain(mocks, folder, k=2.0):
+    """Ramp -> Gain (k, direct feedthrough) -> Integrator."""
+    return write_ssd(folder, {"Int": mocks["Integrator"], "Gain": mocks["Gain"],
+                              "Ramp": mocks["Ramp"]},
+                     ["Ramp.y -> Gain.u", "Gain.y -> Int.u"], stop=0.2, step=H,
+                     parameters={"Gain": {"k": k}, "Ramp": {"a": 0.5, "b": 3.0}})
+
+
+def test_gauss_seidel_orders_by_feedthrough_and_has_no_hidden_delay(mocks, tmp_path):
+    ssd = chain(mocks, tmp_path)
+    sim = cosim.CoSimulation(cosim.read_system_description(ssd))
+    # the file lists Int first; the order puts every feedthrough source first
+    assert sim.order.index("Ramp") < sim.order.index("Gain")
+    r = cosim.simulate(ssd)
+    np.testing.assert_array_equal(r["time"], np.arange(21) * H)  # t_n = t0 + n h
+    # the ramp's own clock is t_n + h (1 ulp from t_n+1 at most)
+    np.testing.assert_allclose(r["Ramp.y"], 0.5 + 3.0 * r["time"], rtol=0, atol=4e-16)
+    # the gain's output at t_n is k times its input at t_n: seen in the same step
+    np.testing.assert_array_equal(r["Gain.y"], 2.0 * r["Ramp.y"])
+    # the integrator (no feedthrough) integrates over [t_n, t_n+1] the gain's output of t_n
+    np.testing.assert_array_equal(r["Int.x"][1:], r["Int.x"][:-1] + H * r["Gain.y"][:-1])
+
+
+def test_jacobi_delays_every_connection_by_one_step(mocks, tmp_path):
+    r = cosim.simulate(chain(mocks, tmp_path), algorithm="jacobi")
+    np.testing.assert_array_equal(r["time"], np.arange(21) * round(H * 1e9) / 1e9)
+    np.testing.assert_allclose(r["Ramp.y"], 0.5 + 3.0 * r["time"], rtol=0, atol=4e-16)
+    # at t0 the Initialization Mode rounds have propagated the inputs; from then on the gain
+    # shows k times the ramp of the previous communication point
+    assert r["Gain.y"][0] == 2.0 * r["Ramp.y"][0]
+    np.testing.assert_array_equal(r["Gain.y"][1:], 2.0 * r["Ramp.y"][:-1])
+    # the step passed to fmi2DoStep is t_n+1 - t_n (libcosim's to_double_duration), not h
+    steps = np.diff(r["time"])
+    assert not np.all(steps == H)
+    np.testing.assert_array_equal(r["Int.x"][1:], r["Int.x"][:-1] + steps * r["Gain.y"][:-1])
+    assert not np.array_equal(r["Gain.y"], cosim.simulate(chain(mocks, tmp_path))["Gain.y"])
+
+
+def loop(mocks, folder):
+    """Two gains feeding each other: A.y = 0.5 B.y + 1, B.y = 0.5 A.y (fixed point 4/3, 2/3)."""
+    return write_ssd(folder, {"A": mocks["Gain"], "B": mocks["Gain"]},
+                     ["A.y -> B.u", "B.y -> A.u"], stop=0.5, step=H,
+                     parameters={"A": {"k": 0.5, "bias": 1.0}, "B": {"k": 0.5}})
+
+
+def test_an_algebraic_loop_is_refused_by_gauss_seidel_and_delayed_by_jacobi(mocks, tmp_path):
+    system = cosim.read_system_description(loop(mocks, tmp_path))
+    with pytest.raises(cosim.SystemDescriptionError,
+                       match=r"algebraic loop: direct feedthrough around (A -> B -> A|B -> A -> B)"):
+        cosim.CoSimulation(system)
+    assert cli(["run", str(tmp_path / "SystemStructure.ssd"), "--out",
+                str(tmp_path / "out")]) == 2
+    assert not (tmp_path / "out" / "SystemStructure.csv").exists()
+    r = cosim.CoSimulation(system, algorithm="jacobi").run(
+        recorder=cosim.MemoryRecorder()).result()
+    a, b = r["A.y"], r["B.y"]
+    # two Initialization Mode rounds from u = 0: A.y = 1, then B.y = 0.5, then A.y = 1.25
+    assert (a[0], b[0]) == (1.25, 0.5)
+    np.testing.assert_array_equal(a[1:], 0.5 * b[:-1] + 1.0)
+    np.testing.assert_array_equal(b[1:], 0.5 * a[:-1])
+    assert abs(a[-1] - 4 / 3) < 1e-12 and abs(b[-1] - 2 / 3) < 1e-12  # 0.5^50 ~ 1e-15
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("mode, function, status, log", [
+    (1, "fmi2DoStep", "fmi2Discard", "[Error] refusing the step from t = 0.05 s"),
+    (2, "fmi2DoStep", "fmi2Fatal", "Fatal py exception"),  # pythonfmu: an exception is Fatal
+    (3, "fmi2GetReal", None, None),
+])
+def test_a_fault_names_the_fmu_the_variable_and_the_time_and_keeps_the_rows(
+        mocks, tmp_path, capsys, algorithm, mode, function, status, log):
+    ssd = write_ssd(tmp_path, {"Fault": mocks["Fault"], "Gain": mocks["Gain"]},
+                    ["Fault.y -> Gain.u"], stop=0.2, step=H,
+                    parameters={"Fault": {"t_fail": 0.05, "mode": mode}})
+    out = tmp_path / "out"
+    assert cli(["run", str(ssd), "--out", str(out), "--algorithm", algorithm]) == 1
+    err = capsys.readouterr().err
+    first = err.splitlines()[0]
+    if mode == 3:  # the NaN is blamed on the FMU whose output it is, not on the Gain it feeds
+        assert first == ("simulation failed: Fault: output y = nan at t = 0.05 s is not finite "
+                         "(fmi2GetReal); FMU log:")
+    else:
+        assert first == f"simulation failed: Fault: {function} at t = 0.05 s returned {status}; " \
+                        "FMU log:"
+        assert log in err
+    sidecar = json.loads((out / "SystemStructure.json").read_text())
+    assert sidecar["complete"] is False and sidecar["failed_component"] == "Fault"
+    assert sidecar["function"] == function and sidecar["time"] == pytest.approx(0.05, abs=1e-12)
+    data = read_csv(out / "SystemStructure.csv")
+    # rows of every communication point reached: 0 .. 0.05 s (the failing step's start), or
+    # 0 .. 0.04 s when the output read at 0.05 s is the bad one
+    last = 0.05 if mode != 3 else 0.04
+    np.testing.assert_allclose(data["time"], np.arange(round(last / H) + 1) * H, atol=1e-15)
+    assert sidecar["rows"] == len(data["time"]) and np.isfinite(data["Fault.y"]).all()
+    assert sidecar["last_time"] == pytest.approx(last, abs=1e-12)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_every_variable_type_crosses_a_connection(mocks, tmp_path, algorithm):
+    ssd = write_ssd(tmp_path, {"Counter": mocks["Counter"], "Sink": mocks["Sink"]},
+                    ["Counter.n -> Sink.n", "Counter.odd -> Sink.odd",
+                     "Counter.label -> Sink.label"], stop=0.1, step=H,
+                    parameters={"Counter": {"by": 7, "prefix": "step ", "invert": True}})
+    system = cosim.read_system_description(ssd)
+    assert system.components["Counter"].parameters == {"by": 7, "prefix": "step ",
+                                                       "invert": True}
+    sim = cosim.CoSimulation(system, algorithm=algorithm)
+    # numbers are recorded (Integer and Boolean as numbers); String outputs are connected only
+    assert sim.record_columns == ["Counter.scaled", "Counter.n", "Counter.odd", "Sink.n_seen",
+                                  "Sink.label_length", "Sink.odd_seen"]
+    r = sim.run(recorder=cosim.MemoryRecorder()).result()
+    n = np.arange(11)
+    np.testing.assert_array_equal(r["Counter.n"], n)
+    np.testing.assert_array_equal(r["Counter.scaled"], 7.0 * n)      # Integer parameter
+    np.testing.assert_array_equal(r["Counter.odd"], (n % 2 == 0))    # Boolean parameter
+    seen = n if algorithm == "gauss-seidel" else np.maximum(n - 1, 0)
+    np.testing.assert_array_equal(r["Sink.n_seen"], seen)
+    np.testing.assert_array_equal(r["Sink.odd_seen"], seen % 2 == 0)
+    # String parameter and String connection: len("step " + str(n))
+    np.testing.assert_array_equal(r["Sink.label_length"], [len(f"step {k}") for k in seen])
+    assert sim.strings == [b"step 10"]  # the label read at the last communication point
+    with pytest.raises(cosim.SystemDescriptionError, match="'Counter.label' is a String output"):
+        cosim.CoSimulation(system, record=["Counter.label"])
+
+
+def test_an_output_nobody_records_or_connects_is_never_read(mocks, tmp_path):
+    ssd = write_ssd(tmp_path, {"Probe": mocks["Probe"]}, [], stop=0.1, step=H)
+    system = cosim.read_system_description(ssd)
+    lazy = cosim.CoSimulation(system, record=["Probe.reads"]).run(
+        recorder=cosim.MemoryRecorder()).result()
+    np.testing.assert_array_equal(lazy["Probe.reads"], 0)
+    every = cosim.simulate(ssd)
+    np.testing.assert_array_equal(every["Probe.cost"], np.arange(1, 12))  # once per row
+
+
+@pytest.mark.parametrize("edit, message", [
+    # an integrator's output (m.s) into a gain's input (m)
+    (dict(connections=["Ramp.y -> Int.u", "Int.x -> Gain.u"]),
+     r"connection Int.x -> Gain.u: units differ, 'm.s' -> 'm' \(the master converts no units\)"),
+    (dict(units={"Gain.u": "rad"}),
+     r"Gain.u: the SSD connector's unit is 'rad', the FMU's is 'm'"),
+    (dict(units={"Gain.u": "m", "Gain.y": "m", "Ramp.y": "m"}), None),  # declared and equal
+    (dict(connections=["Ramp.y -> Gain.u", "Gain.y -> Int.u", "Ramp.y -> Gain.k"]),
+     "connection Ramp.y -> Gain.k: Gain.k is a fixed parameter"),
+    (dict(parameters={"Gain": {"u": 1.0}}),
+     r"Gain.u \(.*Gain.ssv \(u\)\): parameter set gives a value to an input that a connection "
+     "also sets"),
+])
+def test_units_and_connections_are_checked_against_the_fmus(mocks, tmp_path, edit, message):
+    spec = dict(components={"Ramp": mocks["Ramp"], "Gain": mocks["Gain"],
+                            "Int": mocks["Integrator"]},
+                connections=["Ramp.y -> Gain.u", "Gain.y -> Int.u"]) | edit
+    if "Gain.k" in str(edit.get("connections")):  # an SSD connector for the parameter
+        ssd = write_ssd(tmp_path, **spec)
+        text = ssd.read_text().replace(
+            '<ssd:Connector name="u" kind="input">',
+            '<ssd:Connector name="k" kind="parameter"><ssc:Real/></ssd:Connector>'
+            '<ssd:Connector name="u" kind="input">', 1)
+        ssd.write_text(text)
+    else:
+        ssd = write_ssd(tmp_path, **spec)
+    system = cosim.read_system_description(ssd)
+    if message is None:
+        cosim.CoSimulation(system)
+        return
+    with pytest.raises(cosim.SystemDescriptionError, match=message):
+        cosim.CoSimulation(system)
+
+
+def test_units_spelled_differently_agree_when_their_definitions_do(mocks, tmp_path):
+    ssd = write_ssd(tmp_path, {"Ramp": mocks["Ramp"], "Gain": mocks["Gain"]},
+                    ["Ramp.y -> Gain.u"], units={"Gain.u": "metre"})
+    text = ssd.read_text()
+    units = ('<ssd:Units><ssc:Unit name="metre"><ssc:BaseUnit m="1"/></ssc:Unit>'
+             '<ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/></ssc:Unit></ssd:Units>')
+    ssd.write_text(text.replace("<ssd:DefaultExperiment", units + "<ssd:DefaultExperiment"))
+    cosim.CoSimulation(cosim.read_system_description(ssd))  # metre == m by definition
+    ssd.write_text(ssd.read_text().replace('unit="metre"', 'unit="mm"'))
+    with pytest.raises(cosim.SystemDescriptionError, match="unit is 'mm', the FMU's is 'm'"):
+        cosim.CoSimulation(cosim.read_system_description(ssd))
