@@ -8,7 +8,8 @@ writes ``results/<variant>.csv`` (+ ``.json`` status sidecar); the name is the v
 Exit status: 0 on success; 1 if the simulation failed (the CSV holds the rows up to the failure
 and the sidecar says why); 2 if the run was refused before it started (bad arguments, an
 invalid system description, an output that another run is writing or that cannot be written);
-130 if the user interrupted it with Ctrl-C (rows kept, sidecar ``interrupted: true``).
+130 if the user interrupted it with Ctrl-C, 143 if it got SIGTERM (the run stops at the next
+communication point; rows kept, sidecar ``interrupted: true``).
 Every error is reported on stderr as one line naming the file, variable or value (an FMU
 failure adds the FMU's last log messages below it).
 """
@@ -91,7 +92,7 @@ def main(argv=None) -> int:
     except Interrupted as exc:
         print(f"{exc}; the rows so far are kept, the sidecar says interrupted",
               file=sys.stderr)
-        return INTERRUPTED
+        return 128 + exc.signal
     except KeyboardInterrupt:
         print("interrupted by the user (before the run started)", file=sys.stderr)
         return INTERRUPTED

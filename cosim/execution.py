@@ -18,8 +18,8 @@ Failures end the run with the rows so far kept and a status handed to the record
 an FMI call worse than fmi2Warning (``FmiError``), a Real output that comes back NaN or
 infinite (``NonFiniteOutput``: the FMU whose *output* went bad is named, not the one that
 would have received it), the recorder's own failure (``RecordingError``, e.g. a full disk) or
-Ctrl-C (``Interrupted``: the run stops at the next communication point, so an FMU is never
-interrupted inside a call). The FMUs are freed and their extraction folders removed in every
+Ctrl-C or SIGTERM (``Interrupted``: the run stops at the next communication point, so an FMU is
+never interrupted inside a call). The FMUs are freed and their extraction folders removed in every
 case.
 """
 from __future__ import annotations
@@ -52,7 +52,8 @@ class RecordingError(SimulationError):
 
 
 class Interrupted(KeyboardInterrupt):
-    """The user pressed Ctrl-C; the run stopped at communication point ``time`` (s).
+    """The user pressed Ctrl-C (or the process got SIGTERM); the run stopped at communication
+    point ``time`` (s). ``signal`` is the signal's number.
 
     A KeyboardInterrupt, so code that catches Exception (a campaign storing failed samples)
     lets it through, as any Ctrl-C."""
@@ -61,38 +62,43 @@ class Interrupted(KeyboardInterrupt):
     component = None
     function = "run"
 
-    def __init__(self, time: float):
+    def __init__(self, time: float, signum: int = signal.SIGINT):
         super().__init__(time)
-        self.time = time
+        self.time, self.signal = time, signum
         self.notes: list[str] = []
 
     def __str__(self) -> str:
-        return (f"interrupted by the user at t = {self.time:.9g} s"
-                + "".join(f"; {n}" for n in self.notes))
+        cause = ("interrupted by the user" if self.signal == signal.SIGINT
+                 else f"stopped by {signal.Signals(self.signal).name}")
+        return f"{cause} at t = {self.time:.9g} s" + "".join(f"; {n}" for n in self.notes)
 
 
-class _CtrlC:
-    """While active: the first SIGINT sets ``pressed`` (the loop stops at the next
-    communication point); a second one raises KeyboardInterrupt at once. Installed only in the
-    main thread and only over Python's default handler (a program's own handler, or an
-    ignored SIGINT in a pool worker, is left alone)."""
+class _Signals:
+    """While active: the first SIGINT (Ctrl-C) or SIGTERM sets ``received`` to its number, and
+    the loop stops at the next communication point (an FMU is never interrupted inside a call);
+    a second one raises KeyboardInterrupt at once. Installed only in the main thread and only
+    over the default handlers (a program's own handler, or a SIGINT that a pool worker
+    ignores, is left alone)."""
+
+    DEFAULT = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
 
     def __enter__(self):
-        self.pressed = False
-        self._previous = None
-        if (threading.current_thread() is threading.main_thread()
-                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
-            self._previous = signal.signal(signal.SIGINT, self._handler)
+        self.received = 0
+        self._previous = {}
+        if threading.current_thread() is threading.main_thread():
+            for signum, default in self.DEFAULT.items():
+                if signal.getsignal(signum) is default:
+                    self._previous[signum] = signal.signal(signum, self._handler)
         return self
 
     def _handler(self, signum, frame):
-        if self.pressed:
+        if self.received:
             raise KeyboardInterrupt
-        self.pressed = True
+        self.received = signum
 
     def __exit__(self, *exc):
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
+        for signum, previous in self._previous.items():
+            signal.signal(signum, previous)
         return False
 
 
@@ -116,7 +122,7 @@ def _value_problem(var, value, source) -> str | None:
     kind = var.type
     if source is not None and source.type is not None:
         if source.type not in _SSV_TYPES.get(kind, set()):
-            return f"ssv:{source.type} given for a {kind} variable"
+            return f"ssv:{source.type} given for {kind} variable {var.name}"
         if kind == "Enumeration":
             try:
                 enumeration_value(var, value)
@@ -130,7 +136,7 @@ def _value_problem(var, value, source) -> str | None:
           "String": isinstance(value, str),
           "Enumeration": isinstance(value, (int, str)) and not isinstance(value, bool)}
     if not ok.get(kind, False):
-        return f"{value!r} ({type(value).__name__}) is not a {kind} value"
+        return f"{value!r} ({type(value).__name__}) is not a value for {kind} variable {var.name}"
     return None
 
 
@@ -190,7 +196,7 @@ def check_against_models(system: SystemDescription, fmus: dict[str, FmuInstance]
         if start is None or end is None:
             continue  # reported above
         if start.type != end.type and {start.type, end.type} != {"Integer", "Enumeration"}:
-            problems.append(f"connection {c}: connects a {start.type} to a {end.type}")
+            problems.append(f"connection {c}: connects {start.type} to {end.type}")
         if not _same_unit(unit_of(start), units[c.start_element], unit_of(end),
                           units[c.end_element]):
             problems.append(f"connection {c}: units differ, {unit_of(start)!r} -> "
@@ -396,7 +402,7 @@ class CoSimulation:
         t = last = clock.time(0)
         record = recorder.record if recorder is not None else None
         failure: SimulationError | Interrupted | None = None
-        with _CtrlC() as ctrl_c:
+        with _Signals() as signals:
             try:
                 self.initialize(start, stop)
                 self.exchange()
@@ -411,23 +417,25 @@ class CoSimulation:
                         progress(n, n_steps)
                     if n == n_steps:
                         break
-                    if ctrl_c.pressed:
-                        raise Interrupted(t)
+                    if signals.received:
+                        raise Interrupted(t, signals.received)
                     self.do_step(t, clock.step_size(n))
                     t = clock.time(n + 1)
                     self.exchange()
                 status["complete"] = True
             except (SimulationError, KeyboardInterrupt) as exc:
                 # a second Ctrl-C raises inside an FMU call, which then fails: still the user's
-                interrupted = ctrl_c.pressed or isinstance(exc, KeyboardInterrupt)
+                interrupted = signals.received or isinstance(exc, KeyboardInterrupt)
                 failure = exc if isinstance(exc, Interrupted) or not interrupted \
-                    else Interrupted(last)
+                    else Interrupted(last, signals.received or signal.SIGINT)
                 if isinstance(failure, SimulationError) and (
                         failure.time is None or failure.function != "fmi2DoStep"):
                     failure.time = t  # the communication point at which the call failed
                 status.update(reason=failure.reason, failed_component=failure.component,
                               function=failure.function, time=failure.time,
                               message=str(failure), interrupted=isinstance(failure, Interrupted))
+                if isinstance(failure, Interrupted):
+                    status["signal"] = signal.Signals(failure.signal).name
                 if failure is not exc:
                     raise failure from exc
                 raise

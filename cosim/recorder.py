@@ -111,6 +111,8 @@ class CsvRecorder:
             header = ["time [s]"] + [f"{c} [{u}]" if u else c for c, u in zip(columns, units)]
             self._write((",".join(header) + "\n").encode())
         except OSError as exc:
+            if self._fd is not None:  # ours (locked): nothing of this run may stay behind
+                self.partial.unlink(missing_ok=True)
             self._release()
             raise OutputError(f"cannot write {self.partial}: {exc.strerror or exc}") from None
 

@@ -173,6 +173,10 @@ def locate_ssd(path: Path | str, variant: str | None = None) -> Path:
     ``.ssp`` (extracted to a temporary folder) or a folder, or ``path`` itself if an ``.ssd``
     (then ``variant``, if given, must be that file's own name: an ``.ssd`` holds one variant)."""
     path = Path(path)
+    if variant is not None and (not variant or Path(variant).name != variant
+                                or variant.startswith(".") or "\\" in variant):
+        raise SystemDescriptionError([f"variant {variant!r}: must be the plain name of an "
+                                      ".ssd file of the system (no folder, no leading dot)"])
     if not path.exists():
         raise SystemDescriptionError([f"system description {path} does not exist"])
     if path.is_file() and path.suffix == ".ssd":
@@ -546,7 +550,7 @@ def _check_connections(components: dict, connections) -> list[str]:
                  if e in components]
         if (len(ports) == 2 and None not in ports and None not in (ports[0].type, ports[1].type)
                 and ports[0].type != ports[1].type):
-            problems.append(f"connection {c}: connects a {ports[0].type} to a {ports[1].type}")
+            problems.append(f"connection {c}: connects {ports[0].type} to {ports[1].type}")
         key = (c.end_element, c.end_connector)
         if key in sources:
             problems.append(f"input {c.end_element}.{c.end_connector} has two sources: "
