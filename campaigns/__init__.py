@@ -2,5 +2,16 @@
 
     python -m campaigns run campaigns/examples/fsmc-vs-smc.toml --out results/campaign
 
-Format, backends and outputs: docs/campaigns.md.
+Knows no model: what varies, the arms compared and the metrics come from the campaign file (and
+the preset it may name). Modules, one job each (format, backends, outputs: docs/campaigns.md):
+    ``schema``     the campaign file: its shape (pydantic) and its checks against the SSP
+    ``sampling``   drawing the samples, and each run's exact parameter values
+    ``metrics``    signals over recorded columns and the metric functions, by name
+    ``storage``    one Parquet row per finished run, the manifest, resume, the folder lock
+    ``worker``     one run, in a supervised worker process (timeout, crash isolation)
+    ``execution``  the local pool and the Dask backend, ``run()``
+    ``analysis``   summary, worst cases, failures, plots
+    ``cli``        ``python -m campaigns check|samples|run|rerun|analyse``
+    ``errors``     CampaignError (bad input, exit 2) and RunError (cannot run, exit 1)
+Nothing is imported here, so that ``campaigns.metrics`` needs only numpy.
 """

@@ -1,0 +1,178 @@
+"""A campaign's outputs from its stored rows: results, summary, worst cases, failures, plots.
+
+``analyse(campaign, out)`` writes ``results.parquet``/``.csv`` (all rows), ``summary.csv``
+(statistics per metric column and arm, and the paired comparisons ``results.compare``),
+``worst.csv`` (the worst samples with their exact parameter values, and every failed run) and
+PNG plots laid out from the metric columns; it reports failed runs grouped by message.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from cosim.recorder import atomic_write_text
+
+from .metrics import FUNCTIONS
+from .sampling import draw_samples, overrides
+from .storage import read_rows
+
+log = logging.getLogger("campaigns")
+PERCENTILES = (5, 25, 50, 75, 95)
+
+
+def summarize(campaign, table):
+    """summary.csv: per metric column and arm n, mean, std, min, p5, p25, p50, p75, p95, max
+    (of the runs with status ok); per ``compare`` pair (A, B), paired by sample, the ratio of
+    means ``A/B_mean`` and the shares of samples where A's value is lower / equal."""
+    import pandas as pd
+    ok = table[table["status"] == "ok"]
+    units = campaign.metric_units()
+    rows = []
+    for col in campaign.metric_columns():
+        row = {"metric": col, "unit": units[col]}
+        for arm in campaign.arms:
+            x = ok.loc[ok["arm"] == arm, col].to_numpy(float)
+            stats = {"n": len(x)}
+            if len(x):
+                q = np.percentile(x, PERCENTILES)
+                stats.update(mean=x.mean(), std=x.std(ddof=1) if len(x) > 1 else 0.0,
+                             min=x.min(), **{f"p{p}": v for p, v in zip(PERCENTILES, q)},
+                             max=x.max())
+            row.update({f"{arm}_{k}": v for k, v in stats.items()})
+        for a, b in campaign.compare:
+            both = ok[ok["arm"].isin([a, b])]
+            pair = both.pivot(index="sample", columns="arm", values=col).dropna()
+            if len(pair) and {a, b} <= set(pair.columns):
+                x, y = pair[a].to_numpy(float), pair[b].to_numpy(float)
+                row[f"{a}/{b}_mean"] = x.mean() / y.mean() if y.mean() else float("nan")
+                row[f"{a}_lower_share"] = float(np.mean(x < y))
+                row[f"{a}_equal_share"] = float(np.mean(x == y))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _case(campaign, r: dict, ranked_by: str, rank: int, value: float) -> dict:
+    drawn = {s.key: r[s.key] for s in campaign.specs}
+    return {"ranked_by": ranked_by, "arm": r["arm"], "rank": rank, "sample": int(r["sample"]),
+            "value": value, **drawn,
+            "parameters": json.dumps(overrides(campaign, drawn, r["arm"])),
+            "rerun": f"python -m campaigns rerun {campaign.path} {int(r['sample'])} "
+                     f"--arm {r['arm']}"}
+
+
+def worst(campaign, table):
+    """worst.csv: per ``worst_by`` metric and arm, the ``worst_count`` largest values, with
+    the drawn values, the exact parameter dict (JSON) and the command that reruns it; then
+    every failed run (``ranked_by = failed``)."""
+    import pandas as pd
+    ok = table[table["status"] == "ok"]
+    rows = []
+    for col in campaign.worst_by:
+        for arm in campaign.arms:
+            part = ok[ok["arm"] == arm].sort_values(col, ascending=False, kind="stable")
+            for rank, r in enumerate(part.head(campaign.worst_count).to_dict("records"), 1):
+                rows.append(_case(campaign, r, col, rank, r[col]))
+    for r in table[table["status"] != "ok"].to_dict("records"):
+        rows.append(_case(campaign, r, "failed", 0, float("nan")))
+    return pd.DataFrame(rows)
+
+
+def failures(table) -> list[str]:
+    """The failed runs grouped by the first line of their error, most frequent first."""
+    failed = table[table["status"] != "ok"]
+    if failed.empty:
+        return []
+    first = failed["error"].fillna("").astype(str).str.split("\n").str[0].str.slice(0, 200)
+    lines = []
+    for message, group in failed.groupby(first, sort=False):
+        runs = [f"{int(s)}/{a}" for s, a in zip(group["sample"], group["arm"])]
+        more = f", ... ({len(runs)} runs)" if len(runs) > 6 else ""
+        lines.append((len(runs), f"{len(runs)} x {message or '(no message)'} "
+                                 f"[sample/arm {', '.join(runs[:6])}{more}]"))
+    return [text for _, text in sorted(lines, key=lambda x: -x[0])]
+
+
+def _save(fig, path: Path) -> Path:
+    import matplotlib.pyplot as plt
+    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
+    fig.savefig(tmp, dpi=100)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+def plots(campaign, table, out: Path) -> list[Path]:
+    """box_<metric>.png per metric (one panel per column, one box per arm, a near-square
+    grid) and scatter_<parameter>.png (each ``scatter`` column against the drawn value)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    ok = table[table["status"] == "ok"]
+    arms = list(campaign.arms)
+    units = campaign.metric_units()
+    written = []
+    n = ok["sample"].nunique()
+    for metric in campaign.metrics:
+        k = len(metric.columns)
+        ncols = math.ceil(math.sqrt(k))
+        nrows = math.ceil(k / ncols)
+        fig, axes = plt.subplots(nrows, ncols, figsize=(4 * ncols, 3 * nrows), squeeze=False)
+        for ax in axes.flat[k:]:
+            ax.set_visible(False)
+        for ax, col, suffix in zip(axes.flat, metric.columns, metric.signal.suffixes):
+            ax.boxplot([ok.loc[ok["arm"] == a, col].to_numpy(float) for a in arms])
+            ax.set_xticks(range(1, len(arms) + 1), arms)  # matplotlib >= 3.8
+            ax.set_title(f"{suffix} [{units[col]}]")
+            ax.grid(alpha=0.3)
+        what = f"{FUNCTIONS[metric.function].description} of {metric.signal.name}"
+        fig.suptitle(f"{campaign.name}: {metric.name} = {what}, {n} samples, "
+                     f"T = {campaign.stop:g} s")
+        fig.tight_layout()
+        written.append(_save(fig, out / f"box_{metric.name}.png"))
+    cols = list(campaign.scatter)
+    for spec in (campaign.random + campaign.grid) if cols else []:
+        fig, axes = plt.subplots(1, len(cols), figsize=(4.5 * len(cols), 4), squeeze=False)
+        for ax, col in zip(axes[0], cols):
+            for arm in arms:
+                part = ok[ok["arm"] == arm]
+                ax.plot(part[spec.key], part[col], "o", ms=4, alpha=0.7, label=arm)
+            ax.set_xlabel(spec.label)
+            ax.set_ylabel(f"{col} [{units[col]}]")
+            ax.set_title(f"{col} [{units[col]}]")
+            ax.grid(alpha=0.3)
+            ax.legend()
+        fig.suptitle(f"{campaign.name}: metrics against {spec.label}")
+        fig.tight_layout()
+        safe = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in spec.key)
+        written.append(_save(fig, out / f"scatter_{safe}.png"))
+    return written
+
+
+def analyse(campaign, out: Path | str) -> dict:
+    """Consolidate the rows and write results.parquet/.csv, summary.csv, worst.csv, plots;
+    returns counts ``rows``, ``expected``, ``ok``, ``failed`` and the figures' paths."""
+    out = Path(out)
+    table = read_rows(out, campaign)
+    expected = draw_samples(campaign).shape[0] * len(campaign.arms)
+    tmp = out / f".results.{os.getpid()}.tmp.parquet"
+    table.to_parquet(tmp, index=False)
+    os.replace(tmp, out / "results.parquet")
+    atomic_write_text(out / "results.csv", table.to_csv(index=False))
+    atomic_write_text(out / "summary.csv", summarize(campaign, table).to_csv(index=False))
+    atomic_write_text(out / "worst.csv", worst(campaign, table).to_csv(index=False))
+    n_ok = int((table["status"] == "ok").sum())
+    figures = plots(campaign, table, out) if n_ok else []
+    if len(table) < expected:
+        log.warning(f"warning: {len(table)} of {expected} runs stored; the summary is partial "
+                    "(run again to resume)")
+    lines = failures(table)
+    if lines:
+        log.warning(f"warning: {len(table) - n_ok} of {len(table)} runs failed (listed in "
+                    "worst.csv as ranked_by = failed):\n  " + "\n  ".join(lines))
+    return {"rows": len(table), "expected": expected, "ok": n_ok,
+            "failed": len(table) - n_ok, "figures": [str(p) for p in figures]}
