@@ -4,7 +4,8 @@
 
 Knows no model: what varies, the arms compared and the metrics come from the campaign file (and
 the preset it may name). Modules, one job each (format, backends, outputs: docs/campaigns.md):
-    ``schema``     the campaign file: its shape (pydantic) and its checks against the SSP
+    ``schema``     the campaign file's shape (pydantic): tables, keys, types, ranges, preset
+    ``definition`` ``load()``: the file checked against the SSP, resolved into a ``Campaign``
     ``sampling``   drawing the samples, and each run's exact parameter values
     ``metrics``    signals over recorded columns and the metric functions, by name
     ``storage``    one Parquet row per finished run, the manifest, resume, the folder lock

@@ -83,11 +83,12 @@ def worst(campaign, table):
 
 
 def failures(table) -> list[str]:
-    """The failed runs grouped by the first line of their error, most frequent first."""
+    """The failed runs grouped by their error (on one line, at most 300 characters), most
+    frequent first."""
     failed = table[table["status"] != "ok"]
     if failed.empty:
         return []
-    first = failed["error"].fillna("").astype(str).str.split("\n").str[0].str.slice(0, 200)
+    first = failed["error"].fillna("").astype(str).map(lambda e: " ".join(e.split())[:300])
     lines = []
     for message, group in failed.groupby(first, sort=False):
         runs = [f"{int(s)}/{a}" for s, a in zip(group["sample"], group["arm"])]

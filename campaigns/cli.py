@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     from .analysis import analyse
     from .execution import run
     from .sampling import draw_samples, sample_overrides
-    from .schema import load
+    from .definition import load
     args = parser().parse_args(argv)
     log = logging.getLogger("campaigns")
     if not log.handlers:

@@ -4,7 +4,7 @@ A campaign names *signals* over the recorded outputs (``"Controller.u.*"``, or t
 ``"Trajectory.q_des.* - Plant.q.*"`` paired column by column) and *metrics*, each a registered
 function applied to one signal: metric ``itae`` = function ``itae`` of signal ``e`` gives one
 column per signal column, ``itae.x``, ``itae.y``, ... Nothing here knows a model: names and units
-come from the FMUs' model descriptions (``campaigns.schema``); the functions are ``FUNCTIONS``.
+come from the FMUs' model descriptions (``campaigns.definition``); the functions are ``FUNCTIONS``.
 
 The functions take plain arrays (time in s, shape (N,); signal shape (N,) or (N, k), sampled at
 the communication points) and return one number per column. ``itae``, ``window``,

@@ -9,7 +9,8 @@ local pool, or in a Dask worker) sends a run over a socket, waits at most the ca
 timeout, and kills the process if the run takes longer (a hung doStep) — or notices that it died
 (a crash, a kill) — and records that run as failed; the next run gets a fresh process. A worker
 keeps the parsed system between runs; it dies with its supervisor (PR_SET_PDEATHSIG on Linux)
-and its temporary files (TMPDIR) are removed when it ends.
+and its temporary files (its own TMPDIR) are removed when it ends, or, if the supervisor was
+killed too, by the next supervisor that starts.
 """
 from __future__ import annotations
 
@@ -116,6 +117,25 @@ def _stderr_fd() -> int | None:
         return None
 
 
+SCRATCH = "campaign-worker-"  # + supervisor pid: a worker's TMPDIR
+_swept = False
+
+
+def _sweep() -> None:
+    """Remove the worker folders left by supervisors that were killed (once per process)."""
+    global _swept
+    if _swept:
+        return
+    _swept = True
+    for folder in Path(tempfile.gettempdir()).glob(f"{SCRATCH}*-*"):
+        try:
+            os.kill(int(folder.name[len(SCRATCH):].split("-")[0]), 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+        except (ValueError, OSError):  # not ours, or a live process of another user
+            pass
+
+
 class Supervisor:
     """Runs requests (``run_one`` keyword arguments) in one worker process, one at a time.
 
@@ -131,8 +151,9 @@ class Supervisor:
         self._lock = threading.Lock()
 
     def _start(self) -> None:
+        _sweep()
         ours, theirs = socket.socketpair()
-        self.scratch = tempfile.mkdtemp(prefix="campaign-worker-")
+        self.scratch = tempfile.mkdtemp(prefix=f"{SCRATCH}{os.getpid()}-")
         root = str(Path(__file__).resolve().parent.parent)
         env = {**os.environ, "TMPDIR": self.scratch,
                "PYTHONPATH": os.pathsep.join([root, os.environ.get("PYTHONPATH", "")])}

@@ -21,8 +21,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from campaigns import analysis, execution, sampling, schema, storage, worker
-from campaigns.errors import CampaignError, RunError
+from campaigns import analysis, definition, execution, sampling, storage, worker
+from campaigns.errors import CampaignError
 
 pytestmark = pytest.mark.fmu
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,7 +80,7 @@ def problems_of(folder: Path, ssp: Path, text: str) -> list[str]:
     path = folder / "bad.toml"
     path.write_text(text)
     with pytest.raises(CampaignError) as info:
-        schema.load(path, ssp)
+        definition.load(path, ssp)
     assert str(path) in str(info.value)  # the heading names the file
     return info.value.problems
 
@@ -230,16 +230,16 @@ def test_validation_of_the_file(tmp_path, ssp, text, expected):
 
 def test_missing_file_and_broken_ssp(tmp_path, ssp):
     with pytest.raises(CampaignError, match="no such campaign file"):
-        schema.load(tmp_path / "nope.toml", ssp)
+        definition.load(tmp_path / "nope.toml", ssp)
     broken = tmp_path / "broken.ssp"
     broken.write_bytes(b"not a zip archive")
     path = write_campaign(tmp_path, broken)
     with pytest.raises(CampaignError, match="broken.ssp.*cannot read: BadZipFile"):
-        schema.load(path)
+        definition.load(path)
     no_ssp = tmp_path / "no-ssp.toml"
     no_ssp.write_text(HEAD + TAIL)
     with pytest.raises(CampaignError, match="campaign.ssp: missing"):
-        schema.load(no_ssp)
+        definition.load(no_ssp)
 
 
 def test_all_problems_reported_together(tmp_path, ssp):
@@ -252,7 +252,7 @@ def test_all_problems_reported_together(tmp_path, ssp):
 
 
 def test_example_uses_the_study_preset():
-    camp = schema.load(EXAMPLE)
+    camp = definition.load(EXAMPLE)
     assert camp.arms == {"FSMC": {"Controller.mode": "FSMC"}, "SMC": {"Controller.mode": "SMC"}}
     assert camp.compare == (("FSMC", "SMC"),)
     assert [m.name for m in camp.metrics] == ["itae", "final_error", "peak_u", "rms_u", "tv_u",
@@ -270,7 +270,7 @@ def test_file_entries_override_the_preset(tmp_path, ssp):
                     'step = 1e-3\n[arms]\nFSMC = {"Controller.mode" = "FSMC", '
                     '"Controller.G.x" = 1.0}\n[metrics]\npeak_u = {function = "peak_abs", '
                     'signal = "u", window = 0.05}\n')
-    camp = schema.load(path, ssp)
+    camp = definition.load(path, ssp)
     assert camp.arms["FSMC"] == {"Controller.mode": "FSMC", "Controller.G.x": 1.0}
     assert camp.arms["SMC"] == {"Controller.mode": "SMC"}
     assert {m.name: m.options for m in camp.metrics}["peak_u"] == {"window": 0.05}
@@ -278,10 +278,10 @@ def test_file_entries_override_the_preset(tmp_path, ssp):
 
 # -- sampling -------------------------------------------------------------------------------
 def test_same_seed_same_samples(tmp_path, ssp):
-    a = sampling.draw_samples(schema.load(write_campaign(tmp_path, ssp, seed=7, samples=5), ssp))
-    b = sampling.draw_samples(schema.load(write_campaign(tmp_path, ssp, seed=7, samples=5,
+    a = sampling.draw_samples(definition.load(write_campaign(tmp_path, ssp, seed=7, samples=5), ssp))
+    b = sampling.draw_samples(definition.load(write_campaign(tmp_path, ssp, seed=7, samples=5,
                                                         name="b.toml"), ssp))
-    c = sampling.draw_samples(schema.load(write_campaign(tmp_path, ssp, seed=8, samples=5,
+    c = sampling.draw_samples(definition.load(write_campaign(tmp_path, ssp, seed=8, samples=5,
                                                         name="c.toml"), ssp))
     pd.testing.assert_frame_equal(a, b)
     assert list(a["sample"]) == list(range(5))
@@ -293,7 +293,7 @@ def test_same_seed_same_samples(tmp_path, ssp):
 
 def test_grid_is_crossed_with_common_random_draws(tmp_path, ssp):
     extra = '"Disturbance.omega.tau1" = {values = [0.6, 1.2, 2.4]}'
-    camp = schema.load(write_campaign(tmp_path, ssp, samples=2, extra=extra), ssp)
+    camp = definition.load(write_campaign(tmp_path, ssp, samples=2, extra=extra), ssp)
     table = sampling.draw_samples(camp)
     assert len(table) == camp.n_samples == 6
     assert list(table["Disturbance.omega.tau1"]) == [0.6, 0.6, 1.2, 1.2, 2.4, 2.4]
@@ -344,10 +344,12 @@ def _rows(out: Path) -> dict:
 @pytest.mark.slow
 def test_resume_after_kill(tmp_path, ssp):
     toml = write_campaign(tmp_path, ssp, samples=6, stop=0.4)
-    camp = schema.load(toml, ssp)
+    camp = definition.load(toml, ssp)
     killed = tmp_path / "killed"
+    scratch = tmp_path / "tmp"
+    scratch.mkdir()
     proc = _cli("run", toml, "--out", killed, "--jobs", "2", "--no-progress",
-                start_new_session=True)
+                start_new_session=True, env={"TMPDIR": str(scratch)})
     deadline = time.monotonic() + 60
     while len(_rows(killed)) < 3 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
@@ -357,10 +359,13 @@ def test_resume_after_kill(tmp_path, ssp):
     before = _rows(killed)
     assert 3 <= len(before) < 12
     assert not (killed / "summary.csv").exists()
+    assert list(scratch.glob("campaign-worker-*"))  # the killed workers' files
 
-    proc = _cli("run", toml, "--out", killed, "--jobs", "2", "--no-progress")
+    proc = _cli("run", toml, "--out", killed, "--jobs", "2", "--no-progress",
+                env={"TMPDIR": str(scratch)})
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
+    assert not list(scratch.glob("campaign-worker-*"))  # swept, and its own removed
     assert f"{len(before)} already done, {12 - len(before)} to run" in err
     after = _rows(killed)
     assert len(after) == 12
@@ -385,7 +390,7 @@ def test_resume_after_kill(tmp_path, ssp):
     # a third run computes nothing; another seed in the same folder is refused
     stats = execution.run(camp, killed, jobs=2, progress=False)
     assert stats["computed"] == 0 and _rows(killed) == after
-    other = schema.load(write_campaign(tmp_path, ssp, seed=99, samples=6, stop=0.4,
+    other = definition.load(write_campaign(tmp_path, ssp, seed=99, samples=6, stop=0.4,
                                        name="other.toml"), ssp)
     with pytest.raises(CampaignError, match="differs in: seed"):
         execution.run(other, killed, jobs=1, progress=False)
@@ -408,7 +413,7 @@ def test_resume_after_kill(tmp_path, ssp):
 @pytest.mark.slow
 def test_dask_cluster_matches_local_pool(tmp_path, ssp):
     distributed = pytest.importorskip("dask.distributed")
-    camp = schema.load(write_campaign(tmp_path, ssp, samples=3, stop=0.2), ssp)
+    camp = definition.load(write_campaign(tmp_path, ssp, samples=3, stop=0.2), ssp)
     execution.run(camp, tmp_path / "local", jobs=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
@@ -423,7 +428,7 @@ def test_dask_cluster_matches_local_pool(tmp_path, ssp):
 
 
 def test_failed_sample_is_a_row_not_a_crash(tmp_path, ssp):
-    camp = schema.load(write_campaign(tmp_path, ssp, samples=1, stop=0.2,
+    camp = definition.load(write_campaign(tmp_path, ssp, samples=1, stop=0.2,
                                       extra='"Plant.base.Ixx" = {range = [-2.0, -1.0]}'), ssp)
     row = worker.run_one(str(camp.ssp), camp.variant, sampling.sample_overrides(camp, 0, "FSMC"),
                          camp.stop, camp.step, camp.metrics)
@@ -433,7 +438,7 @@ def test_failed_sample_is_a_row_not_a_crash(tmp_path, ssp):
 
 def test_one_runner_per_folder(tmp_path, ssp):
     import fcntl
-    camp = schema.load(write_campaign(tmp_path, ssp, samples=1, stop=0.2), ssp)
+    camp = definition.load(write_campaign(tmp_path, ssp, samples=1, stop=0.2), ssp)
     out = tmp_path / "out"
     out.mkdir()
     with open(out / ".lock", "w") as held:
@@ -571,7 +576,7 @@ def test_every_run_failing_ends_with_a_summary(tmp_path, ssp, case, extra, head,
 
 def test_foreign_and_corrupt_row_files_are_reported_not_fatal(tmp_path, ssp):
     toml = write_campaign(tmp_path, ssp, samples=1, stop=0.2)
-    camp = schema.load(toml, ssp)
+    camp = definition.load(toml, ssp)
     out = tmp_path / "out"
     execution.run(camp, out, jobs=2, progress=False)
     rows = out / "rows"
@@ -599,3 +604,15 @@ def test_foreign_and_corrupt_row_files_are_reported_not_fatal(tmp_path, ssp):
     result = analysis.analyse(camp, out)
     assert result["rows"] == 1 and (rows / "s000000-SMC.parquet.corrupt").exists()
     assert storage.finished_rows(out, camp).keys() == {(0, "FSMC")}
+
+
+def test_engine_imports_no_robot_and_no_study():
+    """The engine is generic: loading every module of it pulls in no robot, FMU or study code
+    (a preset is imported only when a campaign file names one)."""
+    code = ("import sys, campaigns.cli, campaigns.definition, campaigns.execution, "
+            "campaigns.analysis, campaigns.worker\n"
+            "print(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('spacerobot', 'study', 'fmus', 'verification', 'tests')))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr
