@@ -14,6 +14,7 @@ killed too, by the next supervisor that starts.
 """
 from __future__ import annotations
 
+import atexit
 import math
 import os
 import shutil
@@ -225,6 +226,7 @@ def supervised(request: dict, timeout: float) -> dict:
     """``run_one(**request)`` in this thread's worker process (started on first use)."""
     if getattr(_LOCAL, "supervisor", None) is None:
         _LOCAL.supervisor = Supervisor()
+        atexit.register(_LOCAL.supervisor.close)
     return _LOCAL.supervisor.run(request, timeout)
 
 
