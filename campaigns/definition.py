@@ -105,6 +105,9 @@ class _System:
                                           "modelDescription.xml)")
 
     def settable(self, key: str) -> tuple[object, str | None]:
+        """The settable parameter ``Component.variable`` (no glob), or a problem text."""
+        if any(ch in key for ch in "*?["):
+            return None, "a glob is allowed only in [parameters] and [signals]"
         found, problem = self.matches(key)
         if problem:
             return None, problem
@@ -289,16 +292,16 @@ def load(path: Path | str, ssp: Path | str | None = None) -> Campaign:
     c = f.campaign
     ssp_path = Path(ssp) if ssp is not None else path.parent / c.ssp if c.ssp else None
     if ssp_path is None:
-        raise CampaignError(["campaign.ssp: missing (path of the .ssp, relative to the campaign "
-                             "file; or pass --ssp)"], path)
+        raise CampaignError(problems + ["campaign.ssp: missing (path of the .ssp, relative to "
+                                        "the campaign file; or pass --ssp)"], path)
     try:
         sys_ = _System(read_system_description(ssp_path, c.variant))
     except SystemDescriptionError as exc:
-        raise CampaignError([f"campaign.ssp / campaign.variant: {p}" for p in exc.problems],
-                            path) from None
+        raise CampaignError(problems + [f"campaign.ssp / campaign.variant: {p}"
+                                        for p in exc.problems], path) from None
     except Exception as exc:  # noqa: BLE001 - a corrupt archive or FMU, named with its path
-        raise CampaignError([f"campaign.ssp = {str(ssp_path)!r}: cannot read: "
-                             f"{type(exc).__name__}: {exc}"], path) from None
+        raise CampaignError(problems + [f"campaign.ssp = {str(ssp_path)!r}: cannot read: "
+                                        f"{type(exc).__name__}: {exc}"], path) from None
     exp = sys_.system.experiment
     stop, step = c.stop or exp.stop_time, c.step or exp.step_size
     for key, v in (("stop", stop), ("step", step)):
@@ -324,7 +327,8 @@ def load(path: Path | str, ssp: Path | str | None = None) -> Campaign:
     arms = {}
     for name, values in (f.arms if f.arms is not None else {"base": {}}).items():
         if not ARM_NAME.match(name) or len(name) > 64:
-            problems.append(f"{location(('arms', name))}: an arm's name must be letters, digits, '_', '.' "
+            problems.append(f"{location(('arms', name))}: an arm's name must be letters, "
+                            "digits, '_', '.' "
                             "or '+' (at most 64)")
         arms[name] = _values(("arms", name), values, sys_, problems)
     if not arms:

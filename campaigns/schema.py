@@ -110,7 +110,8 @@ class CampaignFile(_Table):
 
 
 def location(loc) -> str:
-    """``('parameters', 'Plant.base.mass', 'relative')`` -> ``parameters.'Plant.base.mass'.relative``."""
+    """``('parameters', 'Plant.base.mass', 'relative')`` ->
+    ``parameters.'Plant.base.mass'.relative``."""
     out = str(loc[0]) if loc else "(file)"
     for p in loc[1:]:
         out += f"[{p}]" if isinstance(p, int) else f".{p}" if str(p).isidentifier() else f".{p!r}"
@@ -185,18 +186,20 @@ def _preset(raw: dict, problems: list[str]) -> dict:
     where = f"campaign.preset = {name!r}"
     module, _, attribute = name.partition(":")
     if not module or not attribute:
-        problems.append(f"{where}: must be 'module:ATTRIBUTE' (e.g. 'study.campaign:FSMC_VS_SMC')")
+        problems.append(f"{where}: must be 'module:ATTRIBUTE' "
+                        "(e.g. 'study.campaign:FSMC_VS_SMC')")
         return raw
     try:
         preset = getattr(importlib.import_module(module), attribute)
-    except ImportError as exc:
-        problems.append(f"{where}: cannot import {module}: {exc}")
-        return raw
     except AttributeError:
         problems.append(f"{where}: module {module} has no {attribute}")
         return raw
+    except Exception as exc:  # noqa: BLE001 - not found, or failing on import: one line
+        problems.append(f"{where}: cannot import {module}: {type(exc).__name__}: {exc}")
+        return raw
     if not isinstance(preset, dict) or not set(preset) <= set(PRESET_SECTIONS):
-        problems.append(f"{where}: must be a dict with sections among {', '.join(PRESET_SECTIONS)}")
+        problems.append(f"{where}: must be a dict with sections among "
+                        f"{', '.join(PRESET_SECTIONS)}")
         return raw
     merged = dict(raw)
     for section, entries in preset.items():
@@ -209,7 +212,7 @@ def _preset(raw: dict, problems: list[str]) -> dict:
 def _shape(raw: dict, problems: list[str]) -> CampaignFile:
     """The file as pydantic models. Entries with shape problems are reported and left out
     (then the rest is checked against the SSP too, so that every problem is reported at once)."""
-    while True:
+    for _ in range(100):  # each pass removes at least one entry
         try:
             return CampaignFile.model_validate(raw)
         except ValidationError as exc:
@@ -221,6 +224,7 @@ def _shape(raw: dict, problems: list[str]) -> CampaignFile:
                     raw[section].pop(rest[0], None)
                 else:
                     raw.pop(section, None)
+    raise CampaignError(problems)
 
 
 def _read(path: Path) -> dict:
@@ -232,7 +236,6 @@ def _read(path: Path) -> dict:
         raise CampaignError([f"{path}: cannot read: {exc}"]) from None
     except tomllib.TOMLDecodeError as exc:
         raise CampaignError([f"{path}: not valid TOML: {exc}"]) from None
-
 
 
 def read_file(path: Path, problems: list[str]) -> CampaignFile:

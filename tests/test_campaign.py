@@ -120,7 +120,8 @@ BAD_BODIES = [  # (body after HEAD, then TAIL unless the body has [metrics]; exp
     ('[parameters]\n"Plant.base.mass" = {values = []}',
      "parameters.'Plant.base.mass'.values = []: a grid needs a non-empty list"),
     ('[parameters]\n"Plant.base.mass" = {values = [1.0, 1.0]}', "repeated grid values"),
-    ('[parameters]\n"Plant.base.mass" = 1.2', "parameters.'Plant.base.mass' = 1.2: must be a table"),
+    ('[parameters]\n"Plant.base.mass" = 1.2',
+     "parameters.'Plant.base.mass' = 1.2: must be a table"),
     ('[parameters]\n"Controller.mode" = {values = [1.0]}',
      "Controller.mode is a String; only Real parameters can vary"),
     ('[parameters]\n"Plant.base.Ixy" = {relative = [0.8, 1.2]}',
@@ -135,6 +136,7 @@ BAD_BODIES = [  # (body after HEAD, then TAIL unless the body has [metrics]; exp
                                              "Disturbance.gain is a Real"),
     ('[fixed]\n"Disturbance.gain" = [1, 2]', "fixed.'Disturbance.gain' = [1, 2]: must be a "
                                              "boolean, an integer, a finite number or a string"),
+    ('[fixed]\n"Controller.G.*" = 1.0', "fixed.'Controller.G.*': a glob is allowed only in"),
     ('[fixed]\n"Plant.q.x" = 1.0', "fixed.'Plant.q.x': Plant.q.x is a continuous output"),
     ('[parameters]\n"Plant.base.mass" = {relative = [0.8, 1.2]}\n[fixed]\n"Plant.base.mass" = 1.0',
      "fixed.'Plant.base.mass': also varied by parameters.'Plant.base.mass'"),
@@ -276,9 +278,21 @@ def test_file_entries_override_the_preset(tmp_path, ssp):
     assert {m.name: m.options for m in camp.metrics}["peak_u"] == {"window": 0.05}
 
 
+def test_a_broken_preset_is_one_problem(tmp_path, ssp, monkeypatch):
+    (tmp_path / "brokenpreset.py").write_text('raise RuntimeError("boom")\n')
+    (tmp_path / "badpreset.py").write_text('P = {"arms": {"A": {"Controller.mode": 3}}}\n')
+    monkeypatch.syspath_prepend(str(tmp_path))
+    problems = problems_of(tmp_path, ssp, '[campaign]\npreset = "brokenpreset:P"\n' + TAIL)
+    assert problems == ["campaign.preset = 'brokenpreset:P': cannot import brokenpreset: "
+                        "RuntimeError: boom"]
+    problems = problems_of(tmp_path, ssp, '[campaign]\npreset = "badpreset:P"\n' + TAIL)
+    assert problems == ["arms.A.'Controller.mode' = 3: Controller.mode is a String"]
+
+
 # -- sampling -------------------------------------------------------------------------------
 def test_same_seed_same_samples(tmp_path, ssp):
-    a = sampling.draw_samples(definition.load(write_campaign(tmp_path, ssp, seed=7, samples=5), ssp))
+    a = sampling.draw_samples(definition.load(write_campaign(tmp_path, ssp, seed=7, samples=5),
+                                              ssp))
     b = sampling.draw_samples(definition.load(write_campaign(tmp_path, ssp, seed=7, samples=5,
                                                         name="b.toml"), ssp))
     c = sampling.draw_samples(definition.load(write_campaign(tmp_path, ssp, seed=8, samples=5,
