@@ -17,6 +17,7 @@ import numpy as np
 
 from cosim.recorder import atomic_write_text
 
+from .errors import CampaignError
 from .metrics import FUNCTIONS
 from .sampling import draw_samples, overrides
 from .storage import read_rows
@@ -158,6 +159,8 @@ def analyse(campaign, out: Path | str) -> dict:
     """Consolidate the rows and write results.parquet/.csv, summary.csv, worst.csv, plots;
     returns counts ``rows``, ``expected``, ``ok``, ``failed`` and the figures' paths."""
     out = Path(out)
+    if not (out / "rows").is_dir():
+        raise CampaignError([f"--out {out}: holds no campaign (no rows/ folder); run it first"])
     table = read_rows(out, campaign)
     expected = draw_samples(campaign).shape[0] * len(campaign.arms)
     tmp = out / f".results.{os.getpid()}.tmp.parquet"

@@ -506,6 +506,7 @@ def test_bad_run_arguments_give_one_line(tmp_path, ssp, args, status, message):
     ("unknown-arm", 2, "arm 'PID': the campaign's arms are FSMC, SMC"),
     ("bad-sample", 2, "sample 5: the campaign has samples 0..0"),
     ("bad-file", 2, "campaign.seed = -1: must be >= 0"),
+    ("analyse-nothing", 2, "holds no campaign (no rows/ folder); run it first"),
 ])
 def test_bad_commands_give_one_clear_error(tmp_path, ssp, case, status, message):
     toml = write_campaign(tmp_path, ssp, samples=1, stop=0.2)
@@ -514,7 +515,8 @@ def test_bad_commands_give_one_clear_error(tmp_path, ssp, case, status, message)
     args = {"out-is-a-file": ["run", toml, "--out", tmp_path / "file"],
             "unknown-arm": ["rerun", toml, "0", "--arm", "PID", "--print"],
             "bad-sample": ["rerun", toml, "5", "--print"],
-            "bad-file": ["check", bad]}[case]
+            "bad-file": ["check", bad],
+            "analyse-nothing": ["analyse", toml, "--out", tmp_path / "empty"]}[case]
     proc = _cli(*args)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == status, err
