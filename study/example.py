@@ -92,7 +92,7 @@ def run(robot_file: Path, out: Path, stop: float) -> dict:
     import cosim
     from fmus import build
     from spacerobot import robot, scenarios
-    from spacerobot.metrics import itae
+    from campaigns.metrics import itae
 
     desc = robot.load(robot_file)
     fmus = out / "fmus"

@@ -1,12 +1,15 @@
-"""The study's measures of a co-simulation result: the signal measures of
-``spacerobot.metrics`` (ITAE, steady-state peak, chattering) applied to its columns."""
+"""The study's measures of a co-simulation result: the generic signal measures of
+``campaigns.metrics`` (ITAE, chattering) and the steady-state peak, applied to its columns."""
 from __future__ import annotations
 
 import numpy as np
 
+# The generic measures live with the campaigns engine, which uses them too; re-exported here.
+from campaigns.metrics import high_frequency_share, itae, total_variation_rate, window
 from spacerobot.config import CHANNELS, COORDINATES
-from spacerobot.metrics import (high_frequency_share, itae, steady_state_peak,  # noqa: F401
-                                total_variation_rate, window)
+
+__all__ = ["control", "high_frequency_share", "itae", "steady_state_peak", "total_variation_rate",
+           "tracking_error", "window"]
 
 
 def tracking_error(data: dict) -> np.ndarray:
@@ -18,3 +21,8 @@ def tracking_error(data: dict) -> np.ndarray:
 def control(data: dict) -> np.ndarray:
     """Actuation u of a co-simulation result, shape (N, 9), channel order."""
     return np.column_stack([data[f"Controller.u.{c}"] for c in CHANNELS])
+
+
+def steady_state_peak(t, u, last: float = 10.0) -> np.ndarray:
+    """max |u| over the last ``last`` seconds, per column."""
+    return np.max(np.abs(np.asarray(u)[window(t, last)]), axis=0)

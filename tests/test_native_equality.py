@@ -23,7 +23,7 @@ import pytest
 from fmpy.util import read_csv
 
 import cosim
-from spacerobot import metrics
+from campaigns import metrics
 from verification import crosscheck
 from native_helpers import MODELS, ROOT, native_dir  # noqa: F401
 

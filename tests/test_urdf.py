@@ -90,7 +90,7 @@ def test_urdf_arm_fmus_validate_conserve_and_track(tmp_path, name):
 
     import cosim
     from fmus import build as build_fmus
-    from spacerobot.metrics import itae
+    from campaigns.metrics import itae
     from spacerobot.simulation import simulate
 
     path = robot_file(tmp_path, name)
@@ -135,7 +135,7 @@ def test_paper_arm_urdf_fmus_give_the_paper_cases(tmp_path):
     1e-12 over 2 s (the models agree to 3e-14) and the same ITAE to 1e-9 relative."""
     import cosim
     from fmus import build as build_fmus
-    from spacerobot.metrics import itae
+    from campaigns.metrics import itae
 
     dh, ur = tmp_path / "dh", tmp_path / "urdf"
     assert build_fmus.main(["--out", str(dh)]) == 0
