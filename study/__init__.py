@@ -2,7 +2,11 @@
 
     python -m study --ssp build/SpaceRobot.ssp --out results      # what `make run` runs
 
-Modules: ``run`` (the six runs, tables, report), ``metrics`` (ITAE, steady state, chattering),
-``figures`` (Fig. 3c, 6-11), ``paper`` (the paper's published numbers), ``fit`` (the initial
-deviation fitted to Table 4). The cases themselves: ``spacerobot.scenarios``.
+Modules, in pipeline order: ``run`` (the command line), ``cases`` (the six runs through the
+master), ``metrics`` (ITAE, steady state, chattering of one run), ``analysis`` (those numbers for
+every case), ``facts`` (every number and verdict the report states), ``tables`` (itae.csv/.md,
+steady_state.md, chattering.md), ``report`` (report.md from the facts through the Jinja2
+template ``templates/report.md.j2``), ``figures`` (Fig. 3c, 6-11); ``paper`` (the paper's
+published numbers), ``fit`` (the initial deviation fitted to Table 4). The cases themselves:
+``spacerobot.scenarios``.
 """

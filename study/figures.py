@@ -6,7 +6,10 @@ rad, as the paper's Table 4 states them; positions in m, forces in N, torques in
 """
 from __future__ import annotations
 
+import functools
+import multiprocessing
 import os
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -284,6 +287,47 @@ def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
                  f"fitted to t >= {t[settled][0]:g} s, so the initial transient is clipped")
     fig.tight_layout()
     return _save(fig, out)
+
+
+# -- all figures of the study ----------------------------------------------------------------
+def _figure_jobs(runs: dict, out: Path) -> dict[str, tuple]:
+    """Every figure of the report as (function, args), so they can be drawn in parallel."""
+    nominal = runs["fsmc-nominal"]
+    stop = nominal["time"][-1]
+    zoom = (min(10.0, stop / 2), min(10.0, stop / 2) + 20 * (nominal["time"][1] - nominal["time"][0]))
+    return {
+        "fig3c": (fig3c_fuzzy_map, out / "fig3c_fuzzy_map.png"),
+        "fig6": (fig6_desired, nominal, out / "fig6_desired.png"),
+        "fig7": (fig7_tracking, nominal, out / "fig7_tracking.png", "fsmc-nominal"),
+        "fig8": (fig8_actuation, nominal, out / "fig8_actuation.png", "fsmc-nominal"),
+        "fig9": (fig9_sliding, nominal, out / "fig9_sliding.png", "fsmc-nominal"),
+        "fig10": (fig10_disturbance, runs["fsmc-disturbance"], out / "fig10_disturbance.png",
+                  "fsmc-disturbance", runs["smc-disturbance"], "smc-disturbance"),
+        "fig11": (fig11_fsmc_vs_smc, nominal, runs["smc-nominal"],
+                  out / "fig11_fsmc_vs_smc.png", "nominal"),
+        "fig11zoom": (functools.partial(fig11_fsmc_vs_smc, zoom=zoom), nominal,
+                      runs["smc-nominal"], out / "fig11_fsmc_vs_smc_zoom.png", "nominal"),
+    }
+
+
+_FIGURES: dict = {}  # the jobs, inherited by forked workers (no pickling of the runs)
+
+
+def _draw(name: str) -> Path:
+    f, *args = _FIGURES[name]
+    return f(*args)
+
+
+def make_figures(runs: dict, out: Path, jobs: int = 1) -> dict[str, Path]:
+    """Draw every figure of the report from the loaded runs ``{case: {column: array}}`` into
+    ``out``, on ``jobs`` forked processes (matplotlib is the slow part); ``{key: path}``."""
+    _FIGURES.clear()
+    _FIGURES.update(_figure_jobs(runs, out))
+    names = sorted(_FIGURES, key=lambda n: n != "fig11")  # the slowest first
+    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return {name: _draw(name) for name in names}
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        return dict(zip(names, pool.map(_draw, names)))
 
 
 def main(argv=None) -> int:

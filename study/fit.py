@@ -32,6 +32,9 @@ from . import paper
 from spacerobot.scenarios import scenario
 from .metrics import itae
 
+#: Significant digits of the fitted deviation pasted into spacerobot.scenarios.
+DIGITS = 4
+
 
 def case_itae(case: str, deviation, stop: float, step: float) -> np.ndarray:
     """ITAE per coordinate of one case, monolithic loop."""
@@ -81,7 +84,7 @@ def main(argv=None) -> int:
     p = print
     with ProcessPoolExecutor(args.jobs) as pool:
         dev, k, history = fit(args.stop, args.step, pool)
-        rounded = np.array([float(f"{v:.4g}") for v in dev])
+        rounded = np.array([float(f"{v:.{DIGITS}g}") for v in dev])
         checks = {f: pool.submit(case_itae, "fsmc-nominal", f * rounded, args.stop, args.step)
                   for f in (0.5, 1.0, 2.0)}
         single = pool.submit(case_itae, "fsmc-nominal", np.eye(9)[0] * rounded[0],
@@ -100,7 +103,7 @@ def main(argv=None) -> int:
             p(row(f"iterate {i}: ours/paper", ratio))
         p(row("K_i = ITAE_i / dev_i [s^2]", k, "{:.5f}"))
         p(row("fitted dev (m, rad)", dev, "{:.6g}"))
-        p(row("rounded, 4 digits", rounded))
+        p(row(f"rounded, {DIGITS} digits", rounded))
         p(row("rounded [mm or deg]", np.where(np.arange(9) < 3, 1e3, 180 / np.pi) * rounded))
         p(f"\nContinuous-time K({args.stop:g} s) of the ideal error ODE: {kc:.5f} s^2 "
           f"(the sampled loop's K differs by the zero-order hold and the Euler integral).\n")
@@ -117,7 +120,7 @@ def main(argv=None) -> int:
             p(row(f"{c} +dev", signs[(c, 1.0)].result()))
             p(row(f"{c} -dev", signs[(c, -1.0)].result()))
         p("\nPaste into spacerobot/scenarios.py, fmus/system.py:\n")
-        p("INITIAL_DEVIATION = np.array([" + ", ".join(f"{v:.4g}" for v in rounded) + "])")
+        p("INITIAL_DEVIATION = np.array([" + ", ".join(f"{v:.{DIGITS}g}" for v in rounded) + "])")
     return 0
 
 

@@ -42,3 +42,12 @@ STEADY_STATE_BOUNDS = (
     ("base torques", ("torque_x", "torque_y", "torque_z"), 2.0, "N m"),
     ("base thrust", ("force_x", "force_y", "force_z"), 1.0, "N"),
 )
+
+
+#: Not in the paper: our guess at the round initial deviation behind the FSMC-nominal row of
+#: Table 4 (m for x, y, z; rad for the joints): 25, 75, 50 mm and 1.25, 5, 2.5 degrees. The
+#: report compares the ratios of the fitted deviation with these (``GUESSED_GROUPS``) and the K
+#: they would imply (Table 4 / guess) with ours. The attitude columns have no round guess.
+GUESSED_DEVIATION = {"x": 0.025, "y": 0.075, "z": 0.050,
+                     "th1": np.deg2rad(1.25), "th2": np.deg2rad(5.0), "th3": np.deg2rad(2.5)}
+GUESSED_GROUPS = (("x", "y", "z"), ("th1", "th2", "th3"))
