@@ -42,10 +42,17 @@ def itae_markdown(res: dict, facts: dict, level: int = 1) -> str:
     head = _row(["case", "source"] + [f"{c} [{u}·s²]" for c, u in zip(COORDINATES,
                                                                        COORDINATE_UNITS)])
     sep = "|" + "---|" * (n + 2)
-    rows = ("The FSMC-nominal row is fitted (it sets the initial deviation); the other five rows "
-            "are predictions." if facts["setup"]["deviation_is_fitted"] else
-            "The initial deviation is not the fitted one (`--deviation`): every row is a "
-            "prediction.")
+    fit = facts["fit"]
+    if not facts["setup"]["deviation_is_fitted"]:
+        rows = ("The initial deviation is not the fitted one (`--deviation`): every row is a "
+                "prediction.")
+    elif fit["same_horizon"]:
+        rows = ("The FSMC-nominal row is fitted (it sets the initial deviation); the other five "
+                "rows are predictions.")
+    else:
+        rows = (f"The initial deviation was fitted to the FSMC-nominal row at T = "
+                f"{fit['horizon']:g} s, h = {fit['step']:g} s; at this horizon every row is a "
+                "prediction.")
     out = [f"{h} ITAE = ∫₀ᵀ t |e_i(t)| dt, T = {res['stop']:g} s, h = {res['step']:g} s "
            "(trapezoid on the recorded samples)", "",
            f"Ours (co-simulation of the FMUs) against the paper's Table 4, and the ratio "

@@ -1,26 +1,41 @@
-"""The study end to end on a short horizon through the FMUs, and the paper's qualitative claims.
+"""The study end to end on a short horizon through the FMUs, and the claims of its report.
 
 The six cases run through the co-simulation master for STOP seconds (FMUs built fresh from the
-sources into a temporary folder); the claims that need the steady state (t in [20, 30] s) use the
-monolithic loop, which gives the same numbers as the master bit for bit.
+sources into a temporary folder); the claims that need the steady state (t in [20, 30] s) use
+six 30 s runs of the monolithic loop, which gives the same numbers as the master bit for bit
+(``test_cosimulation_itae_equals_the_monolithic_loop``). The report's claims are checked twice:
+computed from the runs here, independently of ``study.facts``, and against what the facts say;
+the report itself is checked to render the facts and nothing else (no fixed result prose).
 """
 from __future__ import annotations
 
+import copy
+import dataclasses
+import json
+import re
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pytest
 
-from fmus import build as build_fmus
-from spacerobot.scenarios import CASES, INITIAL_DEVIATION, scenario
-from study import metrics, paper
-from study import run as study
-from study.fit import case_itae
 from cosim.recorder import read_csv
+from fmus import build as build_fmus
 from spacerobot.config import CHANNELS, COORDINATES
+from spacerobot.control import Gains
+from spacerobot.scenarios import CASES, INITIAL_DEVIATION, scenario
 from spacerobot.simulation import simulate
+from study import analysis, cases, metrics, paper, report, tables
+from study import run as study
+from study.facts import study_facts
+from study.fit import DIGITS, case_itae
 
 STOP = 4.0
+LONG = 30.0  # the report's horizon (spacerobot.scenarios.STOP_TIME)
+WINDOW = 10.0
+RUN = {"ssp": "SpaceRobot.ssp", "out": "results", "jobs": 2, "wall_runs": 1.0, "walls": None,
+       "cores": 2, "wall_total": 2.0}
+FIGURES = {k: f"{k}.png" for k in ("fig3c", "fig6", "fig7", "fig8", "fig9", "fig10", "fig11",
+                                     "fig11zoom")}
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
@@ -44,17 +59,36 @@ def short_study(study_ssp, tmp_path_factory):
     return out, {case: read_csv(out / f"{case}.csv") for case in CASES}
 
 
-def _mono(case):
-    r = simulate(scenario(case, INITIAL_DEVIATION), stop=30.0, step=1e-3)
-    return {"t": r["time"], "e": r["q_des"] - r["q"], "u": r["u"]}
+def _mono(case, stop=LONG, scn=None):
+    return analysis.signals_from_simulation(
+        simulate(scn or scenario(case, INITIAL_DEVIATION), stop=stop, step=1e-3))
 
 
 @pytest.fixture(scope="session")
 def long_runs():
-    """30 s monolithic runs (steady state = the last 10 s)."""
-    cases = ("fsmc-nominal", "fsmc-disturbance", "smc-nominal", "smc-disturbance")
+    """The six cases over 30 s, monolithic: {case: Signals} (steady state = the last 10 s)."""
     with ProcessPoolExecutor(2) as pool:
-        return dict(zip(cases, pool.map(_mono, cases)))
+        return dict(zip(CASES, pool.map(_mono, CASES)))
+
+
+def _facts(runs, scenarios=None, window=WINDOW):
+    res = analysis.analyse(runs, window)
+    scenarios = scenarios or {c: scenario(c, res["deviation"][c]) for c in CASES}
+    return res, study_facts(res, scenarios, dict(RUN))
+
+
+def _render(res, facts):
+    sections = {"itae": tables.itae_markdown(res, facts, 3),
+                "steady": tables.steady_markdown(res, facts, 3),
+                "chattering": tables.chattering_markdown(res, facts, 3)}
+    return report.render(facts, sections, FIGURES)
+
+
+@pytest.fixture(scope="session")
+def long_facts(long_runs):
+    """(res, facts, report text) of the 30 s runs: what `make run` reports."""
+    res, facts = _facts(long_runs)
+    return res, facts, _render(res, facts)
 
 
 def test_study_writes_every_output(short_study):
@@ -135,30 +169,180 @@ def test_fsmc_chatters_far_less_than_smc(short_study):
         assert np.all(hf_f < 1e-3) and np.all(hf_s > 0.5), (cond, hf_f, hf_s)
 
 
-def test_disturbance_raises_itae(long_runs):
-    itae = {c: metrics.itae(r["t"], r["e"]) for c, r in long_runs.items()}
-    assert np.all(itae["fsmc-disturbance"] > itae["fsmc-nominal"])
-    assert itae["smc-disturbance"].sum() > itae["smc-nominal"].sum()
+def test_fitted_row_equals_table4_within_the_fit_rounding(long_runs, long_facts):
+    # Table 4's FSMC-nominal row is the fit's target (ITAE_i = K |dev_i|, dev_i = Table4_i / K),
+    # so the only gap is the fitted deviation's rounding to DIGITS significant digits: half a
+    # unit of its last digit relative to dev_i; + 1e-5 for the fit's iteration residual
+    # (measured: |ratio - 1| uses at most 95 % of the rounding, on x).
+    r = long_runs["fsmc-nominal"]
+    ratio = metrics.itae(r.t, r.e) / paper.table4("fsmc-nominal")
+    dev = np.abs(INITIAL_DEVIATION)
+    half_unit = 0.5 * 10.0 ** (np.floor(np.log10(dev)) - DIGITS + 1) / dev
+    assert np.all(np.abs(ratio - 1.0) <= half_unit + 1e-5), (ratio - 1.0) / half_unit
+    _, facts, text = long_facts
+    assert facts["fit"]["same_horizon"] and facts["setup"]["deviation_is_fitted"]
+    assert facts["fit"]["within_rounding"] == [True] * len(COORDINATES)
+    np.testing.assert_allclose(facts["table4"]["fsmc-nominal"]["ratio"], ratio, rtol=1e-15)
+    assert f"fitted deviation in {len(COORDINATES)}/{len(COORDINATES)} columns" in text
 
 
-def test_fsmc_steady_state_within_the_paper_bounds(long_runs):
-    for case in ("fsmc-nominal", "fsmc-disturbance"):
-        r = long_runs[case]
-        peak = dict(zip(CHANNELS, metrics.steady_state_peak(r["t"], r["u"], 10.0)))
-        for group, channels, bound, _ in paper.STEADY_STATE_BOUNDS:
-            assert max(peak[c] for c in channels) <= bound, (case, group, peak)
+def test_fsmc_lower_than_smc_is_what_the_report_says(long_runs, long_facts):
+    _, facts, text = long_facts
+    itae = {c: metrics.itae(r.t, r.e) for c, r in long_runs.items()}
+    for cond in paper.CONDITIONS:
+        ours = itae[f"fsmc-{cond}"] < itae[f"smc-{cond}"]
+        theirs = paper.table4(f"fsmc-{cond}") < paper.table4(f"smc-{cond}")
+        got = facts["headline"]["conditions"][cond]
+        assert got["ours"] == ours.tolist() and got["paper"] == theirs.tolist(), cond
+        assert f"{ours.sum()}/9 ({cond})" in text
+        # the report's claim at 30 s: our SMC has the smaller ITAE in every column (the
+        # paper's headline is not reproduced), Table 4's in 1 to 3 columns per condition
+        assert not ours.any(), (cond, itae[f"smc-{cond}"] / itae[f"fsmc-{cond}"])
+    assert [facts["headline"]["conditions"][c]["paper_count"] for c in paper.CONDITIONS] == [
+        8, 6, 7]
+    # the disturbance paragraph states the disturbance counts (it once said 7/9, Table 4's
+    # parametric count, for the disturbance case)
+    assert "FSMC < SMC holds in 0/9 columns here" in text
+    assert "while the paper reports FSMC better in 6/9 columns" in text
+    assert facts["headline"]["verdict"] == "not reproduced"
+    assert "**We do not reproduce it**" in text and "**Reproduced**" not in text
 
 
-def test_smc_steady_state_chatters_beyond_the_bounds(long_runs):
-    # the paper's bounds hold for FSMC only: the sign term switches by G H_ii every step
-    r = long_runs["smc-nominal"]
-    peak = dict(zip(CHANNELS, metrics.steady_state_peak(r["t"], r["u"], 10.0)))
-    assert max(peak[c] for c in ("force_x", "force_y", "force_z")) > 1.0
+def test_steady_state_bounds_are_what_the_report_says(long_runs, long_facts):
+    _, facts, text = long_facts
+    for case, r in long_runs.items():
+        peak = dict(zip(CHANNELS, np.abs(r.u[r.t >= r.t[-1] - WINDOW - 1e-9]).max(axis=0)))
+        within = {g: bool(max(peak[c] for c in chs) <= b)
+                  for g, chs, b, _ in paper.STEADY_STATE_BOUNDS}
+        assert facts["steady"]["cases"][case]["groups"] == within, case
+        # the report's claim: FSMC within every bound; SMC's sign term switches by G H_ii
+        # every step (about 13 N of thrust), far outside them
+        assert all(within.values()) == case.startswith("fsmc"), (case, peak)
+        assert f"{case} {'yes' if all(within.values()) else 'no'}" in text
+
+
+def test_chattering_ratios_are_what_the_report_says(long_runs, long_facts):
+    _, facts, text = long_facts
+    tv = {c: np.abs(np.diff(r.u, axis=0)).sum(axis=0) / (r.t[-1] - r.t[0])
+          for c, r in long_runs.items()}
+    for cond in paper.CONDITIONS:
+        ratio = tv[f"smc-{cond}"] / tv[f"fsmc-{cond}"]
+        got = facts["chattering"]["conditions"][cond]
+        np.testing.assert_allclose(got["ratio"], ratio, rtol=1e-12)  # same sums
+        assert np.all(ratio > 1000), (cond, ratio)  # measured: 1.8e3 (tau1) to 5.6e4
+        assert f"{got['median']:.0f}× ({cond})" in text
+    assert facts["chattering"]["reproduced"] and "**reproduced** (Fig. 11)" in text
+
+
+def test_sliding_surface_claims_are_what_the_runs_show(long_runs, long_facts):
+    _, facts, _ = long_facts
+    sl = facts["sliding"]
+    a = {c: np.abs(long_runs[c].s) for c in ("fsmc-nominal", "smc-nominal")}
+    top = max(v.max() for v in a.values())
+    # |s| <= its value at t = 0 < 1 throughout: the regime where sgn(s) beats f(s) = s
+    assert all(np.all(v <= v[0]) for v in a.values()) and sl["never_above_start"]
+    assert sl["nominal_max"] == pytest.approx(top, rel=1e-15) and top < 1 and sl["below_one"]
+    # FSMC: |s| non-increasing up to rounding (measured rise 1.2e-9 of 0.26); SMC: rises only
+    # in the switching band, by one step of the sign term G h (measured 1.001 G h)
+    assert np.diff(a["fsmc-nominal"], axis=0).max() < 1e-8 and sl["fsmc_monotone"]
+    g_h = 0.1 * 1e-3
+    assert np.diff(a["smc-nominal"], axis=0).max() == pytest.approx(sl["smc_rise"])
+    assert sl["smc_rise"] < 1.05 * g_h and sl["g_h"] == pytest.approx(g_h)
+    # SMC reaches s = 0 in finite time, FSMC decays exponentially at Ks + G = 2.1 /s
+    t = long_runs["fsmc-nominal"].t
+    reach = {c: max(t[np.argmax(v[:, i] <= 1e-3 * v[0, i])] for i in range(v.shape[1]))
+             for c, v in a.items()}
+    assert reach == pytest.approx({c: sl["reach"][c] for c in reach})  # first crossing
+    assert reach["smc-nominal"] < 1.0 < reach["fsmc-nominal"]
+    assert reach["fsmc-nominal"] == pytest.approx(np.log(1e3) / 2.1, rel=2e-3)  # measured 0.15 %
+
+
+def test_disturbance_claims_are_what_the_runs_show(long_runs, long_facts):
+    _, facts, text = long_facts
+    itae = {c: metrics.itae(r.t, r.e) for c, r in long_runs.items()}
+    d = facts["disturbance"]
+    fsmc = itae["fsmc-disturbance"] / itae["fsmc-nominal"]
+    assert np.all(fsmc > 1) and d["fsmc"]["n_raised"] == 9  # raises every FSMC column
+    assert d["fsmc"]["argmax"] == COORDINATES[int(np.argmax(fsmc))] == d["lightest"] == "th3"
+    smc = itae["smc-disturbance"] / itae["smc-nominal"]
+    changed = [c for c, g in zip(COORDINATES, smc) if abs(g - 1) > 0.1]
+    # SMC moves only where |H^-1 tau_d| exceeds G (the sign term rejects the rest)
+    assert d["smc_changed"] == changed == d["a_d_exceeds_g"] == ["th3"] and d["same_columns"]
+    assert "exactly where the disturbance acceleration" in text
+    # every error converges without disturbance; with it a bounded residual remains
+    for case, r in long_runs.items():
+        worst = np.max(np.abs(r.e[r.t >= r.t[-1] - WINDOW - 1e-9]).max(axis=0) / np.abs(r.e[0]))
+        category = facts["convergence"]["cases"][case]["category"]
+        assert category == ("bounded" if case.endswith("disturbance") else "vanishes"), case
+        assert (worst < 1e-2) == (category == "vanishes") and worst < 1, (case, worst)
+
+
+def test_facts_are_plain_data(long_facts):
+    _, facts, _ = long_facts
+    assert json.loads(json.dumps(facts, allow_nan=False)) == facts
+
+
+def test_the_report_follows_its_facts(long_facts):
+    res, facts, text = long_facts
+    assert _render(res, facts) == text  # a pure function of the facts
+    fake = copy.deepcopy(facts)
+    fake["setup"]["gains"]["Kp"].update(value=4.0, values=[4.0] * 9)
+    for cond in fake["headline"]["conditions"].values():
+        cond.update(ours=[True] * 9, ours_count=9)
+    fake["headline"].update(verdict="reproduced", smc_smaller={c: 0 for c in paper.CONDITIONS})
+    fake["chattering"]["reproduced"] = False
+    fake["setup"]["deviation_is_fitted"] = False
+    fake["steady"]["cases"]["smc-nominal"]["within"] = True
+    fake["disturbance"]["same_columns"] = False
+    changed = _render(res, fake)
+    for before, after in (("Kp = 3,", "Kp = 4,"), ("**We do not reproduce it**", "**Reproduced**"),
+                          ("0/9 (nominal)", "9/9 (nominal)"),
+                          ("**reproduced** (Fig. 11)", "**not reproduced**"),
+                          ("by the fitted deviation", "not the fitted one"),
+                          ("SMC: smc-nominal no", "SMC: smc-nominal yes"),
+                          ("exactly where the disturbance", "not the same columns")):
+        assert before in text and before not in changed, before
+        assert after in changed and after not in text, after
+    # the tables render the same facts: FSMC < SMC per column is now "yes" everywhere
+    assert "| nominal | ours | yes | yes |" in changed
+
+
+def test_a_different_gain_reaches_the_report():
+    def with_kp(case, kp):
+        scn = scenario(case, INITIAL_DEVIATION)
+        gains = dataclasses.replace(scn.controller.gains, kp=np.full(9, kp))
+        return dataclasses.replace(scn, controller=dataclasses.replace(scn.controller,
+                                                                       gains=gains))
+
+    scns = {c: with_kp(c, 4.0) for c in CASES}
+    with ProcessPoolExecutor(2) as pool:
+        runs = dict(zip(CASES, pool.map(_mono, CASES, [1.0] * len(CASES), scns.values())))
+    res, facts = _facts(runs, scns, window=0.5)
+    text = _render(res, facts)
+    assert facts["setup"]["kp_from_runs"]["matches"] and "Kp = 4," in text
+    assert "Kp = 3" not in text and "**Warning**" not in text
+    # gains stated that the runs did not use are flagged, not silently printed
+    _, wrong = _facts(runs, window=0.5)  # the default scenarios: Kp = 3
+    assert not wrong["setup"]["kp_from_runs"]["matches"]
+    assert "**Warning**: the recorded |s(0)| / |e(0)| differs from the stated Kp" in _render(
+        res, wrong)
+
+
+def test_the_template_states_no_number_of_its_own():
+    # every digit of the template is in a fact ({{ }}, {% %}), a reference to the paper
+    # (Eq., Fig., Table) or the math of the argument: a number about our results cannot hide
+    text = (report.TEMPLATES / report.TEMPLATE).read_text()
+    text = re.sub(r"\{\{.*?\}\}|\{%.*?%\}|\{#.*?#\}", "", text, flags=re.S)
+    text = re.sub(r"\b(Eq|Fig|Table)s?\.?\s*\d+[a-z]?(\s*[-–,/]\s*\d+[a-z]?)*", "", text)
+    for math in ("(0)", "t = 0", "s = 0", "= 0)", "|s| < 1", "|s| > 1", "1/(2h)", "RK4", "[0, "):
+        text = text.replace(math, "")
+    left = [line for line in text.splitlines() if re.search(r"\d", line)]
+    assert not left, left
 
 
 def test_deviation_is_a_parameter_of_the_study(ssp, tmp_path):
     deviation = [0.1, 0, 0, 0, 0, 0, 0, 0, -0.2]
-    status = study.run_case(str(ssp), "smc-parametric", str(tmp_path), stop=0.01, step=1e-3,
+    status = cases.run_case(str(ssp), "smc-parametric", str(tmp_path), stop=0.01, step=1e-3,
                             bar=False, deviation=deviation)
     assert status["complete"]
     data = read_csv(tmp_path / "smc-parametric.csv")
