@@ -1,0 +1,191 @@
+"""Animated GIF of recorded runs, side by side (matplotlib.animation + PillowWriter).
+
+Each run gets a 3D panel: the base as a box in its attitude, the links as sticks between the
+joint frames, the joints as dots, the desired end-effector path (forward kinematics of the
+recorded reference, dashed) and the actual one traced up to the current time, the current
+end-effector error, and one clock for all panels. The panels share their axis limits, so the
+same motion looks the same in each.
+
+Frames are sampled at ``speed / fps`` seconds of simulated time: with the defaults (10 frames
+per second, 5x real time) a 30 s run is 61 frames, a 6 s GIF.
+"""
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .runs import Robot, Run, sample_times
+from .skeleton import BOX_FACES
+
+COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
+PATH_SAMPLES = 600  # end-effector path: at most this many points per run
+
+
+@dataclass(frozen=True)
+class AnimationInfo:
+    """What ``animate`` wrote: the file, its frame count and rate, sizes and timings."""
+
+    path: Path
+    frames: int
+    fps: float
+    speed: float        # simulated seconds per second of GIF
+    duration: float     # s of GIF
+    bytes: int
+    render_seconds: float  # wall time
+    cpu_seconds: float     # CPU time of this process (independent of the machine's load)
+
+
+def frame_times(runs: list[Run], fps: float, speed: float) -> np.ndarray:
+    """Simulated times (s) of the frames: from the earliest start to the latest end, every
+    ``speed / fps`` s, the last frame at the end."""
+    if not fps > 0 or not speed > 0:
+        raise ValueError(f"fps = {fps!r}, speed = {speed!r}: both must be > 0")
+    return sample_times(runs, speed / fps)
+
+
+class _Track:
+    """Everything one panel shows, precomputed at the frame times (world frame, m)."""
+
+    def __init__(self, robot: Robot, run: Run, times: np.ndarray):
+        sk = robot.skeleton
+        robot.check(run)
+        idx = run.indices(times)
+        q = robot.model_q(run.q[idx])
+        self.sticks = np.array([sk.stick_points(qk) for qk in q])      # (F, S, 2, 3)
+        self.corners = np.array([sk.base_corners(qk) for qk in q])     # (F, 8, 3)
+        self.ee = sk.end_effector_path(q)                               # (F, 3)
+        self.path_time, self.path, self.path_des = robot.end_effector_paths(run, PATH_SAMPLES)
+        self.ee_des = (sk.end_effector_path(robot.model_q(run.q_des[idx]))
+                       if run.q_des is not None else None)
+        self.times = times
+
+    def points(self) -> np.ndarray:
+        parts = [self.sticks.reshape(-1, 3), self.corners.reshape(-1, 3), self.path]
+        if self.path_des is not None:
+            parts.append(self.path_des)
+        return np.vstack(parts)
+
+
+def _limits(tracks: list[_Track]) -> tuple[np.ndarray, float]:
+    pts = np.vstack([t.points() for t in tracks])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    return (lo + hi) / 2, 0.55 * float(np.max(hi - lo))
+
+
+def _round_length(x: float) -> float:
+    """The largest 1, 2 or 5 times a power of ten not above ``x`` (> 0), for a scale bar."""
+    p = 10.0 ** np.floor(np.log10(x))
+    return float(max(m * p for m in (1, 2, 5) if m * p <= x * (1 + 1e-12)))
+
+
+def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
+            speed: float = 5.0, dpi: int = 80, panel_size: float = 4.6,
+            title: str | None = None) -> AnimationInfo:
+    """Write an animated GIF of ``runs`` side by side (one 3D panel each) to ``out``.
+
+    Parameters
+    ----------
+    runs : list of Run
+        One to four runs of the same robot; each must have ``robot``'s nq coordinates.
+    robot : Robot
+        The robot and its coordinate order.
+    out : path
+        The ``.gif`` to write (its folder is created).
+    fps : float
+        Frames per second of the GIF.
+    speed : float
+        Simulated seconds per second of GIF (frames every ``speed / fps`` s of simulation).
+    dpi, panel_size : int, float
+        Resolution and size of one panel (inches); the GIF is
+        ``len(runs) * panel_size * dpi`` by ``panel_size * dpi`` pixels.
+    title : str, optional
+        Line above the panels (default: the run labels joined by " vs ").
+
+    Returns
+    -------
+    AnimationInfo
+    """
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import PillowWriter
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    if not 1 <= len(runs) <= len(COLORS):
+        raise ValueError(f"animate: {len(runs)} runs given, 1 to {len(COLORS)} supported")
+    tic, cpu = _time.perf_counter(), _time.process_time()
+    out = Path(out)
+    times = frame_times(runs, fps, speed)
+    tracks = [_Track(robot, run, times) for run in runs]
+    centre, half = _limits(tracks)
+    fig = plt.figure(figsize=(panel_size * len(runs), panel_size), dpi=dpi)
+    fig.subplots_adjust(left=0, right=1, bottom=0, top=0.88, wspace=0)
+    clock = fig.text(0.5, 0.955, "", ha="center", va="center", fontsize=12, family="monospace")
+    fig.text(0.5, 0.905, title or " vs ".join(r.label for r in runs), ha="center",
+             va="center", fontsize=10)
+    artists = []
+    for k, (run, track) in enumerate(zip(runs, tracks)):
+        color = COLORS[k]
+        ax = fig.add_subplot(1, len(runs), k + 1, projection="3d")
+        ax.set_box_aspect((1, 1, 1), zoom=1.4)
+        for axis, c in zip("xyz", centre):
+            getattr(ax, f"set_{axis}lim")(c - half, c + half)
+        # no axis boxes, ticks and labels: they cost two thirds of the drawing time; a triad
+        # of the inertial axes in a corner of the view gives direction and scale instead
+        ax.set_axis_off()
+        ax.view_init(elev=22, azim=-58)
+        corner, arm = centre - 0.9 * half, _round_length(0.3 * half)
+        for e in np.eye(3):
+            ax.plot(*np.array([corner, corner + arm * e]).T, color="0.45", lw=1.0)
+        ax.text(*(corner - 0.25 * arm * np.array([0, 0, 1])), f"x y z, {arm:g} m",
+                color="0.35", fontsize=7, ha="left", va="top")
+        if track.path_des is not None:
+            ax.plot(*track.path_des.T, color="0.35", ls="--", lw=1.0)
+        trail, = ax.plot([], [], [], color=color, lw=1.6)
+        box = Poly3DCollection([], facecolor=color, edgecolor="0.2", alpha=0.25, lw=0.6)
+        ax.add_collection3d(box)
+        sticks = [ax.plot([], [], [], color=color, lw=3.5, solid_capstyle="round")[0]
+                  for _ in range(track.sticks.shape[1])]
+        joints, = ax.plot([], [], [], "o", color="0.15", ms=3.5)
+        tip, = ax.plot([], [], [], "o", color="k", ms=4.5, mfc=color)
+        label = ax.text2D(0.5, 0.97, run.label, transform=ax.transAxes, ha="center",
+                          va="top", fontsize=11, color=color, weight="bold")
+        err = ax.text2D(0.5, 0.90, "", transform=ax.transAxes, ha="center", va="top",
+                        fontsize=8, family="monospace")
+        artists.append((track, trail, box, sticks, joints, tip, err, label))
+
+    # one legend for all panels (texts are the most expensive part of a frame)
+    from matplotlib.lines import Line2D
+    handles = [Line2D([], [], color="0.35", ls="--", lw=1.0, label="desired EE path"),
+               Line2D([], [], color="0.3", lw=1.6, label="actual EE path (run colour)")]
+    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
+
+    def draw(f: int):
+        t = times[f]
+        clock.set_text(f"t = {t:5.1f} s")
+        for track, trail, box, sticks, joints, tip, err, _ in artists:
+            box.set_verts([track.corners[f][list(face)] for face in BOX_FACES])
+            for line, (a, b) in zip(sticks, track.sticks[f]):
+                line.set_data_3d(*np.array([a, b]).T)
+            joints.set_data_3d(*track.sticks[f][:, 0].T)  # stick starts = joint origins
+            tip.set_data_3d(*track.ee[f][:, None])
+            upto = track.path_time <= t + 1e-9
+            trail.set_data_3d(*track.path[upto].T)
+            if track.ee_des is not None:
+                err.set_text(f"EE error {1e3 * np.linalg.norm(track.ee[f] - track.ee_des[f]):6.1f} mm")
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
+    # the writer's own loop, not FuncAnimation.save: that draws every frame twice with Agg
+    writer = PillowWriter(fps=fps)
+    with writer.saving(fig, tmp, dpi):
+        for f in range(len(times)):
+            draw(f)
+            writer.grab_frame()
+    plt.close(fig)
+    tmp.replace(out)
+    return AnimationInfo(out, len(times), fps, speed, len(times) / fps, out.stat().st_size,
+                         _time.perf_counter() - tic, _time.process_time() - cpu)
