@@ -1,0 +1,98 @@
+"""The viewers for a study: GIFs and interactive pages of run pairs, and the report's section.
+
+A study calls ``write_motion`` once with its loaded runs; it writes, into the study's folder,
+``motion-<pair>.gif`` for the pairs named in ``gifs`` and ``viewer-<pair>.html`` for every pair,
+and returns the markdown lines that embed them (file sizes, frame rate and render times
+included). The GIFs are drawn in forked worker processes while the pages are built.
+"""
+from __future__ import annotations
+
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Mapping, Sequence
+
+from .animation import animate
+from .page import meshcat_session, write_html
+from .runs import Robot, Run, run_from_columns
+
+
+def _gif_job(runs: list[Run], robot: Robot, path: Path, fps: float, speed: float):
+    return animate(runs, robot, path, fps=fps, speed=speed)
+
+
+def _mb(n: int) -> str:
+    return f"{n / 1e6:.2f} MB"
+
+
+def write_motion(out: Path | str, runs: Mapping[str, Mapping], pairs: Mapping[str, Sequence[str]],
+                 gifs: Sequence[str] = (), robot: Robot | None = None, jobs: int = 1,
+                 fps: float = 10.0, speed: float = 5.0, level: int = 2) -> list[str]:
+    """Write the viewers of run pairs into ``out`` and return the report section (markdown).
+
+    Parameters
+    ----------
+    out : path
+        Folder for ``motion-<pair>.gif`` and ``viewer-<pair>.html``.
+    runs : mapping
+        ``{run name: {column: array}}`` as ``cosim.recorder.read_csv`` returns.
+    pairs : mapping
+        ``{pair name: (run name, run name, ...)}``: the runs shown side by side, left to right.
+    gifs : sequence of str
+        Pair names that also get an animated GIF.
+    robot : Robot, optional
+        Default ``Robot.from_description()`` (the paper's robot).
+    jobs : int
+        Worker processes for the GIFs (forked; 1 draws them in this process).
+    fps, speed : float
+        GIF frame rate and simulated seconds per GIF second (see ``viewer.animate``).
+    level : int
+        Heading level of the section.
+    """
+    out = Path(out)
+    robot = robot or Robot.from_description()
+    unknown = sorted({g for g in gifs if g not in pairs})
+    if unknown:
+        raise ValueError(f"gifs {unknown}: not among the pairs {sorted(pairs)}")
+    selected = {p: [run_from_columns(runs[n], n, n) for n in names] for p, names in pairs.items()}
+    gif_args = {p: (selected[p], robot, out / f"motion-{p}.gif", fps, speed) for p in gifs}
+
+    def pages() -> dict:
+        with meshcat_session() as vis:
+            return {p: write_html(r, robot, out / f"viewer-{p}.html", vis=vis)
+                    for p, r in selected.items()}
+
+    if jobs > 1 and gifs and "fork" in multiprocessing.get_all_start_methods():
+        with ProcessPoolExecutor(max_workers=min(jobs, len(gifs)),
+                                 mp_context=multiprocessing.get_context("fork")) as pool:
+            futures = {p: pool.submit(_gif_job, *a) for p, a in gif_args.items()}
+            page_info = pages()  # meanwhile, in this process
+            gif_info = {p: f.result() for p, f in futures.items()}
+    else:
+        gif_info = {p: _gif_job(*a) for p, a in gif_args.items()}
+        page_info = pages()
+
+    h = "#" * level
+    lines = [f"{h} Motion: animations and interactive 3D viewers", "",
+             "Drawn from the recorded configurations by `viewer` (docs/viewer.md): the base as "
+             "a box in its attitude, the links as sticks between the joint frames (forward "
+             "kinematics of the robot's pinocchio model), the end-effector path desired "
+             "(dashed: forward kinematics of `Trajectory.q_des`) and actual, and the "
+             "end-effector error.", ""]
+    for p, info in gif_info.items():
+        names = pairs[p]
+        lines += [f"![{' vs '.join(names)}]({info.path.name})", "",
+                  f"*{p}: {', '.join(names)} (left to right). {info.frames} frames at "
+                  f"{info.fps:g} frames/s, {info.speed:g}x real time (one frame every "
+                  f"{info.speed / info.fps:g} s of simulation), {info.duration:.1f} s long; "
+                  f"{_mb(info.bytes)}, drawn in {info.render_seconds:.1f} s "
+                  f"({info.cpu_seconds:.1f} s of CPU).*", ""]
+    lines += ["Interactive viewers: one self-contained HTML page per pair (meshcat; opens "
+              "offline in any browser with WebGL): play, pause, a time slider and the playback "
+              "rate in the panel at the top right, drag to orbit, wheel to zoom; "
+              "`#t=SECONDS` at the end of the address opens it paused at that time.", ""]
+    lines += [f"- [{p}]({info.path.name}): {', '.join(pairs[p])}; {info.keyframes} keyframes "
+              f"per run, {_mb(info.bytes)}, built in {info.build_seconds:.1f} s"
+              for p, info in page_info.items()]
+    return lines + [""]
+
