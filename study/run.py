@@ -11,6 +11,8 @@ process (one tqdm bar per run), then from the recorded CSVs writes, under ``--ou
 - ``steady_state.md`` (max |u| over the last ``--window`` s against the paper's bounds);
 - ``chattering.md`` (total variation per second, share of power above 10 Hz, SMC vs FSMC);
 - ``fig3c_fuzzy_map.png``, ``fig6_desired.png``, ... ``fig11_fsmc_vs_smc.png``;
+- ``motion-nominal.gif``, ``motion-disturbance.gif`` (FSMC beside SMC) and
+  ``viewer-<condition>.html`` (interactive 3D, self-contained), by ``viewer.report``;
 - ``report.md``, which embeds all of the above and says where we agree with the paper.
 
 Every file is written to a temporary name and renamed, so a reader never sees half a file.
@@ -36,6 +38,7 @@ from cosim.algorithm import CoSimulation, check_run_arguments
 from cosim.recorder import CsvRecorder, atomic_write_text, read_csv
 from cosim.ssd import read_system_description, with_parameters
 from spacerobot.scenarios import CASES
+from viewer.report import write_motion
 
 #: What each case's CSV holds (besides time).
 RECORD = ([f"Plant.q.{c}" for c in COORDINATES] + [f"Plant.qd.{c}" for c in COORDINATES]
@@ -452,8 +455,11 @@ def write_outputs(out: Path, statuses: dict, wall_runs: float, args, tic: float)
     paths = make_figures(runs, out, args.jobs)
     paths.update(itae_md_text=itae_markdown(res, 3), steady_md_text=steady_markdown(res, 3),
                  chatter_md_text=chattering_markdown(res, 3))
+    motion = write_motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
+                          gifs=("nominal", "disturbance"), jobs=args.jobs)
     wall = time.perf_counter() - tic
     atomic_write_text(out / "report.md", report_markdown(res, statuses, wall_runs, paths, args)
+                 + "\n".join(motion)
                  + f"\n---\nStudy wall time: {wall:.1f} s (runs {wall_runs:.1f} s, analysis, "
                  f"figures and report {wall - wall_runs:.1f} s) on {os.cpu_count()} cores.\n")
     return res
