@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate campaign clean
+.PHONY: setup build run test bench validate campaign browser clean
 
 setup: $(STAMP)
 
@@ -35,6 +35,15 @@ campaign: build
 
 validate: build
 	$(PY) -m verification.validate --out results/validation
+
+# Headless Chromium for the viewer's browser test (Debian package; tests/test_viewer.py skips
+# without it). Installs only as root and only when missing, so it is safe to repeat.
+browser:
+	@if command -v chromium >/dev/null 2>&1; then echo "chromium: $$(command -v chromium)"; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			--no-install-recommends chromium >/dev/null && echo "chromium installed"; \
+	else echo "chromium missing and not root: the browser test will skip"; fi
 
 clean:
 	rm -rf build results
