@@ -16,6 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from matplotlib.animation import PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from .runs import Robot, Run, sample_times
 from .skeleton import BOX_FACES
@@ -108,12 +113,6 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
     -------
     AnimationInfo
     """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    from matplotlib.animation import PillowWriter
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-
     if not 1 <= len(runs) <= len(COLORS):
         raise ValueError(f"animate: {len(runs)} runs given, 1 to {len(COLORS)} supported")
     tic, cpu = _time.perf_counter(), _time.process_time()
@@ -121,7 +120,8 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
     times = frame_times(runs, fps, speed)
     tracks = [_Track(robot, run, times) for run in runs]
     centre, half = _limits(tracks)
-    fig = plt.figure(figsize=(panel_size * len(runs), panel_size), dpi=dpi)
+    fig = Figure(figsize=(panel_size * len(runs), panel_size), dpi=dpi)  # no pyplot state
+    FigureCanvasAgg(fig)
     fig.subplots_adjust(left=0, right=1, bottom=0, top=0.88, wspace=0)
     clock = fig.text(0.5, 0.955, "", ha="center", va="center", fontsize=12, family="monospace")
     fig.text(0.5, 0.905, title or " vs ".join(r.label for r in runs), ha="center",
@@ -151,14 +151,13 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
                   for _ in range(track.sticks.shape[1])]
         joints, = ax.plot([], [], [], "o", color="0.15", ms=3.5)
         tip, = ax.plot([], [], [], "o", color="k", ms=4.5, mfc=color)
-        label = ax.text2D(0.5, 0.97, run.label, transform=ax.transAxes, ha="center",
-                          va="top", fontsize=11, color=color, weight="bold")
+        ax.text2D(0.5, 0.97, run.label, transform=ax.transAxes, ha="center", va="top",
+                  fontsize=11, color=color, weight="bold")
         err = ax.text2D(0.5, 0.90, "", transform=ax.transAxes, ha="center", va="top",
                         fontsize=8, family="monospace")
-        artists.append((track, trail, box, sticks, joints, tip, err, label))
+        artists.append((track, trail, box, sticks, joints, tip, err))
 
     # one legend for all panels (texts are the most expensive part of a frame)
-    from matplotlib.lines import Line2D
     handles = [Line2D([], [], color="0.35", ls="--", lw=1.0, label="desired EE path"),
                Line2D([], [], color="0.3", lw=1.6, label="actual EE path (run colour)")]
     fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
@@ -166,7 +165,7 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
     def draw(f: int):
         t = times[f]
         clock.set_text(f"t = {t:5.1f} s")
-        for track, trail, box, sticks, joints, tip, err, _ in artists:
+        for track, trail, box, sticks, joints, tip, err in artists:
             box.set_verts([track.corners[f][list(face)] for face in BOX_FACES])
             for line, (a, b) in zip(sticks, track.sticks[f]):
                 line.set_data_3d(*np.array([a, b]).T)
@@ -175,17 +174,20 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
             upto = track.path_time <= t + 1e-9
             trail.set_data_3d(*track.path[upto].T)
             if track.ee_des is not None:
-                err.set_text(f"EE error {1e3 * np.linalg.norm(track.ee[f] - track.ee_des[f]):6.1f} mm")
+                error = 1e3 * np.linalg.norm(track.ee[f] - track.ee_des[f])
+                err.set_text(f"EE error {error:6.1f} mm")
 
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
     # the writer's own loop, not FuncAnimation.save: that draws every frame twice with Agg
     writer = PillowWriter(fps=fps)
-    with writer.saving(fig, tmp, dpi):
-        for f in range(len(times)):
-            draw(f)
-            writer.grab_frame()
-    plt.close(fig)
-    tmp.replace(out)
+    try:
+        with writer.saving(fig, tmp, dpi):
+            for f in range(len(times)):
+                draw(f)
+                writer.grab_frame()
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
     return AnimationInfo(out, len(times), fps, speed, len(times) / fps, out.stat().st_size,
                          _time.perf_counter() - tic, _time.process_time() - cpu)

@@ -168,7 +168,8 @@ class Browser:
             self.problems.append(f"console.{p['type']}: {args}")
         elif method == "Log.entryAdded" and p.get("entry", {}).get("level") == "error":
             e = p["entry"]
-            self.problems.append(f"log error ({e.get('source')}): {e.get('text')} {e.get('url', '')}")
+            self.problems.append(f"log error ({e.get('source')}): {e.get('text')} "
+                                 f"{e.get('url', '')}")
         elif method == "Network.requestWillBeSent":
             url = p.get("request", {}).get("url", "")
             if not url.startswith(LOCAL_SCHEMES):

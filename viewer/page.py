@@ -8,11 +8,12 @@ meshcat's panel (top right, "Animations > default") has play, pause, reset, a ti
 to pan. On top of meshcat's page we add a legend, a clock, and a URL fragment ``#t=SECONDS``
 that opens the page paused at that time (what the browser test uses).
 
-The runs stand side by side along the inertial x axis (``spacing``; 0 overlays them). Per run: its
-inertial axes (0.5 m; red x, green y, blue z), the base box, the links as capsules (a cylinder per stick, a sphere per joint), the end effector
-as a ball, the desired end-effector path (grey) and the actual one (the run's colour). The
-animation has one keyframe every ``1 / key_rate`` s of simulated time; three.js interpolates
-between them (linearly for positions, spherically for attitudes).
+The runs stand side by side along the inertial x axis (``spacing``; 0 overlays them). Per
+run: its inertial axes (0.5 m; red x, green y, blue z), the base box, the links as capsules (a
+cylinder per stick, a sphere per joint), the end effector as a ball, the desired end-effector
+path (grey) and the actual one (the run's colour). The animation has one keyframe every
+``1 / key_rate`` s of simulated time; three.js interpolates between them (linearly for
+positions, spherically for attitudes).
 
 ``meshcat.Visualizer`` starts meshcat's server as a subprocess (ZeroMQ and HTTP on 127.0.0.1);
 ``meshcat_session`` makes sure it is ended.
