@@ -11,13 +11,14 @@ import io
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from cosim.recorder import CsvRecorder
 from spacerobot import kinematics
 from spacerobot.robot import DH, Link, RigidBody, RobotDescription, nominal
 from spacerobot.trajectory import quintic
-from viewer import Robot, animate, frame_times, load_run, run_from_columns
+from viewer import Robot, Skeleton, animate, frame_times, load_run, run_from_columns
 from viewer.__main__ import main as viewer_main
 from viewer.browser import Browser, find_chromium
 from viewer.page import key_times, meshcat_session, write_html
@@ -93,6 +94,21 @@ def test_sticks_join_the_dh_frames_of_the_numpy_kinematics(which):
                                    atol=1e-12)
         np.testing.assert_allclose(robot.skeleton.end_effector(robot.model_q(q)),
                                    kinematics.end_effector_position(desc, q), atol=1e-12)
+
+
+def test_skeleton_of_any_pinocchio_model_joins_its_joint_and_frame_origins():
+    """Not built by spacerobot: pinocchio's sample arm (its last frame is a BODY frame). Every
+    stick starts at its joint's origin and ends at a child joint's or a frame's origin."""
+    model = pin.buildSampleModelManipulator()
+    sk = Skeleton(model)
+    assert sk.sticks and sk.model.frames[sk.ee_frame].name == "effector_body"
+    q = pin.randomConfiguration(model)
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    origins = np.array([m.translation for m in data.oMi] + [m.translation for m in data.oMf])
+    for stick, (a, b) in zip(sk.sticks, sk.stick_points(q)):
+        np.testing.assert_allclose(a, data.oMi[stick.joint].translation, atol=1e-12)
+        assert np.min(np.linalg.norm(origins - b, axis=1)) < 1e-12
 
 
 def _corners_in_base_frame(desc, q):

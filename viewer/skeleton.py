@@ -9,7 +9,8 @@ frames, so a robot of any size (and, later, one read from a URDF) is drawn the s
 - Every other joint is a **sphere** at its origin, and each moving body is a set of **sticks**
   from its joint's origin to the origins of its child joints and to the operational frames
   fixed to it (the end effector).
-- The **end effector** is a named operational frame of the model (default: the last one).
+- The **end effector** is a named frame of the model (default: its last operational frame,
+  else its last frame).
 
 All positions are in metres, in the model's world (inertial) frame.
 """
@@ -53,7 +54,8 @@ class Skeleton:
     model : pinocchio.Model
         The robot; only joints, inertias and frames are read. Not modified.
     end_effector : str, optional
-        Name of the end-effector frame; default the model's last operational frame.
+        Name of the end-effector frame; default the model's last operational frame, else its
+        last frame (a URDF's last link).
 
     Attributes
     ----------
@@ -131,9 +133,7 @@ def _end_effector_frame(model: pin.Model, name: str | None) -> int:
                              f"(frames: {', '.join(f.name for f in model.frames)})")
         return model.getFrameId(name)
     ops = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.OP_FRAME]
-    if not ops:
-        raise ValueError("the model has no operational frame: name the end-effector frame")
-    return ops[-1]
+    return ops[-1] if ops else len(model.frames) - 1
 
 
 def _base_joint(model: pin.Model) -> int:
