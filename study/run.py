@@ -12,6 +12,10 @@ process (one tqdm bar per run, ``study.cases``), then from the recorded CSVs wri
 - ``steady_state.md`` (max |u| over the last ``--window`` s against the paper's bounds);
 - ``chattering.md`` (total variation per second, share of power above 10 Hz, SMC vs FSMC);
 - ``fig3c_fuzzy_map.png``, ``fig6_desired.png``, ... ``fig11_fsmc_vs_smc.png``;
+- ``motion-nominal.gif``, ``motion-disturbance.gif`` (FSMC beside SMC) and
+  ``viewer-<condition>.html`` (interactive 3D, self-contained), by ``viewer.report``;
+- ``motion-nominal.gif``, ``motion-disturbance.gif`` (FSMC beside SMC) and
+  ``viewer-<condition>.html`` (interactive 3D, self-contained), by ``viewer.report``;
 - ``report.md``, which embeds all of the above and says where we agree with the paper.
 
 The pipeline: runs (``study.cases``) -> per-case numbers (``study.analysis``) -> facts
@@ -31,7 +35,9 @@ from cosim.algorithm import check_run_arguments
 from cosim.recorder import atomic_write_text, read_csv
 from spacerobot.scenarios import CASES, scenario
 
-from . import figures, report, tables
+from viewer.report import write_motion
+
+from . import figures, paper, report, tables
 from .analysis import analyse, signals_from_columns
 from .cases import run_all
 from .facts import study_facts
@@ -56,9 +62,12 @@ def write_outputs(out: Path, statuses: dict | None, wall_runs: float, args, tic:
     sections = {"itae": tables.itae_markdown(res, facts, 3),
                 "steady": tables.steady_markdown(res, facts, 3),
                 "chattering": tables.chattering_markdown(res, facts, 3)}
+    motion = write_motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
+                          gifs=("nominal", "disturbance"), jobs=args.jobs)
     facts["run"]["wall_total"] = time.perf_counter() - tic
     atomic_write_text(out / "report.md", report.render(facts, sections,
-                                                       {k: p.name for k, p in paths.items()}))
+                                                       {k: p.name for k, p in paths.items()})
+                      + "\n".join(motion) + "\n")
     return facts
 
 
