@@ -1,7 +1,8 @@
 """Plant dynamics against the paper's own Lagrangian formulation (verification/lagrangian_oracle.py).
 
 The oracle (Eq. 8-13 in plain numpy, C by Christoffel symbols of H with dH/dq by complex step)
-shares no code with spacerobot.dynamics (pinocchio). Measurements: verification/validate.py, which
+imports nothing from spacerobot: it reads spacerobot/data/robot.toml itself and assembles the
+inertia tensors, frames and H on its own (a swapped Ixx/Iyy in the project's assembly shows). Measurements: verification/validate.py, which
 prints the same numbers as a table (docs/validation.md).
 """
 import numpy as np
@@ -51,11 +52,11 @@ def test_coriolis_matches_christoffel(lagrangian_checks):
     assert c.measured <= 1e-10, c
 
 
-def test_mass_matrix_symmetric_positive_definite(lagrangian_checks):
-    """H is exactly symmetric (the runtime symmetrizes CRBA's upper triangle, so bitwise) and
-    positive definite on every sample: min eigenvalue / max eigenvalue > 1e-12 (measured about
-    2e-3; the smallest eigenvalue is set by link 1's 0.0064 kg m^2)."""
-    assert lagrangian_checks["H symmetric"].measured == 0.0
+def test_mass_matrix_positive_definite(lagrangian_checks):
+    """H is positive definite on every sample: min eigenvalue / max eigenvalue > 1e-12 (measured
+    about 2e-3; the smallest eigenvalue is set by link 1's 0.0064 kg m^2). (Its symmetry is not
+    asserted here: the runtime copies CRBA's upper triangle, so it cannot fail; the lower
+    triangle is checked entry by entry against the oracle's above.)"""
     c = lagrangian_checks["H positive definite: min eig / max eig"]
     assert c.passed and c.measured > 1e-12, c
 
@@ -71,10 +72,12 @@ def test_hdot_minus_2c_skew_symmetric(lagrangian_checks):
 
 
 def test_mass_matrix_matches_oracle_for_parametric_change():
-    """Same agreement for the paper's parametric-change plant (other masses and inertias):
-    guards against a formulation that is right only for the nominal numbers. Tolerance 1e-10
-    as above."""
-    checks = _by_name(v.check_lagrangian(desc=robot.parametric_change(), n=20))
+    """Same agreement for the paper's parametric-change plant (other masses and inertias), the
+    oracle applying Section 5's changes to robot.toml itself: guards against a formulation that
+    is right only for the nominal numbers. Tolerance 1e-10 as above."""
+    from verification import lagrangian_oracle as oracle
+    checks = _by_name(v.check_lagrangian(desc=robot.parametric_change(), n=20,
+                                         ref=oracle.parametric_change(oracle.load())))
     assert checks["H(q) pinocchio vs Lagrangian oracle"].measured <= 1e-10
     assert checks["C(q,qd) qd pinocchio vs Christoffel (complex step)"].measured <= 1e-10
 
@@ -91,7 +94,7 @@ def test_oracle_detects_a_wrong_model():
     links[2] = dataclasses.replace(links[2], com=(-0.49, 0.0, 0.0))
     wrong = RobotDynamics(dataclasses.replace(desc, links=tuple(links)))
     q, _ = next(v.random_states(1))
-    h_ref = oracle.mass_matrix(desc, q)
+    h_ref = oracle.mass_matrix(oracle.load(), q)
     err = np.max(np.abs(wrong.mass_matrix(q) - h_ref)) / np.max(np.abs(h_ref))
     assert err > 1e-5
 

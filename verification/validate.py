@@ -8,7 +8,8 @@ the manoeuvre (spacerobot.config.Q_START, Q_END) with its frames, to
 docs/figures/robot_frames.png (and to --out if given).
 
 The independent reference for the dynamics is the paper's own Lagrangian formulation in plain
-numpy, ``verification/lagrangian_oracle.py`` (imported from the repository's tests folder). The check
+numpy, ``verification/lagrangian_oracle.py``: it reads the robot file itself and imports nothing
+from ``spacerobot``; the controller's reference law is ``verification/references.py``. The check
 functions below are the single source of the measurements: tests/test_physics_*.py call them
 and assert on the same tolerances.
 """
@@ -24,14 +25,14 @@ from pathlib import Path
 import numpy as np
 
 from spacerobot import attitude, config, kinematics, robot
-from spacerobot.control import Gains, SlidingModeController, switching_term
+from spacerobot.control import SlidingModeController
 from spacerobot.dynamics import RobotDynamics, generalized_force
-from spacerobot.fuzzy import FuzzyMap
 from spacerobot.integrator import integrate, plant_rhs
 
 ROOT = Path(__file__).resolve().parent.parent
 FIGURE = ROOT / "docs" / "figures" / "robot_frames.png"
 from . import lagrangian_oracle as oracle
+from . import references
 
 #: Initial rates of the free-flight case (paper order, m/s and rad/s): every coordinate moves,
 #: the joints turn by 1-3 rad in 20 s, and the pitch stays in [-0.24, 1.13] rad (|cos| > 0.4,
@@ -90,24 +91,32 @@ def _rel(a, b) -> float:
 
 
 # -- 1. two formulations ---------------------------------------------------------------------
-def check_lagrangian(desc=None, n: int = 100) -> list[Check]:
+def _pair(desc, ref):
+    """(project description, oracle robot): by default the nominal robot as the project loads
+    it and as the oracle reads robot.toml itself; a given ``desc`` without ``ref`` is read by
+    the oracle through its named parameters only (its own tensor and frame assembly)."""
+    if desc is None:
+        return robot.nominal(), (oracle.load() if ref is None else ref)
+    return desc, (oracle.as_robot(desc) if ref is None else ref)
+
+
+def check_lagrangian(desc=None, n: int = 100, ref=None) -> list[Check]:
     """Runtime (pinocchio) H and C qd against the Lagrangian oracle; properties of H and C."""
-    desc = desc or robot.nominal()
+    desc, ref = _pair(desc, ref)
     dyn = RobotDynamics(desc)
-    e_h = e_block = e_c = e_sym = e_skew = 0.0
+    e_h = e_block = e_c = e_skew = 0.0
     min_eig = np.inf
     for q, qd in random_states(n, desc=desc):
-        h_run, h_ref = dyn.mass_matrix(q), oracle.mass_matrix(desc, q)
+        h_run, h_ref = dyn.mass_matrix(q), oracle.mass_matrix(ref, q)
         e_h = max(e_h, _rel(h_run, h_ref))
-        t = oracle.velocity_map(desc, q)
-        e_block = max(e_block, _rel(t.T @ oracle.paper_block_mass_matrix(desc, q) @ t, h_ref))
-        dh = oracle.mass_matrix_derivatives(desc, q)
-        c = oracle.christoffel_c(desc, q, qd, dh)
+        t = oracle.velocity_map(ref, q)
+        e_block = max(e_block, _rel(t.T @ oracle.paper_block_mass_matrix(ref, q) @ t, h_ref))
+        dh = oracle.mass_matrix_derivatives(ref, q)
+        c = oracle.christoffel_c(ref, q, qd, dh)
         e_c = max(e_c, _rel(dyn.bias_forces(q, qd), c @ qd))
-        e_sym = max(e_sym, float(np.max(np.abs(h_run - h_run.T)) / np.max(np.abs(h_run))))
         eig = np.linalg.eigvalsh(h_run)
         min_eig = min(min_eig, float(eig[0] / eig[-1]))
-        n_mat = oracle.mass_matrix_rate(desc, q, qd, dh) - 2 * c
+        n_mat = oracle.mass_matrix_rate(ref, q, qd, dh) - 2 * c
         e_skew = max(e_skew, float(np.max(np.abs(n_mat + n_mat.T)) / np.max(np.abs(n_mat))))
     return [
         Check("H(q) pinocchio vs Lagrangian oracle", e_h, TOL_EXACT, note=f"{n} random q"),
@@ -115,7 +124,6 @@ def check_lagrangian(desc=None, n: int = 100) -> list[Check]:
               note="H_wm, H_bm misprints corrected"),
         Check("C(q,qd) qd pinocchio vs Christoffel (complex step)", e_c, TOL_EXACT,
               note=f"{n} random (q, qd)"),
-        Check("H symmetric", e_sym, 0.0, note="bitwise"),
         Check("H positive definite: min eig / max eig", min_eig, (1e-12, np.inf), unit="ratio",
               note="> 0"),
         Check("dH/dt - 2C skew-symmetric", e_skew, TOL_EXACT, note="Christoffel C"),
@@ -123,9 +131,9 @@ def check_lagrangian(desc=None, n: int = 100) -> list[Check]:
 
 
 # -- 2. forward / inverse dynamics -----------------------------------------------------------
-def check_round_trip(desc=None, n: int = 100) -> list[Check]:
+def check_round_trip(desc=None, n: int = 100, ref=None) -> list[Check]:
     """Q -> forward_dynamics -> inverse_dynamics -> Q, and ABA against H^-1 (Q - C qd)."""
-    desc = desc or robot.nominal()
+    desc, ref = _pair(desc, ref)
     dyn = RobotDynamics(desc)
     rng = np.random.default_rng(7)
     e_trip = e_solve = 0.0
@@ -133,8 +141,8 @@ def check_round_trip(desc=None, n: int = 100) -> list[Check]:
         force = rng.normal(scale=10.0, size=dyn.nq)
         qdd = dyn.forward_dynamics(q, qd, force)
         e_trip = max(e_trip, _rel(dyn.inverse_dynamics(q, qd, qdd), force))
-        h = oracle.mass_matrix(desc, q)
-        c = oracle.christoffel_c(desc, q, qd)
+        h = oracle.mass_matrix(ref, q)
+        c = oracle.christoffel_c(ref, q, qd)
         e_solve = max(e_solve, _rel(qdd, np.linalg.solve(h, force - c @ qd)))
     return [Check("inverse_dynamics(forward_dynamics(Q)) = Q", e_trip, TOL_EXACT,
                   note=f"{n} random (q, qd, Q)"),
@@ -159,38 +167,35 @@ def pinocchio_frames(dyn: RobotDynamics, q) -> dict[str, np.ndarray]:
     return out
 
 
-def check_kinematics(desc=None, n: int = 100) -> list[Check]:
+def check_kinematics(desc=None, n: int = 100, ref=None) -> list[Check]:
     """Pinocchio frames and the project's DH chain against the oracle's DH chain (Eq. 3);
     the Euler-rate map E against the complex-step derivative of R."""
-    desc = desc or robot.nominal()
+    desc, ref = _pair(desc, ref)
     dyn = RobotDynamics(desc)
     nj = desc.n_joints
     e_pin = e_kin = e_ee = e_eq3 = e_rot = e_e = e_e_own = 0.0
     for q, qd in random_states(n, seed=3, desc=desc):
-        ref = oracle.frames(desc, q)           # base, DH 0, DH 1..n
-        coms = oracle.link_coms(desc, q)
+        poses = oracle.frames(ref, q)          # base, DH 0, DH 1..n
+        coms = oracle.link_coms(ref, q)
         pf = pinocchio_frames(dyn, q)
-        errs = [np.max(np.abs(pf["base"] - ref[0])), np.max(np.abs(pf["ee"] - ref[-1]))]
+        errs = [np.max(np.abs(pf["base"] - poses[0])), np.max(np.abs(pf["ee"] - poses[-1]))]
         for i in range(1, nj + 1):
             # joint i frame = DH frame i-1 turned by th_i about its z: same origin and z axis
-            expect = ref[i] @ oracle.homogeneous(rot=oracle.rz(q[5 + i]))
+            expect = poses[i] @ oracle.homogeneous(rot=oracle.rz(q[5 + i]))
             errs.append(np.max(np.abs(pf[f"joint{i}"] - expect)))
             # DH frame i = joint i frame, then Tz(d) Tx(l) Rx(alpha): frame of link i
-            dhf = pf[f"joint{i}"] @ oracle.dh_matrix(0.0, desc.links[i - 1].dh.alpha,
-                                                     desc.links[i - 1].dh.l,
-                                                     desc.links[i - 1].dh.d)
-            errs.append(np.max(np.abs(dhf - ref[i + 1])))
+            dhf = pf[f"joint{i}"] @ oracle.dh_matrix(0.0, *ref.dh[i - 1])
+            errs.append(np.max(np.abs(dhf - poses[i + 1])))
             errs.append(np.max(np.abs(pf[f"com{i}"] - coms[i])))
         e_pin = max(e_pin, max(errs))
         own = kinematics.frame_transforms(desc, q)
-        e_kin = max(e_kin, max(np.max(np.abs(a - b)) for a, b in zip(own, ref)))
+        e_kin = max(e_kin, max(np.max(np.abs(a - b)) for a, b in zip(own, poses)))
         e_kin = max(e_kin, np.max(np.abs(kinematics.link_com_positions(desc, q) - np.array(coms))))
-        e_ee = max(e_ee, np.max(np.abs(dyn.end_effector_position(q) - ref[-1][:3, 3])),
-                   np.max(np.abs(kinematics.end_effector_position(desc, q) - ref[-1][:3, 3])))
-        for theta, link in zip(q[6:], desc.links):
-            e_eq3 = max(e_eq3, np.max(np.abs(
-                oracle.dh_matrix_eq3(theta, link.dh.alpha, link.dh.l, link.dh.d)
-                - oracle.dh_matrix(theta, link.dh.alpha, link.dh.l, link.dh.d))))
+        e_ee = max(e_ee, np.max(np.abs(dyn.end_effector_position(q) - poses[-1][:3, 3])),
+                   np.max(np.abs(kinematics.end_effector_position(desc, q) - poses[-1][:3, 3])))
+        for theta, row in zip(q[6:], ref.dh):
+            e_eq3 = max(e_eq3, np.max(np.abs(oracle.dh_matrix_eq3(theta, *row)
+                                             - oracle.dh_matrix(theta, *row))))
         e_rot = max(e_rot, np.max(np.abs(attitude.rotation_matrix(q[3:6])
                                          - oracle.base_rotation(q[3:6]))))
         w_ref = body_rate_complex_step(q[3:6], qd[3:6])
@@ -260,10 +265,9 @@ def run_free_flight_fmu(fmu_path, stop_time: float = FREE_FLIGHT_TIME, qd0=FREE_
                              start_values=start, output=outputs)
 
 
-def check_free_flight(result, desc=None) -> list[Check]:
+def check_free_flight(result, desc=None, ref=None) -> list[Check]:
     """Conservation of p, L (about the system CoM) and T; straight-line uniform CoM motion."""
-    desc = desc or robot.nominal()
-    dyn = RobotDynamics(desc)
+    desc, ref = _pair(desc, ref)
     t = result["time"]
     q = np.stack([result[f"q.{n}"] for n in config.COORDINATES], axis=1)
     qd = np.stack([result[f"qd.{n}"] for n in config.COORDINATES], axis=1)
@@ -275,16 +279,16 @@ def check_free_flight(result, desc=None) -> list[Check]:
         v = np.atleast_2d(v.T).T
         return float(np.max(np.abs(v - v[0])) / np.max(np.abs(v[0])))
 
-    com = np.array([dyn.center_of_mass(qi) for qi in q])
+    com = np.array([oracle.center_of_mass(ref, qi) for qi in q])
     v_com = p[0] / desc.total_mass
     line = com[0] + np.outer(t - t[0], v_com)
     e_line = float(np.max(np.abs(com - line)) / (np.max(np.abs(v_com)) * (t[-1] - t[0])))
     # the FMU's diagnostic outputs against the oracle at the start and the end
     e_diag = 0.0
     for k in (0, len(t) - 1):
-        lin, angular, _ = oracle.momenta(desc, q[k], qd[k])
+        lin, angular, _ = oracle.momenta(ref, q[k], qd[k])
         e_diag = max(e_diag, _rel(p[k], lin), _rel(ang[k], angular),
-                     abs(ke[k] - oracle.kinetic_energy(desc, q[k], qd[k])) / ke[k])
+                     abs(ke[k] - oracle.kinetic_energy(ref, q[k], qd[k])) / ke[k])
     span = f"{t[-1] - t[0]:g} s"
     return [Check("free flight: linear momentum drift", drift(p), TOL_FREE_FLIGHT, note=span),
             Check("free flight: angular momentum (about CoM) drift", drift(ang),
@@ -364,43 +368,38 @@ def check_convergence(desc=None) -> list[Check]:
     return out
 
 
-# -- 8. controller model = plant model -------------------------------------------------------
+# -- 8. the controller's law against an independent implementation ---------------------------
 def check_controller_model(n: int = 20) -> list[Check]:
-    """The controller's nominal model, rebuilt as the controller FMU does from its parameters,
-    is bitwise the plant's; its output equals H qdd_cmd + C qd from the plant's dynamics."""
-    plant_cfg = config.PlantConfig.from_parameters(config.PlantConfig().to_parameters())
-    ctrl_cfg = config.ControllerConfig.from_parameters(config.ControllerConfig().to_parameters())
-    plant = RobotDynamics(plant_cfg.robot)
-    law = SlidingModeController(RobotDynamics(ctrl_cfg.model), ctrl_cfg.gains, ctrl_cfg.mode,
-                                ctrl_cfg.fuzzy)
+    """The control law, built as the Controller FMU builds it from its parameters, against
+    ``references.control_law`` (Eq. 20-26 with the oracle's H and C qd of the robot file):
+    once with the nominal model and once with the parametric-change model set as the
+    controller's ``model.*`` (the law must follow its model, not the nominal robot)."""
     rng = np.random.default_rng(13)
-    bitwise_diff = 0.0
-    e_law = 0.0
+    defaults = config.ControllerConfig().to_parameters()
+    nominal_ref = oracle.load()
+    changed_ref = oracle.parametric_change(nominal_ref)
+    models = {"nominal": nominal_ref, "parametric": changed_ref}
+    errors = dict.fromkeys(models, 0.0)
+    change = 0.0
     for q, qd in random_states(n, seed=17):
-        bitwise_diff = max(
-            bitwise_diff,
-            float(np.max(np.abs(law.model.mass_matrix(q) - plant.mass_matrix(q)))),
-            float(np.max(np.abs(law.model.bias_forces(q, qd) - plant.bias_forces(q, qd)))))
         q_des, qd_des = q + rng.normal(scale=0.1, size=9), qd + rng.normal(scale=0.1, size=9)
         qdd_des, e_int = rng.normal(size=9), rng.normal(scale=0.1, size=9)
-        u, _ = law.output(q, qd, q_des, qd_des, qdd_des, e_int)
-        ref = controller_reference(plant, ctrl_cfg.gains, ctrl_cfg.mode, ctrl_cfg.fuzzy,
-                                   q, qd, q_des, qd_des, qdd_des, e_int)
-        e_law = max(e_law, _rel(generalized_force(q, u), ref))
-    return [Check("controller nominal H, C qd = plant's (bitwise)", bitwise_diff, 0.0,
-                  unit="abs", note="same parameters"),
-            Check("controller output = H qdd_cmd + C qd (plant dynamics)", e_law, TOL_EXACT,
-                  note="via generalized_force(u)")]
-
-
-def controller_reference(dyn, gains: Gains, mode: str, fuzzy: FuzzyMap,
-                         q, qd, q_des, qd_des, qdd_des, e_int):
-    """Q = H (qdd_des + Kp e' + Ki e + Ks s + G f(s)) + C qd written out with H and C qd."""
-    e, e_dot = q_des - q, qd_des - qd
-    s = e_dot + gains.kp * e + gains.ki * e_int
-    qdd_cmd = (qdd_des + gains.kp * e_dot + gains.ki * e + gains.ks * s
-               + gains.g * switching_term(s, mode, fuzzy))
-    return dyn.mass_matrix(q) @ qdd_cmd + dyn.bias_forces(q, qd)
+        outputs = {}
+        for name, ref in models.items():
+            params = {**defaults, **oracle.to_parameters(ref, prefix="model.")}
+            c = config.ControllerConfig.from_parameters(params)
+            law = SlidingModeController(RobotDynamics(c.model), c.gains, c.mode, c.fuzzy)
+            u, _ = law.output(q, qd, q_des, qd_des, qdd_des, e_int)
+            expected, _ = references.control_law(ref, q, qd, q_des, qd_des, qdd_des, e_int)
+            errors[name] = max(errors[name], _rel(u, expected))
+            outputs[name] = u
+        change = max(change, _rel(outputs["parametric"], outputs["nominal"]))
+    return [Check("controller u = independent law (model = robot.toml)", errors["nominal"],
+                  TOL_EXACT, note=f"{n} random states"),
+            Check("controller u = independent law (model = parametric change)",
+                  errors["parametric"], TOL_EXACT, note="model.* parameters"),
+            Check("controller u changes with its model (parametric vs nominal)", change,
+                  (1e-3, np.inf), unit="rel", note="the law uses its model.*")]
 
 
 # -- figure ----------------------------------------------------------------------------------
