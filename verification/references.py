@@ -107,7 +107,7 @@ def control_law(model, q, qd, q_des, qd_des, qdd_des, e_int, mode: str = "FSMC",
     e, e_dot = np.asarray(q_des) - q, np.asarray(qd_des) - qd
     s = e_dot + g["Kp"] * e + g["Ki"] * np.asarray(e_int)
     if mode == "SMC":
-        f = np.array([(si > 0) - (si < 0) for si in s], dtype=float)
+        f = np.array([float(si > 0) - float(si < 0) for si in s])
     elif mode == "FSMC":
         f = np.array([fuzzy(si, **fp) for si in s])
     else:
