@@ -15,7 +15,6 @@ from fmpy.validation import validate_fmu
 from fmus import build as build_fmus
 from fmu_helpers import Fmu
 from spacerobot.config import CHANNELS, COORDINATES, Q_END, Q_START
-from spacerobot.disturbance import DisturbanceProfile
 
 pytestmark = pytest.mark.fmu
 NAMES = list(build_fmus.FMUS)
@@ -80,10 +79,12 @@ def test_trajectory_alone(fmu_dir):
 
 
 def test_disturbance_alone(fmu_dir):
+    # Against Section 5's sinusoids as printed, with Eq. 19's sign (verification/references.py),
+    # not against the DisturbanceProfile the FMU wraps. 1e-15: the same sines (measured 5.6e-17).
+    from verification.references import paper_disturbance
     r = simulate_fmu(fmu(fmu_dir, "Disturbance"), stop_time=5.0, output_interval=0.25)
-    profile = DisturbanceProfile()
     for k in range(len(r)):
-        expected = profile(r["time"][k])
+        expected = paper_disturbance(r["time"][k])
         got = np.array([r[f"d.{c}"][k] for c in CHANNELS])
         np.testing.assert_allclose(got, expected, rtol=0, atol=1e-15)
     off = simulate_fmu(fmu(fmu_dir, "Disturbance"), stop_time=1.0, start_values={"enabled": False})

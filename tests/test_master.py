@@ -30,8 +30,8 @@ def stack(result: dict, component: str, group: str, names=cfg.COORDINATES) -> np
 
 @pytest.mark.parametrize("case", ["fsmc-nominal", "smc-disturbance", "fsmc-parametric"])
 def test_master_equals_monolithic_loop(ssp, case):
-    # Same equations, same ordering, same step: agreement to 1e-9 is required; in fact the
-    # two give the same bits, since both evaluate identical float operations in the same order.
+    # Same equations, same ordering, same step: both evaluate identical float operations in
+    # the same order, so the same bits are required (measured difference: exactly 0.0).
     stop = 2.0
     co = cosim.simulate(ssp, variant=case, stop=stop)
     ref = simulate(scenarios.scenario(case), stop=stop, step=1e-3)
@@ -41,8 +41,8 @@ def test_master_equals_monolithic_loop(ssp, case):
                                     ("Controller", "u", "u", cfg.CHANNELS),
                                     ("Controller", "s", "s", cfg.COORDINATES),
                                     ("Plant", "ee", "ee", ("x", "y", "z"))):
-        diff = np.abs(stack(co, comp, group, names) - ref[key]).max()
-        assert diff <= 1e-9, (comp, group, diff)
+        np.testing.assert_array_equal(stack(co, comp, group, names), ref[key],
+                                      err_msg=f"{comp}.{group}")
 
 
 def test_feedthrough_orders_the_controller_last(ssp):
@@ -70,7 +70,14 @@ def test_cli_runs_a_variant_and_the_study_plots_it(ssp, tmp_path):
                 "--out", str(tmp_path)]) == 0
     csv = tmp_path / "smc-nominal.csv"
     assert figures.main([str(csv)]) == 0
-    assert csv.is_file() and (tmp_path / "smc-nominal.png").is_file()
+    assert (tmp_path / "smc-nominal.png").stat().st_size > 10_000
+    # the file holds the run, not just a file: the monolithic twin's values, to the digits the
+    # CSV keeps (repr round trip: exactly)
+    data = read_csv(csv)
+    ref = simulate(scenarios.scenario("smc-nominal"), stop=0.05, step=1e-3)
+    np.testing.assert_array_equal(data["time"], ref["time"])
+    for i, c in enumerate(cfg.COORDINATES):
+        np.testing.assert_array_equal(data[f"Plant.q.{c}"], ref["q"][:, i], err_msg=c)
 
 
 @pytest.mark.parametrize("args, message", [

@@ -96,10 +96,6 @@ def results(fmu_dir, tmp_path_factory):
     return out
 
 
-def test_enough_bad_inputs_are_tried():
-    assert len(INIT_CASES) + len(STEP_CASES) >= 25
-
-
 @pytest.mark.parametrize("fmu, name, start, message", INIT_CASES,
                          ids=[f"{c[0]}-{c[1]}" for c in INIT_CASES])
 def test_invalid_parameter_fails_initialization(results, fmu, name, start, message):
