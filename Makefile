@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate campaign clean
+.PHONY: setup build run test bench validate campaign mutation clean
 
 setup: $(STAMP)
 
@@ -36,5 +36,17 @@ campaign: build
 validate: build
 	$(PY) -m verification.validate --out results/validation
 
+# Mutation testing, on demand (not in `make test` or CI): mutmut 3 over the core with the fast
+# kill set of pyproject.toml [tool.mutmut]; survivors and score in docs/testing.md.
+# MUTANTS='spacerobot.fuzzy*' limits the run; MUTATION_JOBS sets the parallel children.
+MUTANTS ?=
+MUTATION_JOBS ?= 2
+mutation: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,mutation]'
+	$(VENV)/bin/mutmut run --max-children $(MUTATION_JOBS) $(MUTANTS)
+	$(VENV)/bin/mutmut results > mutants/survivors.txt; \
+	  echo "survivors: $$(grep -c ': survived' mutants/survivors.txt || true)" \
+	       "(list: mutants/survivors.txt, \`$(VENV)/bin/mutmut show NAME\` for the diff)"
+
 clean:
-	rm -rf build results
+	rm -rf build results mutants

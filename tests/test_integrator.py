@@ -11,11 +11,13 @@ from spacerobot.simulation import simulate
 
 
 @pytest.mark.slow
-def test_default_rk4_is_within_1e8_rad_of_dop853_over_the_20s_run():
+def test_default_rk4_is_within_1e12_rad_of_dop853_over_the_20s_run():
     # The closed loop FSMC nominal run at the default settings (1 ms communication step, RK4
     # with max_step = 1 ms) records the plant's held inputs; the same plant is then integrated
-    # through the same held inputs by DOP853 at rtol = atol = 1e-13. Requirement: < 1e-8 rad.
-    # Measured: about 2e-14 (RK4's local error h^5 q^(5) ~ 1e-15 per step with this slow motion).
+    # through the same held inputs by DOP853 at rtol = atol = 1e-13. Measured: 2.5e-14 rad
+    # (RK4's local error h^5 q^(5) ~ 1e-15 per step with this slow motion, plus DOP853's own).
+    # Asserted < 1e-12 rad: 40x the measured value, room for another libm or pinocchio build,
+    # while a wrong RK4 weight (first order) gives ~1e-6 rad.
     run = simulate(scenario("fsmc-nominal"), stop=20.0)
     dyn = RobotDynamics(robot.nominal())
     x = np.concatenate((run["q"][0], run["qd"][0]))
@@ -26,7 +28,7 @@ def test_default_rk4_is_within_1e8_rad_of_dop853_over_the_20s_run():
                         atol=1e-13, args=(u, dyn))
         x = sol.y[:, -1]
         worst = max(worst, np.abs(x[:9] - run["q"][n + 1]).max())
-    assert worst < 1e-8
+    assert worst < 1e-12
     print(f"max |q_rk4 - q_dop853| over 20 s = {worst:.2e}")
 
 
