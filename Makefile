@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate campaign clean
+.PHONY: setup build run test bench validate campaign interop clean
 
 setup: $(STAMP)
 
@@ -35,6 +35,12 @@ campaign: build
 
 validate: build
 	$(PY) -m verification.validate --out results/validation
+
+# Interop matrix (docs/interop.md): the SSP in every engine we can reach, 20 s at 1 ms each.
+# CoFmuPy gets its own venv (build/venv-cofmupy, from PyPI: it pins old fmpy/pythonfmu).
+interop: build
+	$(PY) -m verification.interop setup-cofmupy build/venv-cofmupy || true
+	$(PY) -m verification.interop --ssp build/SpaceRobot.ssp --out docs/interop.md
 
 clean:
 	rm -rf build results

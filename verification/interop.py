@@ -397,14 +397,19 @@ def run_cofmupy(ssp, case: str, stop: float, step: float, venv: Path, use_api: b
 
 
 # -- a C host with native FMUs -----------------------------------------------------------------
+C_HOSTS = ("fmusim", "fmi2host")
+
+
 def c_host() -> tuple[Path | None, list[Path]]:
-    """(fmusim executable, native FMUs) if built: ``build/fmusim`` or ``build/*/fmusim`` or
-    on PATH, and ``build/native/*.fmu``."""
-    candidates = [ROOT / "build" / "fmusim", *sorted((ROOT / "build").glob("*/fmusim"))]
+    """(C host executable, native FMUs) if built: one of ``C_HOSTS`` in ``build/``,
+    ``build/*/`` or on PATH, and ``build/native/*.fmu``."""
+    build = ROOT / "build"
+    candidates = [p for name in C_HOSTS for p in (build / name, *sorted(build.glob(f"*/{name}")))]
     found = next((p for p in candidates if p.is_file() and os.access(p, os.X_OK)), None)
-    if found is None and shutil.which("fmusim"):
-        found = Path(shutil.which("fmusim"))
-    return found, sorted((ROOT / "build" / "native").glob("*.fmu"))
+    on_path = next((shutil.which(n) for n in C_HOSTS if shutil.which(n)), None)
+    if found is None and on_path:
+        found = Path(on_path)
+    return found, sorted((build / "native").glob("*.fmu"))
 
 
 # -- the matrix --------------------------------------------------------------------------------
@@ -566,7 +571,31 @@ class Matrix:
                          _fmt(r["dq"]), _fmt(r["du"]),
                          r["cause"]]
             lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
-        return "\n".join(head + lines + [""] + extra) + "\n"
+        return "\n".join(head + lines + [""] + extra + [""] + USAGE) + "\n"
+
+
+#: Fixed prose under the matrix: how to run each engine as it was run here (no numbers).
+USAGE = """## Running the SSP in each engine, as the matrix did
+
+- **fmpy**: `fmpy.ssp.simulate_ssp` reads only `SystemStructure.ssd` and never applies its
+  ParameterBindings. Pass the bindings yourself:
+  `simulate_ssp(ssp, stop_time=T, step_size=h, parameter_set=verification.interop.fmpy_parameter_set(cosim.read_system_description(ssp, case)))`
+  (names `Component.variable`, Booleans as Python bools). fmpy cannot set a String: run the
+  call inside `verification.interop.fmpy_spies(set_strings=True)`, which lends
+  `fmpy.ssp.simulation.set_value` an fmi2SetString branch for the call. Its rows labelled t
+  hold the values after the step to t + h, and it starts every input at 0.
+- **CoFmuPy**: `python -m verification.interop export cofmupy --case C --out DIR` writes
+  `DIR/C.json` (FMUs, connections, Real parameters and the initial inputs) for
+  `cofmupy.Coordinator().start("DIR/C.json")`, and `DIR/C.api.json` with what the JSON cannot
+  hold. The workaround that was run (`verification/export_cofmupy.py`, `--api`): build the
+  coordinator's parts as `Coordinator.start` does, set the String and Boolean parameters with
+  fmpy's `setString` / `setBoolean` on each handler's FMU after `DefaultMaster(...)` and before
+  `init_simulation`, and pass our feedthrough order as `sequence_order`. CoFmuPy needs its own
+  venv: `python -m verification.interop setup-cofmupy` (pip from PyPI: `cofmupy`, and `pin`
+  for the Plant FMU).
+- **libcosim**: `libcosimpy.CosimExecution.from_ssp_file("<variant>.ssd")` on the extracted
+  SSP (`verification.libcosim_run.run_libcosim`).
+""".splitlines()
 
 
 def build(ssp, case: str, stop: float, step: float, short: float, venv: Path,
@@ -642,7 +671,7 @@ def build(ssp, case: str, stop: float, step: float, short: float, venv: Path,
     host, native = c_host()
     if host is None or not native:
         m.add_unavailable("c-host", "not built here: " + "; ".join(
-            ([] if host else ["no fmusim in build/, build/*/ or on PATH"])
+            ([] if host else [f"no {' or '.join(C_HOSTS)} in build/, build/*/ or on PATH"])
             + ([] if native else ["no build/native/*.fmu"])))
     else:
         m.add_unavailable("c-host", f"found {host} and {len(native)} native FMUs, but this "
