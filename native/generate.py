@@ -98,25 +98,31 @@ def joints(vs: list[dict]) -> int:
 
 
 def exact_starts(fmu: Path, vs: list[dict]) -> dict[int, object]:
-    """Every variable's value in the instantiated twin (before initialization), by vr."""
+    """The start value of every variable that has one (parameters, inputs), as the twin holds
+    it: read in Initialization Mode before anything is set (getters are not allowed earlier)."""
+    import shutil
+    import tempfile
+
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     md = read_model_description(str(fmu))
-    folder = extract(str(fmu))
+    folder = extract(str(fmu), unzipdir=tempfile.mkdtemp(prefix="generate_"))
     slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="generate")
     slave.instantiate()
     try:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
         out: dict[int, object] = {}
         for kind, get in (("Real", slave.getReal), ("Boolean", slave.getBoolean),
                           ("String", slave.getString)):
-            vrs = [v["vr"] for v in vs if v["type"] == kind]
+            vrs = [v["vr"] for v in vs if v["type"] == kind and v["start"] is not None]
             if vrs:
-                values = get(vrs)
-                out.update(zip(vrs, values))
+                out.update(zip(vrs, get(vrs)))
         return out
     finally:
         slave.freeInstance()
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _cstring(s: str) -> str:

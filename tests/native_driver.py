@@ -194,18 +194,22 @@ def foreign_pointers(d: Driver) -> None:
 
 
 def step_failed_state(d: Driver) -> None:
-    """After a refused step only the calls of StepFailed are allowed; a saved state revives."""
+    """A refused request changes nothing; after a failed step only the calls of stepFailed are
+    allowed, and a saved state revives the instance (Plant: u.tau1 is an input)."""
     c = d.instantiate()
     d.initialize(c)
     state = d.save(c)
     d.step(c, 0.5, 1e-3, "wrong communication point")
+    d.step(c, 0.0, 1e-3, "good step after a refused request")
+    d.set(c, {"u.tau1": float("nan")}, "set nan")
+    d.step(c, 1e-3, 1e-3, "failed step")
     status = c_int()
     d.record("terminated status", d.dll.fmi2GetBooleanStatus(c, 3, byref(status)))  # fmi2Terminated
     d.notes["terminated"] = status.value
     t = c_double()
     d.record("last successful time", d.dll.fmi2GetRealStatus(c, 2, byref(t)))  # fmi2LastSuccessfulTime
     d.notes["last_successful_time"] = t.value
-    d.step(c, 0.0, 1e-3, "step in StepFailed")
+    d.step(c, 2e-3, 1e-3, "step in StepFailed")
     d.get(c, label="get in StepFailed")
     d.record("restore", d.dll.fmi2SetFMUstate(c, state))
     d.step(c, 0.0, 1e-3, "step after restore")

@@ -24,7 +24,7 @@ from fmpy.validation import validate_fmu
 
 from fmu_helpers import Fmu
 from native_helpers import MODELS, any_dir, native_dir  # noqa: F401
-from test_robustness import INIT_CASES, STEP_CASES, _drive, _random_actions, _script
+from test_robustness import INIT_CASES, MISUSE_CASES, STEP_CASES, _drive, _random_actions, _script
 
 pytestmark = pytest.mark.fmu
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
@@ -87,24 +87,35 @@ def test_refused_step_is_discarded_with_a_message(robustness, fmu, name, start, 
     else:  # the first refusal puts it in StepFailed, where doStep is an illegal call
         first = steps.index(DISCARD)
         assert set(steps[:first]) <= {OK} and set(steps[first + 1:]) <= {ERROR}
-    level = "error:" if flavour == "python" else "discard:"
-    assert any(line.startswith(level) and message in line for line in r["log"]), r["log"]
+    levels = ("error:",) if flavour == "python" else ("discard:", "error:")
+    assert any(line.startswith(levels) and message in line for line in r["log"]), r["log"]
+
+
+@pytest.mark.parametrize("fmu, name, actions, message", MISUSE_CASES,
+                         ids=[f"{c[0]}-{c[1]}" for c in MISUSE_CASES])
+def test_call_not_allowed_by_the_standard_is_refused(any_dir, tmp_path, fmu, name, actions,  # noqa: F811
+                                                      message):
+    (r,) = _drive(any_dir, fmu, [_script(name, {}, actions)], tmp_path)
+    assert r["calls"][-1][1] == (FATAL if _flavour(any_dir) == "python" else ERROR), r["calls"]
+    assert any(line.startswith("error:") and message in line for line in r["log"]), r["log"]
 
 
 def test_native_refuses_a_step_of_too_many_substeps(native_dir, tmp_path):  # noqa: F811
-    script = _script("substeps", {"max_step": 1e-9}, [["step", 0.0, 0.01]])
+    script = _script("substeps", {"max_step": 1e-6}, [["step", 0.0, 2.0]])
     (r,) = _drive(native_dir, "Plant", [script], tmp_path)
     assert [c[1] for c in r["calls"] if c[0] == "step"] == [DISCARD]
-    assert any("more than 1000000 in one doStep are refused" in line for line in r["log"]), r["log"]
+    assert any("needs 2000000 internal steps (at most 1000000 per call)" in line
+               for line in r["log"]), r["log"]
 
 
-def test_native_checks_the_singularity_at_every_rk4_stage(native_dir, tmp_path):  # noqa: F811
-    # theta crosses pi/2 inside the first RK4 substep: refused before the step's end is reached
-    script = _script("stage", {"q0.theta": math.pi / 2 - 1e-3, "qd0.theta": 10.0,
-                               "max_step": 1.0}, [["step", 0.0, 1e-3]])
-    (r,) = _drive(native_dir, "Plant", [script], tmp_path)
+def test_the_singularity_is_checked_at_every_rk4_stage(any_dir, tmp_path):  # noqa: F811
+    # stage 2 of the only substep, x + h/2 k1, lands on theta = pi/2 (|cos| ~ 1e-16)
+    script = _script("stage", {"q0.theta": math.pi / 2 - 5e-4, "qd0.theta": 1.0},
+                     [["step", 0.0, 1e-3]])
+    (r,) = _drive(any_dir, "Plant", [script], tmp_path)
     assert [c[1] for c in r["calls"] if c[0] == "step"] == [DISCARD]
-    assert any("(an RK4 stage) is at the Euler-angle singularity" in line for line in r["log"])
+    assert any("RK4 stage 2: pitch theta" in line and "Euler-angle singularity" in line
+               for line in r["log"]), r["log"]
 
 
 # -- the FMI 2.0 state table and foreign pointers (native) --------------------------------------
@@ -120,9 +131,10 @@ def test_illegal_call_sequences_are_refused_with_a_message(native_dir):  # noqa:
                   "step after reset"):
         assert r["status"][label] == OK, label
     log = "\n".join(r["log"])
-    assert "fmi2DoStep: illegal call in state Instantiated (the FMI 2.0 state table allows it " \
-           "in: StepComplete)" in log
-    assert "q.x is an output (or local): it cannot be set" in log
+    assert "fmi2DoStep is not allowed in state instantiated (FMI 2.0 allows it in: " \
+           "stepComplete)" in log
+    assert "fmi2GetReal: fmi2Get is not allowed in state instantiated" in log
+    assert "q.x: outputs cannot be set (only inputs and parameters)" in log
     assert "base.mass: fixed parameters cannot change after initialization" in log
     assert "value reference 100000 is not a Real variable of Plant" in log
     assert len([line for line in r["log"] if line.startswith("error: logStatusError:")]) == 13
@@ -142,10 +154,12 @@ def test_freed_foreign_and_null_pointers_never_crash(native_dir, model):  # noqa
     assert any("checksum mismatch" in line for line in r["log"])
 
 
-def test_after_a_refused_step_only_step_failed_calls_until_a_state_is_restored(native_dir):  # noqa: F811
+def test_after_a_failed_step_only_step_failed_calls_until_a_state_is_restored(native_dir):  # noqa: F811
     r = _scenario(native_dir, "Plant", "step_failed_state")
     assert r["status"]["wrong communication point"] == DISCARD
-    assert r["terminated"] == 1 and r["last_successful_time"] == 0.0
+    assert r["status"]["good step after a refused request"] == OK  # the request changed nothing
+    assert r["status"]["failed step"] == DISCARD
+    assert r["terminated"] == 1 and r["last_successful_time"] == 1e-3
     assert r["status"]["step in StepFailed"] == ERROR
     assert r["status"]["get in StepFailed"] == OK
     assert r["status"]["restore"] == OK and r["status"]["step after restore"] == OK
@@ -204,8 +218,9 @@ def test_state_saved_before_a_refused_step_revives_the_instance(any_dir, tmp_pat
 
 @pytest.mark.slow
 def test_random_and_extreme_inputs_always_give_a_defined_status(native_dir, tmp_path):  # noqa: F811
-    # Like tests/test_robustness.py, with the state table: after a discard the native FMU is in
-    # StepFailed, where a further doStep or setReal is an illegal call (fmi2Error), never a crash.
+    # tests/test_robustness.py's scripts (after a refused step the driver restores the last
+    # accepted state, as FMI 2.0 requires); the native FMU answers a read of invalid outputs
+    # with fmi2Warning where the twin answers fmi2OK (both log why).
     from fmpy import read_model_description
     rng = np.random.default_rng(7)
     tried = 0
@@ -214,16 +229,9 @@ def test_random_and_extreme_inputs_always_give_a_defined_status(native_dir, tmp_
         inputs = [v.name for v in md.modelVariables if v.causality == "input"]
         scripts = [_script(f"random {k}", {}, _random_actions(inputs, rng, 150)) for k in range(3)]
         for r in _drive(native_dir, fmu, scripts, tmp_path):
-            failed = False
             for call in r["calls"]:
-                if call[0] == "step":
-                    assert call[1] in ((ERROR,) if failed else (OK, DISCARD)), (fmu, call)
-                    failed = failed or call[1] == DISCARD
-                elif call[0] == "set" and failed:  # setReal is not allowed in StepFailed either
-                    assert call[1] == ERROR, (fmu, call)
-                else:
-                    assert call[1] in (OK, WARNING), (fmu, call)
+                assert call[1] in ((OK, WARNING) if call[0] == "get" else (OK, DISCARD)), (fmu, call)
                 if call[0] == "get" and not call[2]:
                     assert any("invalid" in line or "not finite" in line for line in r["log"])
                 tried += 1
-    assert tried > 1000
+    assert tried > 3000

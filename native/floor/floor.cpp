@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
     const double deg = kPi / 180.0;
     const std::vector<double> q_start = {0.11, 0.2, -0.3, 5 * deg, 20 * deg, 10 * deg, 10 * deg, 10 * deg, 10 * deg};
     const std::vector<double> q_end = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 40 * deg, 60 * deg, -30 * deg};
-    // the cases start off the reference by the fitted deviation (fmus.system.INITIAL_DEVIATION)
+    // the cases start off the reference by the fitted deviation (spacerobot.scenarios.INITIAL_DEVIATION)
     const double deviation[] = {0.02525, 0.07576, 0.05047, 0.02874, 0.02086, 0.0141, 0.02203, 0.08809, 0.04406};
     core::Gains gains{std::vector<double>(nq, 3.0), std::vector<double>(nq, 1.5), std::vector<double>(nq, 2.0),
                       std::vector<double>(nq, 0.1)};
