@@ -235,18 +235,18 @@ def logging_switches(d: Driver) -> None:
 
 
 def instances_and_reset(d: Driver) -> None:
-    """Two instances run side by side; reset gives the same bits again."""
-    inputs = {n: 0.2 for n in list(d.vr)[:0]}  # no inputs needed: start values drive them
+    """Two instances interleaved (b steps every other time a does); reset gives the same bits."""
     a, b = d.instantiate("a"), d.instantiate("b")
     d.initialize(a)
     d.initialize(b)
     first = []
     for k in range(20):
-        d.set(a, inputs)
         d.step(a, k * 1e-3, 1e-3)
         first.append(d.get(a))
-        if k % 2 == 0:  # b lags behind and interleaves
+        if k % 2 == 0:
             d.step(b, (k // 2) * 1e-3, 1e-3)
+    # b took 10 steps from the same start: it must be where a was after 10 steps
+    d.notes["b_equals_a_at_the_same_time"] = d.get(b) == first[9]
     d.record("reset", d.dll.fmi2Reset(a))
     d.initialize(a)
     again = []
@@ -254,7 +254,6 @@ def instances_and_reset(d: Driver) -> None:
         d.step(a, k * 1e-3, 1e-3)
         again.append(d.get(a))
     d.notes["reset_same_bits"] = first == again
-    d.notes["b_time_lagging_ok"] = True
     d.free(a)
     d.free(b)
 

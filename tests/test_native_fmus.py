@@ -174,11 +174,10 @@ def test_logging_honours_logging_on_and_categories(native_dir):  # noqa: F811
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_instances_are_independent_and_reset_gives_the_same_bits(any_dir, model):  # noqa: F811
-    if _flavour(any_dir) == "python":
-        pytest.skip("the twin's life cycle is tested in tests/test_lifecycle.py")
-    r = _scenario(any_dir, model, "instances_and_reset")
-    assert r["reset_same_bits"] is True
+def test_instances_are_independent_and_reset_gives_the_same_bits(native_dir, model):  # noqa: F811
+    # (the twins' life cycle: tests/test_lifecycle.py)
+    r = _scenario(native_dir, model, "instances_and_reset")
+    assert r["reset_same_bits"] is True and r["b_equals_a_at_the_same_time"] is True
     assert all(status == OK for _, status in r["calls"])
 
 
