@@ -194,18 +194,22 @@ def foreign_pointers(d: Driver) -> None:
 
 
 def step_failed_state(d: Driver) -> None:
-    """After a refused step only the calls of StepFailed are allowed; a saved state revives."""
+    """A refused request changes nothing; after a failed step only the calls of stepFailed are
+    allowed, and a saved state revives the instance (Plant: u.tau1 is an input)."""
     c = d.instantiate()
     d.initialize(c)
     state = d.save(c)
     d.step(c, 0.5, 1e-3, "wrong communication point")
+    d.step(c, 0.0, 1e-3, "good step after a refused request")
+    d.set(c, {"u.tau1": float("nan")}, "set nan")
+    d.step(c, 1e-3, 1e-3, "failed step")
     status = c_int()
     d.record("terminated status", d.dll.fmi2GetBooleanStatus(c, 3, byref(status)))  # fmi2Terminated
     d.notes["terminated"] = status.value
     t = c_double()
     d.record("last successful time", d.dll.fmi2GetRealStatus(c, 2, byref(t)))  # fmi2LastSuccessfulTime
     d.notes["last_successful_time"] = t.value
-    d.step(c, 0.0, 1e-3, "step in StepFailed")
+    d.step(c, 2e-3, 1e-3, "step in StepFailed")
     d.get(c, label="get in StepFailed")
     d.record("restore", d.dll.fmi2SetFMUstate(c, state))
     d.step(c, 0.0, 1e-3, "step after restore")
@@ -231,18 +235,18 @@ def logging_switches(d: Driver) -> None:
 
 
 def instances_and_reset(d: Driver) -> None:
-    """Two instances run side by side; reset gives the same bits again."""
-    inputs = {n: 0.2 for n in list(d.vr)[:0]}  # no inputs needed: start values drive them
+    """Two instances interleaved (b steps every other time a does); reset gives the same bits."""
     a, b = d.instantiate("a"), d.instantiate("b")
     d.initialize(a)
     d.initialize(b)
     first = []
     for k in range(20):
-        d.set(a, inputs)
         d.step(a, k * 1e-3, 1e-3)
         first.append(d.get(a))
-        if k % 2 == 0:  # b lags behind and interleaves
+        if k % 2 == 0:
             d.step(b, (k // 2) * 1e-3, 1e-3)
+    # b took 10 steps from the same start: it must be where a was after 10 steps
+    d.notes["b_equals_a_at_the_same_time"] = d.get(b) == first[9]
     d.record("reset", d.dll.fmi2Reset(a))
     d.initialize(a)
     again = []
@@ -250,7 +254,6 @@ def instances_and_reset(d: Driver) -> None:
         d.step(a, k * 1e-3, 1e-3)
         again.append(d.get(a))
     d.notes["reset_same_bits"] = first == again
-    d.notes["b_time_lagging_ok"] = True
     d.free(a)
     d.free(b)
 
