@@ -28,6 +28,9 @@
  *   no-free         fmi2Terminate, neither fmi2FreeInstance nor dlclose, return from main
  *   quick-exit      fmi2Terminate, fmi2FreeInstance, dlclose, then _exit(): no atexit
  *                   handlers and no destructors of libraries still loaded
+ * --finalize-python calls a pythonfmu FMU's exported finalizePythonInterpreter() after the last
+ * fmi2FreeInstance (the host-side workaround for the abort at exit); --instances N runs
+ * instantiate ... free N times in turn in one process.
  *
  * Build: tests/hosts/build.sh (make c-host) -> build/hosts/fmi2host. Needs libxml2 and minizip.
  */
