@@ -7,8 +7,8 @@ fmpy's simulateCS does, so a result can equal the committed reference (written b
 bit. Every run gets an empty environment plus only the variables a test names: no Python on
 PATH, no PYTHON* variable, nothing inherited from pytest.
 
-* Native FMUs (build/native/<Model>.fmu, or $FMU_NATIVE_DIR): must run with nothing at all.
-  Skipped, with the reason, for each one that is not built.
+* Native FMUs (build/native/<Model>.fmu from `make native`, or $FMU_NATIVE_DIR): must run with
+  nothing at all. Skipped, with the reason, for each one that is not built.
 * pythonfmu FMUs (built from the sources by the ``fmu_dir`` fixture): the recipe of
   docs/fmus.md ("C hosts") - libpython preloaded and the project's venv made the interpreter's
   environment - and the errors a user meets without it.
@@ -149,8 +149,8 @@ def failure(proc: subprocess.CompletedProcess) -> str:
 def test_native_fmu_in_c_host_matches_its_reference(c_host, model, tmp_path):
     fmu = NATIVE_DIR / f"{model}.fmu"
     if not fmu.is_file():
-        pytest.skip(f"no native {model} FMU: {fmu} is not built (the native FMUs come from "
-                    "branch 'native', folder native/; FMU_NATIVE_DIR points elsewhere)")
+        pytest.skip(f"no native {model} FMU: {fmu} is not built (`make native` builds "
+                    "build/native/; FMU_NATIVE_DIR points elsewhere)")
     proc, out = run_host(c_host, fmu, model, {}, tmp_path)  # nothing at all in the environment
     assert proc.returncode == 0, failure(proc)
     assert "Py" not in proc.stderr, proc.stderr
