@@ -310,13 +310,33 @@ class FmuInstance:
                 try:
                     self._fn["fmi2Terminate"](self.component)
                 finally:
-                    self.slave.freeInstance()
+                    self.slave.fmi2FreeInstance(self.component)
+                    _release_pythonfmu_state(self.slave.dll)
+                    self.slave.freeLibrary()
             self.slave = None
         finally:
             _LOGS.pop(id(self), None)
             if self._scratch is not None:
                 shutil.rmtree(self._scratch, ignore_errors=True)
                 self._scratch = None
+
+
+def _release_pythonfmu_state(dll) -> None:
+    """Work around a use-after-free at process exit in pythonfmu's binary (0.6 to at least
+    0.7.0, PySlaveInstance.cpp): its global ``std::shared_ptr<PyState> pyState`` is destroyed by
+    the C++ exit handlers, then its ``__attribute__((destructor))`` function runs
+    ``finalizePythonInterpreter()``, which assigns to that destroyed object and frees its control
+    block again. Depending on the heap layout, the process aborts at exit ("free(): corrupted
+    unsorted chunks", "corrupted double-linked list"). Calling the exported
+    ``finalizePythonInterpreter`` once the library's last instance is freed (each FmuInstance
+    loads its own copy of the library) releases PyState while everything is alive, so the exit
+    handlers find an empty pointer. Libraries without that symbol are left alone."""
+    try:
+        release = dll.finalizePythonInterpreter
+    except AttributeError:
+        return
+    release.argtypes, release.restype = [], None
+    release()
 
 
 def enumeration_value(variable, value) -> int:

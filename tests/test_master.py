@@ -186,3 +186,16 @@ def test_runs_leave_no_extraction_folders(ssp):
     for _ in range(2):
         CoSimulation(read_system_description(ssp)).run(stop=0.01)
     assert set(Path(tempfile.gettempdir()).glob("fmu_*")) == before
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_a_process_that_ran_the_fmus_exits_cleanly(ssp, algorithm):
+    # pythonfmu's binary frees its interpreter state twice at process exit (a use-after-free
+    # that valgrind shows in finalizePythonInterpreter); the master releases that state when it
+    # frees each FMU (cosim.fmu._release_pythonfmu_state). Without it this child aborted at exit
+    # ("free(): corrupted unsorted chunks", status -6) whenever the heap layout exposed it.
+    code = (f"import cosim; r = cosim.simulate({str(ssp)!r}, stop=0.01, "
+            f"algorithm={algorithm!r}); print(len(r['time']))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=ROOT, timeout=300)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (0, "11\n", "")
