@@ -16,6 +16,7 @@ failure adds the FMU's last log messages below it).
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from pathlib import Path
@@ -73,7 +74,7 @@ def run(args) -> int:
     name = system.path.stem
     recorder = CsvRecorder(args.out / f"{name}.csv")
     tic = time.perf_counter()
-    sim.run(stop, step, start, recorder)
+    sim.run(stop, step, start, recorder, signals=(signal.SIGINT, signal.SIGTERM))
     print(f"{name}: {stop - start:g} s simulated in {time.perf_counter() - tic:.2f} s wall -> "
           f"{recorder.path}")
     return 0

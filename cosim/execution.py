@@ -74,20 +74,23 @@ class Interrupted(KeyboardInterrupt):
 
 
 class _Signals:
-    """While active: the first SIGINT (Ctrl-C) or SIGTERM sets ``received`` to its number, and
-    the loop stops at the next communication point (an FMU is never interrupted inside a call);
-    a second one raises KeyboardInterrupt at once. Installed only in the main thread and only
-    over the default handlers (a program's own handler, or a SIGINT that a pool worker
-    ignores, is left alone)."""
+    """While active: the first of ``signums`` (SIGINT: Ctrl-C; SIGTERM if asked for) sets
+    ``received`` to its number, and the loop stops at the next communication point (an FMU is
+    never interrupted inside a call); a second one raises KeyboardInterrupt at once. Installed
+    only in the main thread and only over the default handlers (a program's own handler, or a
+    SIGINT that a pool worker ignores, is left alone)."""
 
     DEFAULT = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+
+    def __init__(self, signums):
+        self.signums = tuple(signums)
 
     def __enter__(self):
         self.received = 0
         self._previous = {}
         if threading.current_thread() is threading.main_thread():
-            for signum, default in self.DEFAULT.items():
-                if signal.getsignal(signum) is default:
+            for signum in self.signums:
+                if signal.getsignal(signum) is self.DEFAULT[signum]:
                     self._previous[signum] = signal.signal(signum, self._handler)
         return self
 
@@ -298,6 +301,7 @@ class CoSimulation:
         self.strings: list[bytes] = [b""] * len(self.string_columns)
         self._record_index = np.arange(len(self.columns)) if record is None else np.array(
             [self.columns.index(r) for r in record], dtype=np.intp)
+        self._record_all = record is None  # then a row is a plain copy of ``outputs``
         self.record_columns = [self.columns[i] for i in self._record_index]
         self.record_units = [self.units[i] for i in self._record_index]
         self._incoming = {name: [c for c in self.system.connections if c.end_element == name]
@@ -381,12 +385,15 @@ class CoSimulation:
 
     def run(self, stop: float | None = None, step: float | None = None,
             start: float | None = None, recorder=None,
-            progress: Callable[[int, int], None] | None = None):
+            progress: Callable[[int, int], None] | None = None,
+            signals: tuple = (signal.SIGINT,)):
         """Initialize, run from start to stop with a fixed step, record, free the FMUs.
 
-        Defaults come from the SSD's DefaultExperiment. On a failure (SimulationError) or
-        Ctrl-C (Interrupted) the recorder is closed with ``complete = False`` and what happened,
-        who failed and when, then the exception is raised. Returns the recorder.
+        Defaults come from the SSD's DefaultExperiment. On a failure (SimulationError) or one
+        of ``signals`` (Interrupted; the command line adds SIGTERM, a library caller in a pool
+        may prefer the default of its SIGTERM) the recorder is closed with ``complete = False``
+        and what happened, who failed and when, then the exception is raised. Returns the
+        recorder.
         """
         exp = self.system.experiment
         start = exp.start_time if start is None else start
@@ -401,15 +408,17 @@ class CoSimulation:
                   "stop": stop, "step": step}
         t = last = clock.time(0)
         record = recorder.record if recorder is not None else None
+        row = self.outputs.copy if self._record_all else (
+            lambda take=self.outputs.take, index=self._record_index: take(index))
         failure: SimulationError | Interrupted | None = None
-        with _Signals() as signals:
+        with _Signals(signals) as signals:
             try:
                 self.initialize(start, stop)
                 self.exchange()
                 for n in range(n_steps + 1):
                     if record is not None:
                         try:
-                            record(t, self.outputs[self._record_index])
+                            record(t, row())
                         except OSError as exc:
                             raise RecordingError(t, exc) from exc
                     last = t

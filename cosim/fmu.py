@@ -233,12 +233,15 @@ class FmuInstance:
             transfer = self._batched("fmi2GetReal", c_double, names, out)
             if not check_finite:
                 return transfer
-            isfinite, names = np.isfinite, list(names)
+            # out . 0 is NaN if and only if some value is NaN or infinite: one BLAS call, no
+            # temporary array (np.isfinite(out).all() costs three times as much)
+            dot, zeros, names = out.dot, np.zeros(len(names)), list(names)
 
             def get_real():
                 transfer()
-                if not isfinite(out).all():
-                    i = int(np.flatnonzero(~isfinite(out))[0])
+                check = dot(zeros)
+                if check != check:
+                    i = int(np.flatnonzero(~np.isfinite(out))[0])
                     raise NonFiniteOutput(self.name, names[i], float(out[i]), list(self.log))
             return get_real
         scratch = np.zeros(len(names), dtype=dtype)
