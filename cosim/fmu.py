@@ -233,12 +233,15 @@ class FmuInstance:
             transfer = self._batched("fmi2GetReal", c_double, names, out)
             if not check_finite:
                 return transfer
-            isfinite, names = np.isfinite, list(names)
+            # out . 0 is NaN if and only if some value is NaN or infinite: one BLAS call, no
+            # temporary array (np.isfinite(out).all() costs three times as much)
+            dot, zeros, names = out.dot, np.zeros(len(names)), list(names)
 
             def get_real():
                 transfer()
-                if not isfinite(out).all():
-                    i = int(np.flatnonzero(~isfinite(out))[0])
+                check = dot(zeros)
+                if check != check:
+                    i = int(np.flatnonzero(~np.isfinite(out))[0])
                     raise NonFiniteOutput(self.name, names[i], float(out[i]), list(self.log))
             return get_real
         scratch = np.zeros(len(names), dtype=dtype)
@@ -310,13 +313,33 @@ class FmuInstance:
                 try:
                     self._fn["fmi2Terminate"](self.component)
                 finally:
-                    self.slave.freeInstance()
+                    self.slave.fmi2FreeInstance(self.component)
+                    _release_pythonfmu_state(self.slave.dll)
+                    self.slave.freeLibrary()
             self.slave = None
         finally:
             _LOGS.pop(id(self), None)
             if self._scratch is not None:
                 shutil.rmtree(self._scratch, ignore_errors=True)
                 self._scratch = None
+
+
+def _release_pythonfmu_state(dll) -> None:
+    """Work around a use-after-free at process exit in pythonfmu's binary (0.6 to at least
+    0.7.0, PySlaveInstance.cpp): its global ``std::shared_ptr<PyState> pyState`` is destroyed by
+    the C++ exit handlers, then its ``__attribute__((destructor))`` function runs
+    ``finalizePythonInterpreter()``, which assigns to that destroyed object and frees its control
+    block again. Depending on the heap layout, the process aborts at exit ("free(): corrupted
+    unsorted chunks", "corrupted double-linked list"). Calling the exported
+    ``finalizePythonInterpreter`` once the library's last instance is freed (each FmuInstance
+    loads its own copy of the library) releases PyState while everything is alive, so the exit
+    handlers find an empty pointer. Libraries without that symbol are left alone."""
+    try:
+        release = dll.finalizePythonInterpreter
+    except AttributeError:
+        return
+    release.argtypes, release.restype = [], None
+    release()
 
 
 def enumeration_value(variable, value) -> int:
