@@ -21,7 +21,7 @@ from spacerobot.trajectory import quintic
 from viewer import Robot, Skeleton, animate, frame_times, load_run, run_from_columns
 from viewer.__main__ import main as viewer_main
 from viewer.browser import Browser, find_chromium
-from viewer.page import key_times, meshcat_session, write_html
+from viewer.page import key_times, write_html
 from viewer.report import write_motion
 from viewer.skeleton import BOX_FACES
 
@@ -240,13 +240,22 @@ def test_animate_refuses_too_many_runs(tmp_path):
 
 
 # -- the page -----------------------------------------------------------------------------
-def test_meshcat_server_is_ended_even_on_error():
-    with pytest.raises(RuntimeError, match="planted"):
-        with meshcat_session() as vis:
-            proc = vis.window.server_proc
-            assert proc.poll() is None
-            raise RuntimeError("planted")
-    assert proc.poll() is not None
+def test_page_is_written_without_a_process_or_a_socket(tmp_path, monkeypatch):
+    """meshcat's own server would listen on every interface; the page is built without it."""
+    import socket
+    import subprocess
+
+    import zmq
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the page must be built without a subprocess or a socket")
+
+    monkeypatch.setattr(subprocess, "Popen", refuse)
+    monkeypatch.setattr(socket.socket, "bind", refuse)
+    monkeypatch.setattr(socket.socket, "connect", refuse)
+    monkeypatch.setattr(zmq.Context, "socket", refuse)
+    info = write_html(pair(nominal(), 1.0), Robot.from_description(), tmp_path / "v.html")
+    assert info.bytes > 500_000
 
 
 def test_page_is_self_contained_with_meshcat_and_its_slider(tmp_path):

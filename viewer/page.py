@@ -15,14 +15,11 @@ path (grey) and the actual one (the run's colour). The animation has one keyfram
 ``1 / key_rate`` s of simulated time; three.js interpolates between them (linearly for
 positions, spherically for attitudes).
 
-``meshcat.Visualizer`` starts meshcat's server as a subprocess (ZeroMQ and HTTP on 127.0.0.1);
-``meshcat_session`` makes sure it is ended.
+No server runs: see ``InProcessWindow``.
 """
 from __future__ import annotations
 
-import contextlib
 import html
-import io
 import json
 import re
 import time as _time
@@ -50,23 +47,51 @@ class PageInfo:
     build_seconds: float
 
 
-@contextlib.contextmanager
-def meshcat_session():
-    """Yield a ``meshcat.Visualizer`` on its own server subprocess (loopback only); the server
-    is killed and reaped on exit, whatever happens."""
+class _Replies:
+    """Stands for the bridge's ZeroMQ socket: keeps what the bridge answers."""
+
+    def send(self, data: bytes) -> None:
+        self.last = data
+
+
+class InProcessWindow:
+    """meshcat's ViewerWindow without meshcat's server: no subprocess, no port.
+
+    ``meshcat.Visualizer()`` starts meshcat's server (``meshcat.servers.zmqserver``) as a
+    subprocess, whose HTTP file server listens on every interface (0.0.0.0:7000, seen with
+    ``ss -ltn``), only to keep the scene and write the static page. This window hands each
+    command straight to that server's own code -- its scene tree and its ``get_scene`` page
+    writer, ``ZMQWebSocketBridge.handle_zmq`` -- on a bridge object created without its
+    sockets. Same page, bit for bit, as through the server (meshcat 0.3.x).
+    """
+
+    def __init__(self):
+        import umsgpack
+        from meshcat.servers.tree import SceneTree
+        from meshcat.servers.zmqserver import ZMQWebSocketBridge
+        bridge = ZMQWebSocketBridge.__new__(ZMQWebSocketBridge)  # no __init__: no sockets
+        bridge.tree, bridge.websocket_pool, bridge.zmq_socket = SceneTree(), set(), _Replies()
+        self._bridge, self._pack = bridge, umsgpack.packb
+
+    def send(self, command) -> None:
+        """What ViewerWindow.send sends over ZeroMQ: type, path, msgpack of the command."""
+        data = command.lower()
+        self._bridge.handle_zmq([data["type"].encode("utf-8"), data["path"].encode("utf-8"),
+                                 self._pack(data)])
+        reply = self._bridge.zmq_socket.last
+        if reply != b"ok":
+            raise RuntimeError(f"meshcat refused {data['type']} {data['path']}: {reply!r}")
+
+    def get_scene(self) -> str:
+        """The static page of the scene so far (meshcat's viewer and the commands inlined)."""
+        self._bridge.handle_zmq([b"get_scene"])
+        return self._bridge.zmq_socket.last.decode("utf-8")
+
+
+def visualizer():
+    """A ``meshcat.Visualizer`` on an ``InProcessWindow``."""
     import meshcat
-    with contextlib.redirect_stdout(io.StringIO()):  # it prints the viewer's URL
-        vis = meshcat.Visualizer()
-    window = vis.window
-    try:
-        yield vis
-    finally:
-        window.zmq_socket.close(linger=0)
-        proc = window.server_proc
-        proc.kill()
-        proc.wait()
-        for stream in (proc.stdout, proc.stderr):
-            stream.close()
+    return meshcat.Visualizer(window=InProcessWindow())
 
 
 def key_times(runs: list[Run], key_rate: float) -> np.ndarray:
@@ -208,13 +233,12 @@ def write_html(runs: list[Run], robot: Robot, out: Path | str, title: str | None
                spacing: float | None = None, key_rate: float = 10.0, vis=None) -> PageInfo:
     """Write the interactive page of ``runs`` (side by side) to ``out``; see the module doc.
 
-    ``vis``: a Visualizer to reuse (from ``meshcat_session``); default a session of its own."""
+    ``vis``: the meshcat Visualizer to build the scene in (default ``visualizer()``); its
+    scene is cleared first."""
     tic = _time.perf_counter()
-    with contextlib.ExitStack() as stack:
-        if vis is None:
-            vis = stack.enter_context(meshcat_session())
-        keys = build_scene(vis, runs, robot, spacing, key_rate)
-        page = vis.static_html()
+    vis = vis if vis is not None else visualizer()
+    keys = build_scene(vis, runs, robot, spacing, key_rate)
+    page = vis.static_html()
     n_commands = page.count('fetch("data:')
     duration = max(r.time[-1] for r in runs)
     title = title or " vs ".join(r.label for r in runs)

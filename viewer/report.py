@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Mapping, Sequence
 
 from .animation import animate
-from .page import meshcat_session, write_html
+from .page import visualizer, write_html
 from .runs import Robot, Run, run_from_columns
 
 
@@ -58,9 +58,9 @@ def write_motion(out: Path | str, runs: Mapping[str, Mapping], pairs: Mapping[st
     gif_args = {p: (selected[p], robot, out / f"motion-{p}.gif", fps, speed) for p in gifs}
 
     def pages() -> dict:
-        with meshcat_session() as vis:
-            return {p: write_html(r, robot, out / f"viewer-{p}.html", vis=vis)
-                    for p, r in selected.items()}
+        vis = visualizer()
+        return {p: write_html(r, robot, out / f"viewer-{p}.html", vis=vis)
+                for p, r in selected.items()}
 
     if jobs > 1 and gifs and "fork" in multiprocessing.get_all_start_methods():
         with ProcessPoolExecutor(max_workers=min(jobs, len(gifs)),
