@@ -5,7 +5,9 @@ Each test compares an engine with our master at the tolerance its measured cause
   point (t = h) the plant is off by exactly the fitted INITIAL_DEVIATION, up to one step of
   motion (measured 3.4e-7 at h = 1 ms; bound 1e-5);
 - a one-step delay of a Jacobi schedule, or CoFmuPy's: the difference is first order, so it
-  halves with h (observed ratios 1.99-2.01; [1.8, 2.2] leaves room for the second-order rest).
+  halves with h (observed ratios 1.99-2.01; [1.8, 2.2] leaves room for the second-order rest);
+  and once the cause is removed (fmpy given our initial inputs = our Jacobi run; CoFmuPy with
+  the error integral made negligible = our master), what is left is rounding.
 Horizons are short (0.5 s); the full 20 s matrix is `make interop`.
 """
 from __future__ import annotations
@@ -90,6 +92,12 @@ def test_fmpy_with_parameter_set_is_first_order(ssp, master):
     # Jacobi and inputs at 0 in the first step (75 N.m of actuation missing for one step)
     assert 0 < d < 1e-3, d
     assert 1.8 <= ratio <= 2.2, ratio
+    # ... and nothing else: given our inputs at t0, it is our Jacobi run (measured 6e-17 in q,
+    # 7e-14 in u over 0.5 s; fmpy's accumulated time t += h is all that may differ)
+    fed = interop.run_fmpy(ssp, CASE, STOP, H, with_parameter_set=True, initial_inputs=True)
+    jac = interop.run_jacobi(ssp, CASE, STOP, H)
+    assert interop.difference(fed.result, jac.result, "Plant.q.", H) <= 1e-12
+    assert interop.difference(fed.result, jac.result, "Controller.u.", H) <= 1e-9
 
 
 def test_fmpy_cannot_set_a_string_and_reads_false_as_true():
@@ -146,6 +154,14 @@ def test_cofmupy_in_its_own_venv(ssp, master, tmp_path_factory):
     d, ratio = _first_order(engine, master, STOP, run)
     assert 0 < d < 1e-5, d
     assert 1.8 <= ratio <= 2.2, ratio
+    # ... and nothing else: with the integral made negligible in both, the same values
+    # (measured 7e-15 in q, 2.5e-12 in u over 1 s; bounds: rounding of 500 steps)
+    off = interop.integral_gain_off()
+    cof = interop.run_cofmupy(ssp, CASE, STOP, H, interop.DEFAULT_VENV, use_api=True,
+                              work=work, overrides=off)
+    ours = interop.run_master(ssp, CASE, STOP, H, overrides=off)
+    assert interop.difference(cof.result, ours.result, "Plant.q.", H) <= 1e-12
+    assert interop.difference(cof.result, ours.result, "Controller.u.", H) <= 1e-9
     # the typed parameters in the JSON itself: what CoFmuPy 1.0.0 answers
     config = work / f"{CASE}.json"
     typed = json.loads(interop._cofmupy(interop.cofmupy_python(interop.DEFAULT_VENV),

@@ -58,11 +58,19 @@ def initial_values(system, stop: float) -> dict[str, float]:
         sim.close()
 
 
+def initial_inputs(system, stop: float) -> dict[str, float]:
+    """Every connected input's value at t0, ``{"Component.input": value}``: its source's
+    output after Initialization Mode (``initial_values``)."""
+    t0 = initial_values(system, stop)
+    return {f"{c.end_element}.{c.end_connector}": t0[f"{c.start_element}.{c.start_connector}"]
+            for c in system.connections}
+
+
 def configuration(system, stop: float) -> tuple[dict, dict]:
     """(CoFmuPy configuration, the API side file) of one system description; FMU paths are
     the FMU file names (CoFmuPy looks for them under the configuration's folder)."""
     from cosim import CoSimulation
-    t0 = initial_values(system, stop)
+    inputs = initial_inputs(system, stop)
     fmus, typed = [], {}
     for name, comp in system.components.items():
         init = {}
@@ -74,7 +82,7 @@ def configuration(system, stop: float) -> tuple[dict, dict]:
                 init[pname] = float(value)
         for c in system.connections:
             if c.end_element == name:
-                init[c.end_connector] = t0[f"{c.start_element}.{c.start_connector}"]
+                init[c.end_connector] = inputs[f"{name}.{c.end_connector}"]
         fmus.append({"id": name, "name": name, "path": comp.source.name, "initialization": init})
     connections = [{"source": {"id": c.start_element, "variable": c.start_connector,
                                "type": "fmu", "unit": ""},
@@ -87,12 +95,15 @@ def configuration(system, stop: float) -> tuple[dict, dict]:
     return config, {"typed_parameters": typed, "sequence_order": [[n] for n in order]}
 
 
-def export(ssp: Path | str, case: str, out: Path | str, stop: float) -> Path:
-    """Write ``out/<case>.json``, ``out/<case>.api.json`` and the FMUs; return the JSON path."""
+def export(ssp: Path | str, case: str, out: Path | str, stop: float,
+           overrides: dict | None = None) -> Path:
+    """Write ``out/<case>.json``, ``out/<case>.api.json`` and the FMUs; return the JSON path.
+    ``overrides``: ``{"Component.variable": value}`` applied over the case's parameter sets."""
     import shutil
 
     from cosim import read_system_description
-    system = read_system_description(ssp, case)
+    from cosim.ssd import with_parameters
+    system = with_parameters(read_system_description(ssp, case), overrides or {})
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     for comp in system.components.values():

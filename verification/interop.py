@@ -114,9 +114,12 @@ def first_common(a: dict, b: dict, prefix: str, step: float) -> tuple[float, np.
 
 
 # -- our master --------------------------------------------------------------------------------
-def _system(ssp, case, applied: dict | None = None):
+def _system(ssp, case, applied: dict | None = None, overrides: dict | None = None):
+    """The case's system description; with only the ``applied`` parameters if given, after
+    ``overrides`` (``{"Component.variable": value}``) are laid over the case's."""
     from cosim import read_system_description
-    system = read_system_description(ssp, case)
+    from cosim.ssd import with_parameters
+    system = with_parameters(read_system_description(ssp, case), overrides or {})
     if applied is None:
         return system
     comps = {n: dataclasses.replace(c, parameters=dict(applied.get(n, {})))
@@ -124,10 +127,11 @@ def _system(ssp, case, applied: dict | None = None):
     return dataclasses.replace(system, components=comps)
 
 
-def run_master(ssp, case: str, stop: float, step: float, applied: dict | None = None) -> Run:
+def run_master(ssp, case: str, stop: float, step: float, applied: dict | None = None,
+               overrides: dict | None = None) -> Run:
     """Our master (Gauss-Seidel by feedthrough) on the case, or with only ``applied``."""
     from cosim import CoSimulation, MemoryRecorder
-    sim = CoSimulation(_system(ssp, case, applied))
+    sim = CoSimulation(_system(ssp, case, applied, overrides))
     order = list(sim.order)
     start = time.perf_counter()
     result = sim.run(stop=stop, step=step, start=0.0, recorder=MemoryRecorder()).result()
@@ -211,12 +215,15 @@ def fmpy_parameter_set(system):
 
 
 @contextmanager
-def fmpy_spies(set_strings: bool):
-    """For one simulate_ssp call: record the Plant's ``u.*`` inputs at its first step, and
-    (``set_strings``) let ``set_value`` set String variables with fmi2SetString."""
+def fmpy_spies(set_strings: bool, initial: dict | None = None):
+    """For one simulate_ssp call: record the Plant's ``u.*`` inputs at its first step,
+    (``set_strings``) let ``set_value`` set String variables with fmi2SetString, and
+    (``initial``: ``{"Component.input": value}``) give each component's first step these
+    inputs instead of fmpy's zeros."""
     import fmpy.ssp.simulation as sim
     original_set, original_step = sim.set_value, sim.do_step
     first: dict = {}
+    started: set[str] = set()
 
     def set_value(component, name, value):
         variable = component.variables[name]
@@ -226,6 +233,11 @@ def fmpy_spies(set_strings: bool):
             original_set(component, name, value)
 
     def do_step(component, t, h):
+        if initial is not None and component.name not in started:
+            started.add(component.name)
+            for c in component.connectors:
+                if c.kind == "input":
+                    c.value = initial[f"{component.name}.{c.name}"]
         if component.name == "Plant" and not first:
             first.update({c.name: float(c.value) for c in component.connectors
                           if c.kind == "input" and c.name.startswith("u.")})
@@ -261,15 +273,20 @@ def fmpy_typed_values() -> dict[str, str]:
     return {"String": string, "Boolean": f"sets {calls[-1][1][0]!r}"}
 
 
-def run_fmpy(ssp, case: str, stop: float, step: float, with_parameter_set: bool) -> Run:
-    """``fmpy.ssp.simulate_ssp`` on the variant: as a user calls it, or with ``parameter_set``."""
+def run_fmpy(ssp, case: str, stop: float, step: float, with_parameter_set: bool,
+             initial_inputs: bool = False) -> Run:
+    """``fmpy.ssp.simulate_ssp`` on the variant: as a user calls it, or with ``parameter_set``;
+    ``initial_inputs``: the first step gets our inputs at t0 instead of zeros (a spy)."""
     from fmpy.ssp.simulation import simulate_ssp
     from fmpy.ssp.ssd import read_ssd
+
+    from verification.export_cofmupy import initial_inputs as inputs_at_t0
     system = _system(ssp, case)
+    initial = inputs_at_t0(system, stop) if initial_inputs else None
     with ssp_with_default(ssp, case) as path:
         read = sum(len(e.parameterBindings) for e in read_ssd(str(path)).system.elements)
         pset = fmpy_parameter_set(system) if with_parameter_set else None
-        with fmpy_spies(set_strings=with_parameter_set) as first:
+        with fmpy_spies(set_strings=with_parameter_set, initial=initial) as first:
             start = time.perf_counter()
             rows = simulate_ssp(str(path), stop_time=stop, step_size=step, parameter_set=pset)
             wall = time.perf_counter() - start
@@ -363,13 +380,13 @@ def cofmupy_orders(python: Path, config: Path, seeds=range(8)) -> dict[str, list
 
 
 def run_cofmupy(ssp, case: str, stop: float, step: float, venv: Path, use_api: bool,
-                work: Path | None = None, seed: str = "0") -> Run:
+                work: Path | None = None, seed: str = "0", overrides: dict | None = None) -> Run:
     """The exported configuration in CoFmuPy (its venv, PYTHONHASHSEED=``seed``), as documented
-    or with the API workaround."""
+    or with the API workaround; ``overrides`` as in ``_system``."""
     from verification.export_cofmupy import export
     python = cofmupy_python(venv)
     folder = Path(work or tempfile.mkdtemp(prefix="interop_cofmupy_"))
-    config = export(ssp, case, folder, stop)
+    config = export(ssp, case, folder, stop, overrides)
     out = folder / f"{case}-{'api' if use_api else 'json'}-{step:g}-{stop:g}.npz"
     _cofmupy(python, "run", config, "--stop", stop, "--step", step, "--out", out,
              *(["--api"] if use_api else []), seed=seed)
@@ -377,7 +394,7 @@ def run_cofmupy(ssp, case: str, stop: float, step: float, venv: Path, use_api: b
     with np.load(out) as data:
         columns = {k: data[k] for k in data.files}
     result = aligned(columns["time"], columns, step, lag=1, stop=stop)
-    system = _system(ssp, case)
+    system = _system(ssp, case, overrides=overrides)
     reals = {n: {p: v for p, v in c.parameters.items() if not isinstance(v, (bool, str))}
              for n, c in system.components.items()}
     applied = {n: dict(c.parameters) for n, c in system.components.items()} if use_api else reals
@@ -394,6 +411,26 @@ def run_cofmupy(ssp, case: str, stop: float, step: float, venv: Path, use_api: b
     if work is None:
         shutil.rmtree(folder, ignore_errors=True)
     return run
+
+
+def integral_gain_off() -> dict:
+    """Overrides that make the Controller's error integral negligible: Ki = 1e-9 1/s2 on every
+    coordinate (the smallest kind of value it accepts is > 0)."""
+    from spacerobot import config as cfg
+    return {f"Controller.Ki.{c}": 1e-9 for c in cfg.COORDINATES}
+
+
+def integral_off(ssp, case: str, stop: float, step: float, venv: Path) -> str:
+    """CoFmuPy (API workaround) against our master with the error integral made negligible in
+    both: what is left of their difference (a cell of the matrix)."""
+    off = integral_gain_off()
+    cof = run_cofmupy(ssp, case, stop, step, venv, use_api=True, overrides=off)
+    ours = run_master(ssp, case, stop, step, overrides=off)
+    dq = difference(cof.result, ours.result, "Plant.q.", step)
+    du = difference(cof.result, ours.result, "Controller.u.", step)
+    return (f"with Controller.Ki.* = 1e-9 in both runs ({stop:g} s): Δq {_fmt(dq)}, Δu "
+            f"{_fmt(du)}, so the rest is the Controller's error integral, which CoFmuPy "
+            "advances with the inputs of the step's end (it sets the inputs, then steps)")
 
 
 # -- a C host with native FMUs -----------------------------------------------------------------
@@ -617,6 +654,14 @@ def build(ssp, case: str, stop: float, step: float, short: float, venv: Path,
                      f"{_fmt(same)}: its difference to our master is the Jacobi schedule.")
     m.add("fmpy", lambda s, h: run_fmpy(ssp, case, s, h, with_parameter_set=False))
     m.add("fmpy+set", lambda s, h: run_fmpy(ssp, case, s, h, with_parameter_set=True))
+    if "cause" in m.rows[-1]:
+        fed = run_fmpy(ssp, case, short, step, with_parameter_set=True, initial_inputs=True)
+        jac = run_jacobi(ssp, case, short, step)
+        m.rows[-1]["cause"] += (
+            f"; given our inputs at t0 in its first step (a spy on fmpy's do_step), it is our "
+            f"Jacobi run to Δq {_fmt(difference(fed.result, jac.result, 'Plant.q.', step))}, "
+            f"Δu {_fmt(difference(fed.result, jac.result, 'Controller.u.', step))} "
+            f"({short:g} s): the rest is the Jacobi schedule and the inputs at 0")
     work = Path(tempfile.mkdtemp(prefix="interop_cofmupy_"))
     try:
         python = cofmupy_python(venv)
@@ -648,6 +693,8 @@ def build(ssp, case: str, stop: float, step: float, short: float, venv: Path,
 
         m.add("cofmupy", json_run)
         m.add("cofmupy+api", api_run)
+        if "cause" in m.rows[-1]:
+            m.rows[-1]["cause"] += "; " + integral_off(ssp, case, short, step, venv)
         other = next((k for k, f in first.items() if f != "Plant"), None)
         if other is not None:
             alt = run_cofmupy(ssp, case, short, step, venv, use_api=False, seed=other)
