@@ -1,4 +1,4 @@
-"""The interop matrix: every FMI engine we can reach, run on the same SSP, measured against our master.
+"""The interop matrix: every FMI engine we can reach, run on one SSP, measured against our master.
 
     python -m verification.interop [--ssp S] [--case C] [--stop 20] [--step 1e-3] [--short 2]
                                    [--cofmupy-venv build/venv-cofmupy] [--out docs/interop.md]
@@ -137,7 +137,8 @@ def run_master(ssp, case: str, stop: float, step: float, applied: dict | None = 
     result = sim.run(stop=stop, step=step, start=0.0, recorder=MemoryRecorder()).result()
     return Run(result, time.perf_counter() - start, applied, facts={
         "loads": "the SSP unchanged (every variant)",
-        "strings": "yes: fmi2SetString / fmi2SetBoolean from the .ssv (`FmuInstance.set_start_values`)",
+        "strings": ("yes: fmi2SetString / fmi2SetBoolean from the .ssv "
+                    "(`FmuInstance.set_start_values`)"),
         "order": "Gauss-Seidel by direct feedthrough: " + ", ".join(order),
         "what": "`cosim.simulate`"})
 
@@ -504,10 +505,12 @@ class Matrix:
         # Parameter bindings: the first common time point against our master.
         t_first, dq = first_common(full.result, ref.result, "Plant.q.", h)
         if np.max(np.abs(dq)) <= 1e-3 * np.max(np.abs(self.deviation)):
-            row["bindings"] = f"yes (Plant.q at t = {t_first:g} s = ours to {_fmt(np.max(np.abs(dq)))})"
+            row["bindings"] = (f"yes (Plant.q at t = {t_first:g} s = ours to "
+                               f"{_fmt(np.max(np.abs(dq)))})")
         else:
-            row["bindings"] = (f"no: Plant.q − ours at t = {t_first:g} s is −INITIAL_DEVIATION to "
-                               f"{_fmt(np.max(np.abs(dq + self.deviation)))}")
+            off = np.max(np.abs(dq + self.deviation))
+            row["bindings"] = (f"no: Plant.q − ours at t = {t_first:g} s is "
+                               f"−INITIAL_DEVIATION to {_fmt(off)}")
             if "bindings_read" in full.facts:
                 row["bindings"] += (f" (fmpy's reader reads the {full.facts['bindings_read']} "
                                     "ParameterBindings; simulate_ssp never applies them)")
@@ -641,10 +644,7 @@ def build(ssp, case: str, stop: float, step: float, short: float, venv: Path,
     m = Matrix(ssp, case, stop, step, short, venv, log)
     notes = []
 
-    def master(stop_, h):
-        return m.master(stop_, h)
-
-    m.add("master", master)
+    m.add("master", m.master)
     m.add("jacobi", lambda s, h: run_jacobi(ssp, case, s, h))
     m.add("libcosim", lambda s, h: run_libcosim(ssp, case, s, h))
     if m.rows[-1].get("cause") and "unavailable" not in m.rows[-1]:
@@ -700,17 +700,19 @@ def build(ssp, case: str, stop: float, step: float, short: float, venv: Path,
             alt = run_cofmupy(ssp, case, short, step, venv, use_api=False, seed=other)
             same = run_cofmupy(ssp, case, short, step, venv, use_api=False)
             base = m.master(short, step, same.applied)
+            d_alt = difference(alt.result, base.result, "Plant.q.", step)
+            d_same = difference(same.result, base.result, "Plant.q.", step)
             notes.append(f"- CoFmuPy from the JSON with PYTHONHASHSEED={other} (loop order "
-                         f"{alt.facts['sequence']}): Δq {_fmt(difference(alt.result, base.result, 'Plant.q.', step))}"
-                         f" against our master with the same parameters over {short:g} s, "
-                         f"Δq {_fmt(difference(same.result, base.result, 'Plant.q.', step))} with "
+                         f"{alt.facts['sequence']}): Δq {_fmt(d_alt)} against our master with "
+                         f"the same parameters over {short:g} s, Δq {_fmt(d_same)} with "
                          f"PYTHONHASHSEED=0 ({same.facts['sequence']}).")
         probe = run_cofmupy(ssp, case, step * 2, step, venv, use_api=True)
         loaded = Path(probe.facts["pythonfmu"] or "?")
         bundled = "resources" in loaded.parts
         notes.append(f"- In CoFmuPy's venv the FMUs imported pythonfmu from "
                      f"`{'/'.join(loaded.parts[-3:])}`: "
-                     f"{'the copy bundled in the FMU, not the venv' + chr(39) + 's' if bundled else 'the venv' + chr(39) + 's own'}.")
+                     + ("the copy bundled in the FMU, not the venv's." if bundled
+                        else "the venv's own."))
     except EngineUnavailable as exc:
         m.add_unavailable("cofmupy", str(exc))
     finally:
