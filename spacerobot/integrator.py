@@ -41,19 +41,23 @@ def plant_rhs(t: float, x: np.ndarray, u: np.ndarray, dyn: RobotDynamics) -> np.
     return dx
 
 
-def rk4_step(f, t: float, x: np.ndarray, u, h: float, params) -> np.ndarray:
-    """One classical RK4 step of size h (s) from (t, x) with input u held. Every stage state is
-    checked (``check_stage``): the step is refused as soon as one leaves the model's domain."""
+def rk4_step(f, t: float, x: np.ndarray, u, h: float, params, domain=None) -> np.ndarray:
+    """One classical RK4 step of size h (s) from (t, x) with input u held. With a ``domain``
+    (``PlantDomain``) every stage state is checked: the step is refused as soon as one leaves
+    the model's domain."""
     half = 0.5 * h
     k1 = f(t, x, u, params)
     x2 = x + half * k1
-    check_stage(x2, t + half, 2)
+    if domain is not None:
+        domain.stage(x2, t + half, 2)
     k2 = f(t + half, x2, u, params)
     x3 = x + half * k2
-    check_stage(x3, t + half, 3)
+    if domain is not None:
+        domain.stage(x3, t + half, 3)
     k3 = f(t + half, x3, u, params)
     x4 = x + h * k3
-    check_stage(x4, t + h, 4)
+    if domain is not None:
+        domain.stage(x4, t + h, 4)
     k4 = f(t + h, x4, u, params)
     k2 += k3
     k2 *= 2.0
@@ -69,13 +73,11 @@ def substeps(step: float, max_step: float) -> int:
 
 
 def integrate(f, t: float, x: np.ndarray, u, step: float, max_step: float, params,
-              angles=None) -> np.ndarray:
+              domain=None) -> np.ndarray:
     """Integrate over one communication step with equal RK4 substeps <= max_step (s).
 
-    Raises SimulationError if the step needs more than MAX_SUBSTEPS substeps, if a stage or
-    substep state leaves the domain (``check_stage``, ``check_state``), or if one of the
-    coordinates ``angles`` (indices into q, in rad) changes by more than MAX_ANGLE_STEP in one
-    substep (the motion is not resolved, see there).
+    Raises SimulationError if the step needs more than MAX_SUBSTEPS substeps and, with a
+    ``domain`` (``PlantDomain``), as soon as a stage or substep state leaves it.
     """
     n = substeps(step, max_step)
     if n > MAX_SUBSTEPS:
@@ -84,20 +86,32 @@ def integrate(f, t: float, x: np.ndarray, u, step: float, max_step: float, param
     h = step / n
     for k in range(n):
         previous = x
-        x = rk4_step(f, t + k * h, x, u, h, params)
-        check_state(x, t + (k + 1) * h, previous)
-        if angles is not None:
-            check_resolved(previous, x, angles, t + (k + 1) * h, h)
+        x = rk4_step(f, t + k * h, x, u, h, params, domain)
+        if domain is not None:
+            domain.step(previous, x, t + (k + 1) * h, h)
     return x
 
 
-def check_stage(x: np.ndarray, t: float, stage: int) -> None:
-    """Raise SimulationError if an RK4 stage state is not finite or at the Euler singularity."""
-    if not (math.isfinite(x.sum()) and abs(math.cos(x[THETA])) >= SINGULARITY_COS):
-        try:
-            check_state(x, t)
-        except SimulationError as exc:
-            raise SimulationError(f"RK4 stage {stage}: {exc}") from None
+class PlantDomain:
+    """Where the plant's state x = [q, qd] (paper order) is valid: finite, away from the Euler
+    singularity, and resolved by the step (no angle of ``angles``, indices into q, moving more
+    than MAX_ANGLE_STEP in one internal step)."""
+
+    def __init__(self, angles):
+        self.angles = np.asarray(angles, dtype=np.intp)
+
+    def stage(self, x: np.ndarray, t: float, stage: int) -> None:
+        """Raise SimulationError if an RK4 stage state is not finite or at the singularity."""
+        if not (math.isfinite(x.sum()) and abs(math.cos(x[THETA])) >= SINGULARITY_COS):
+            try:
+                check_state(x, t)
+            except SimulationError as exc:
+                raise SimulationError(f"RK4 stage {stage}: {exc}") from None
+
+    def step(self, previous: np.ndarray, x: np.ndarray, t: float, h: float) -> None:
+        """Raise SimulationError if a substep left the domain or did not resolve the motion."""
+        check_state(x, t, previous)
+        check_resolved(previous, x, self.angles, t, h)
 
 
 def check_resolved(previous: np.ndarray, x: np.ndarray, angles, t: float, h: float) -> None:

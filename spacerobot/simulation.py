@@ -16,7 +16,7 @@ from .config import ControllerConfig, DisturbanceConfig, PlantConfig, Trajectory
 from .control import SlidingModeController, integrate_error
 from .disturbance import DisturbanceProfile
 from .dynamics import RobotDynamics
-from .integrator import check_state, integrate, plant_rhs
+from .integrator import PlantDomain, check_state, integrate, plant_rhs
 from .trajectory import quintic
 
 
@@ -63,7 +63,7 @@ def simulate(scenario: Scenario, stop: float, step: float = 1e-3, start: float =
             break
         x_prev = x
         x = integrate(plant_rhs, t, x, u + d, step, scenario.plant.max_step, plant_dyn,
-                      angles=plant_dyn.angles)
+                      PlantDomain(plant_dyn.angles))
         check_state(x, t + step, x_prev)
         e_int = integrate_error(e_int, q_des - q, step)
     return out

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from spacerobot import attitude, kinematics, robot
+from spacerobot import config as cfg
 from spacerobot.control import Gains
 from spacerobot.disturbance import DisturbanceProfile
 from spacerobot.dynamics import actuation, generalized_force
@@ -205,7 +206,7 @@ def test_fuzzy_map_on_arrays_of_any_shape_and_its_limits():
 
 
 def test_disturbance_profile_is_the_papers_with_eq19_sign():
-    profile = DisturbanceProfile()
+    profile = cfg.DisturbanceConfig().profile
     for t in np.linspace(0.0, 30.0, 61):
         # 1e-15 on values <= 0.4: cos(x) against sin(x + pi/2), one ulp apart
         np.testing.assert_allclose(profile(t), references.paper_disturbance(t), rtol=0,

@@ -1,6 +1,6 @@
 """Units and descriptions of every FMU parameter (what the modelDescription declares) against a
-table written here from the physics: a wrong unit in spacerobot.config.describe or
-spacerobot.robot.parameter_doc reaches every importing tool."""
+table written here from the physics: a wrong unit in a block's parameters() table
+(spacerobot.config, spacerobot.robot) reaches every importing tool."""
 from __future__ import annotations
 
 import re
@@ -8,11 +8,12 @@ import re
 import pytest
 
 from spacerobot import config as cfg
-from spacerobot.disturbance import DisturbanceProfile
 
-NAMES = (list(cfg.PlantConfig().to_parameters()) + list(cfg.ControllerConfig().to_parameters())
-         + list(cfg.TrajectoryConfig().to_parameters())
-         + list(cfg.disturbance_parameters(DisturbanceProfile())))
+DOCS = {p.name: (p.unit, p.description)
+        for config in (cfg.PlantConfig(), cfg.ControllerConfig(), cfg.TrajectoryConfig(),
+                       cfg.DisturbanceConfig())
+        for p in config.parameters()}
+NAMES = list(DOCS)
 LINEAR, ANGULAR = ("x", "y", "z"), ("phi", "theta", "psi", "th1", "th2", "th3")
 
 #: (pattern, unit, words the description must contain)
@@ -46,7 +47,7 @@ def test_unit_and_description(name):
     rows = [(unit, words) for pattern, unit, words in TABLE if re.search(pattern, name)]
     assert len(rows) == 1, (name, rows)
     unit, words = rows[0]
-    got_unit, text = cfg.describe(name)
+    got_unit, text = DOCS[name]
     assert got_unit == unit, (name, got_unit)
     for word in words:
         assert word in text, (name, text)
@@ -62,5 +63,5 @@ def test_unit_and_description(name):
 
 
 def test_descriptions_are_distinct():
-    texts = [cfg.describe(n)[1] for n in NAMES]
+    texts = [DOCS[n][1] for n in NAMES]
     assert len(set(texts)) == len(texts)

@@ -53,7 +53,7 @@ DECLARED = {
     "Plant": cfg.PlantConfig().to_parameters(),
     "Controller": cfg.ControllerConfig().to_parameters(),
     "Trajectory": cfg.TrajectoryConfig().to_parameters(),
-    "Disturbance": cfg.disturbance_parameters(DisturbanceProfile()),
+    "Disturbance": cfg.DisturbanceConfig().to_parameters(),
 }
 
 

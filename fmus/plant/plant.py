@@ -13,7 +13,8 @@ from pythonfmu.enums import Fmi2Status
 from fmus.common.slave import ArraySlave, StepError
 from spacerobot import config as cfg
 from spacerobot.dynamics import RobotDynamics
-from spacerobot.integrator import SimulationError, check_state, integrate, plant_rhs
+from spacerobot.integrator import (PlantDomain, SimulationError, check_state, integrate,
+                                   plant_rhs)
 from spacerobot.robot import N_BASE, nominal
 
 XYZ = ("x", "y", "z")
@@ -51,6 +52,7 @@ class Plant(ArraySlave):
     def configure(self):
         self.config = cfg.PlantConfig.from_parameters(self.parameters())
         self.dynamics = RobotDynamics(self.config.robot)
+        self.domain = PlantDomain(self.dynamics.angles)
         if not self.initialized:
             self.state_vector = np.concatenate((self.config.q0, self.config.qd0))
             check_state(self.state_vector, self.time)
@@ -71,7 +73,7 @@ class Plant(ArraySlave):
         u = self.group("u") + self.group("d")
         try:
             x = integrate(plant_rhs, t, self.state_vector, u, h, self.config.max_step,
-                          self.dynamics, angles=self.dynamics.angles)
+                          self.dynamics, self.domain)
             check_state(x, t + h, self.state_vector)
         except SimulationError as exc:
             raise StepError(str(exc)) from None
