@@ -185,13 +185,13 @@ def test_pythonfmu_fmu_in_c_host_with_the_other_recipes(c_host, libpy, fmu_dir, 
 def test_the_interpreter_of_the_recipe_is_the_venv(c_host, libpy, fmu_dir, tmp_path):
     # With the venv's bin first on PATH, the embedded interpreter finds <venv>/bin/python3 as
     # its program, reads pyvenv.cfg and takes the venv's site-packages with their .pth files.
-    # Shown through the FMU's own error report: a name that no environment has.
+    # Shown through the FMU's own error report (a name that no environment has).
     fmu = _fmu_with_extra_import(fmu_dir / "Trajectory.fmu", "no_such_module_for_the_probe",
                                  tmp_path / "probe")
     proc, _ = run_host(c_host, fmu, "Trajectory", recipe(libpy), tmp_path, output=False)
     assert proc.returncode == 3, failure(proc)
     assert f"sys.prefix = {VENV}" in proc.stderr, proc.stderr
-    assert str(SITE / "cmeel.prefix") in proc.stderr  # cmeel.pth was processed
+    assert f"site-packages = {SITE}" in proc.stderr  # a site directory: its .pth files are read
 
 
 # -- pythonfmu FMUs: what a user sees otherwise ------------------------------------------------

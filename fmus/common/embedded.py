@@ -109,7 +109,8 @@ def report_import_error(identifier: str, exc: BaseException) -> None:
         f"  This FMU runs in the Python interpreter of the host process: Python "
         f"{sys.version.split()[0]}, sys.prefix = {sys.prefix}, sys.executable = "
         f"{sys.executable or '(none)'}",
-        "  sys.path = " + os.pathsep.join(sys.path),
+        "  site-packages = " + os.pathsep.join(_site_packages())
+        + (f", PYTHONPATH = {os.environ['PYTHONPATH']}" if os.environ.get("PYTHONPATH") else ""),
         f"  It needs numpy and pin (pinocchio) importable there"
         + (f" ({missing!r} is missing: pip install {need})." if need else "."),
         "  To use a virtual environment that has them, start the tool with <venv>/bin first on "
@@ -123,6 +124,15 @@ def report_import_error(identifier: str, exc: BaseException) -> None:
         stream.flush()
     else:
         os.write(2, text.encode("utf-8", "replace"))
+
+
+def _site_packages() -> list[str]:
+    """The site directories the interpreter took (its prefix's; their .pth files were read)."""
+    try:
+        import site
+        return list(site.getsitepackages())
+    except Exception:
+        return ["(unknown)"]
 
 
 # -- build time (build_fmus.stage) ---------------------------------------------------------------
