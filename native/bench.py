@@ -12,7 +12,8 @@
 4. for scale, the pythonfmu FMUs through our master.
 
 ``measure()`` returns the numbers as a dict, for the project's benchmark to include. Wall clock,
-best of ``repeat``: run it on a quiet machine.
+best of ``repeat``; also the CPU time of each run (the FMUs run in the master's process, so on a
+machine shared with other jobs the CPU time is the better estimate of a quiet machine's wall).
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ import json
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -29,11 +31,24 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 
-def floor(binary: Path, stop: float, step: float) -> float:
-    """Wall seconds of the compiled floor (its own clock: the loop, not the process start)."""
+def floor(binary: Path, stop: float, step: float) -> tuple[float, float]:
+    """(wall, CPU) seconds of the compiled floor (its own clocks: the loop, not the start-up)."""
     out = subprocess.run([str(binary), repr(stop), repr(step)], capture_output=True, text=True,
                          check=True).stdout
-    return float(re.search(r"wall_s (\S+)", out).group(1))
+    return (float(re.search(r"wall_s (\S+)", out).group(1)),
+            float(re.search(r"cpu_s (\S+)", out).group(1)))
+
+
+def _clocked(f, *args) -> tuple[float, float]:
+    """(wall, CPU of this process) seconds of f(*args); the FMUs run in this process, so the CPU
+    time is what the run costs even on a machine shared with other jobs."""
+    cpu = time.process_time()
+    wall = f(*args)
+    return wall, time.process_time() - cpu
+
+
+def _best(runs: list[tuple[float, float]]) -> tuple[float, float]:
+    return min(r[0] for r in runs), min(r[1] for r in runs)
 
 
 def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = ROOT / "build" /
@@ -43,32 +58,43 @@ def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = 
 
     ssp = native / "SpaceRobot.ssp"
     out: dict = {"stop_s": stop, "step_s": step, "steps": int(round(stop / step))}
-    out["floor_s"] = min(floor(native / "native_floor", stop, step) for _ in range(repeat))
-    out["master_s"] = min(bench.master(ssp, stop, step) for _ in range(repeat))
+    out["floor_s"], out["floor_cpu_s"] = _best(
+        [floor(native / "native_floor", stop, step) for _ in range(repeat)])
+    out["master_s"], out["master_cpu_s"] = _best(
+        [_clocked(bench.master, ssp, stop, step) for _ in range(repeat)])
     out["master_over_floor"] = out["master_s"] / out["floor_s"]
+    out["master_over_floor_cpu"] = out["master_cpu_s"] / out["floor_cpu_s"]
     parts = bench.breakdown(ssp, stop, step)
     calls = out["steps"] + 1
     out["breakdown_s"] = parts["calls_s"]
     out["master_own_s"] = parts["overhead_s"]
     out["per_call_us"] = {k: v / calls * 1e6 for k, v in parts["calls_s"].items()}
-    lc = bench.libcosim(ssp, stop, step)
-    out["libcosim_s"] = None if lc is None else min(
-        [lc] + [bench.libcosim(ssp, stop, step) for _ in range(repeat - 1)])
+    try:
+        import libcosimpy  # noqa: F401
+    except ImportError:
+        out["libcosim_s"] = out["libcosim_cpu_s"] = None
+    else:
+        out["libcosim_s"], out["libcosim_cpu_s"] = _best(
+            [_clocked(bench.libcosim, ssp, stop, step) for _ in range(repeat)])
     if python_ssp is not None and python_ssp.is_file():
-        out["python_fmus_master_s"] = bench.master(python_ssp, stop, step)
+        out["python_fmus_master_s"], out["python_fmus_master_cpu_s"] = _clocked(
+            bench.master, python_ssp, stop, step)
     return out
 
 
 def report(r: dict) -> str:
-    lines = [f"fsmc-nominal, {r['stop_s']:g} s at {r['step_s'] * 1e3:g} ms ({r['steps']} steps)",
-             f"  compiled floor (C++, no FMI)         {r['floor_s']:8.3f} s",
-             f"  native FMUs, our master              {r['master_s']:8.3f} s"
-             f"  ({r['master_over_floor']:.2f} x floor)"]
+    lines = [f"fsmc-nominal, {r['stop_s']:g} s at {r['step_s'] * 1e3:g} ms ({r['steps']} steps); "
+             "best of the runs, wall and CPU seconds",
+             f"  compiled floor (C++, no FMI)   wall {r['floor_s']:8.3f}  cpu {r['floor_cpu_s']:8.3f}",
+             f"  native FMUs, our master        wall {r['master_s']:8.3f}  cpu {r['master_cpu_s']:8.3f}"
+             f"  ({r['master_over_floor']:.2f} x floor wall, {r['master_over_floor_cpu']:.2f} x cpu)"]
     if r.get("libcosim_s") is not None:
-        lines.append(f"  native FMUs, libcosim                {r['libcosim_s']:8.3f} s")
+        lines.append(f"  native FMUs, libcosim          wall {r['libcosim_s']:8.3f}  cpu "
+                     f"{r['libcosim_cpu_s']:8.3f}")
     if r.get("python_fmus_master_s") is not None:
-        lines.append(f"  pythonfmu FMUs, our master           {r['python_fmus_master_s']:8.3f} s")
-    lines.append("  our master's time per call (native FMUs):")
+        lines.append(f"  pythonfmu FMUs, our master     wall {r['python_fmus_master_s']:8.3f}  cpu "
+                     f"{r['python_fmus_master_cpu_s']:8.3f}")
+    lines.append("  our master's wall time per call (native FMUs, one run):")
     for key, us in sorted(r["per_call_us"].items(), key=lambda kv: -kv[1]):
         lines.append(f"    {key:28s} {us:8.2f} us/step  ({r['breakdown_s'][key]:.3f} s)")
     lines.append(f"    {'master loop itself':28s} {r['master_own_s'] / (r['steps'] + 1) * 1e6:8.2f} "

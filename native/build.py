@@ -141,7 +141,7 @@ def package(model: str, out: Path, work: Path, bundled: list[Path]) -> Path:
     gen = out / "gen" / model
     entries = [("modelDescription.xml", (gen / "modelDescription.xml").read_bytes(), 0o644),
                (f"binaries/linux64/{model}.so", strip(work / f"{model}.so"), 0o755)]
-    for lib in bundled:
+    for lib in bundled if model in ("Plant", "Controller") else []:  # the ones with pinocchio
         entries.append((f"binaries/linux64/{lib.name}", lib.read_bytes(), 0o755))
     for path in source_files():
         if path.name == "generate.py":

@@ -24,8 +24,9 @@ from fmpy.util import read_csv
 
 import cosim
 from spacerobot import metrics
+from study.metrics import tracking_error
 from verification import crosscheck
-from native_helpers import MODELS, ROOT, native_dir  # noqa: F401
+from native_helpers import MODELS, native_dir  # noqa: F401
 
 pytestmark = pytest.mark.fmu
 CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
@@ -58,7 +59,7 @@ def groups(a: dict, b: dict) -> dict[str, float]:
 
 
 def itae(r: dict) -> np.ndarray:
-    return metrics.itae(r["time"], metrics.tracking_error(r))
+    return metrics.itae(r["time"], tracking_error(r))
 
 
 @pytest.fixture(scope="module")

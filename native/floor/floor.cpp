@@ -1,12 +1,15 @@
 // The compiled floor: the fsmc-nominal closed loop (Trajectory -> Controller -> Plant, the
 // Disturbance off), 1 ms communication step, with the same cores as the FMUs and no FMI.
 //
-//   native_floor [stop_s] [step_s] [smc] [disturbance]   -> prints "wall_s <seconds>" and the state
+//   native_floor [stop_s] [step_s] [smc] [disturbance]
+//   -> prints "wall_s <s>", "cpu_s <s>" (process CPU time: the wall time of a quiet machine) and
+//      the final state
 //
 // Order as our master's (cosim/algorithm.py, Gauss-Seidel by feedthrough): at t_n read the
 // reference and the disturbance, read the plant state, compute the controller output from them,
 // then step every block from t_n to t_n + h (plant with u + d held, error integral by Euler).
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -59,6 +62,7 @@ int main(int argc, char** argv) {
     const double phase[] = {0.0, kPi / 2, 0.0, 0.0, kPi / 2, 0.0, 0.0, 0.0, 0.0};
 
     const auto tic = std::chrono::steady_clock::now();
+    const std::clock_t cpu_tic = std::clock();
     core::PlantCore plant(robot);
     core::ControllerLaw law(robot, gains, smc, fuzzy);
     std::vector<double> x(2 * nq, 0.0), e_int(nq, 0.0), q_des(nq), qd_des(nq), qdd_des(nq), u(nq), s(nq), d(nq),
@@ -84,7 +88,8 @@ int main(int argc, char** argv) {
         return 1;
     }
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - tic).count();
-    std::printf("wall_s %.6f\nsteps %ld\n", wall, steps);
+    const double cpu = static_cast<double>(std::clock() - cpu_tic) / CLOCKS_PER_SEC;
+    std::printf("wall_s %.6f\ncpu_s %.6f\nsteps %ld\n", wall, cpu, steps);
     for (int i = 0; i < 2 * nq; ++i) std::printf("x[%d] %.17g\n", i, x[i]);
     return 0;
 }
