@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate campaign clean native
+.PHONY: setup build run test bench validate campaign browser clean native c-host mutation interop
 
 setup: $(STAMP)
 
@@ -25,7 +25,13 @@ run: build
 	$(PY) -m study --ssp build/SpaceRobot.ssp --out results
 
 test: build
+	@tests/hosts/build.sh || echo "make test: no C host (see above); tests/test_c_host.py will skip"
 	$(PY) -m pytest
+
+# The C FMI host of tests/test_c_host.py (tests/hosts/fmi2host.c -> build/hosts/fmi2host). As root
+# with apt-get (CI) it installs its build dependencies itself; otherwise it names what is missing.
+c-host:
+	tests/hosts/build.sh
 
 bench: build
 	$(PY) -m verification.bench --ssp build/SpaceRobot.ssp --out results/bench.json
@@ -46,5 +52,31 @@ campaign: build
 validate: build
 	$(PY) -m verification.validate --out results/validation
 
+# Headless Chromium for the viewer's browser test (Debian package; tests/test_viewer.py skips
+# without it). Installs only as root and only when missing, so it is safe to repeat.
+browser:
+	@if command -v chromium >/dev/null 2>&1; then echo "chromium: $$(command -v chromium)"; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+			--no-install-recommends chromium >/dev/null && echo "chromium installed"; \
+	else echo "chromium missing and not root: the browser test will skip"; fi
+# Mutation testing, on demand (not in `make test` or CI): mutmut 3 over the core with the fast
+# kill set of pyproject.toml [tool.mutmut]; survivors and score in docs/testing.md.
+# MUTANTS='spacerobot.fuzzy*' limits the run; MUTATION_JOBS sets the parallel children.
+MUTANTS ?=
+MUTATION_JOBS ?= 2
+mutation: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,mutation]'
+	$(VENV)/bin/mutmut run --max-children $(MUTATION_JOBS) $(MUTANTS)
+	$(VENV)/bin/mutmut results > mutants/survivors.txt; \
+	  echo "survivors: $$(grep -c ': survived' mutants/survivors.txt || true)" \
+	       "(list: mutants/survivors.txt, \`$(VENV)/bin/mutmut show NAME\` for the diff)"
+
+# Interop matrix (docs/interop.md): the SSP in every engine we can reach, 20 s at 1 ms each.
+# CoFmuPy gets its own venv (build/venv-cofmupy, from PyPI: it pins old fmpy/pythonfmu).
+interop: build
+	$(PY) -m verification.interop setup-cofmupy build/venv-cofmupy || true
+	$(PY) -m verification.interop --ssp build/SpaceRobot.ssp --out docs/interop.md
+
 clean:
-	rm -rf build results
+	rm -rf build results mutants

@@ -23,7 +23,7 @@ import pytest
 from fmpy.util import read_csv
 
 import cosim
-from spacerobot import metrics
+from campaigns import metrics
 from study.metrics import tracking_error
 from verification import crosscheck
 from native_helpers import MODELS, native_dir  # noqa: F401

@@ -36,7 +36,7 @@ from cosim.algorithm import CoSimulation
 from cosim.recorder import MemoryRecorder, atomic_write_text
 from cosim.ssd import read_system_description
 from spacerobot.scenarios import scenario
-from spacerobot import metrics
+from campaigns import metrics
 
 ROOT = Path(__file__).resolve().parent.parent
 CASE = "fsmc-nominal"
