@@ -34,8 +34,9 @@ OPTIONS = {
 }
 
 
-def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float]:
-    """(wall s, peak resident GB) of a command run under /usr/bin/time -v."""
+def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float, float]:
+    """(wall s, peak resident GB, CPU s = user + system) of a command under /usr/bin/time -v.
+    On a shared machine the CPU time is the better measure: wall time grows with the load."""
     proc = subprocess.run(["/usr/bin/time", "-v", *cmd], cwd=cwd, capture_output=True, text=True)
     if proc.returncode != 0:
         raise RuntimeError(proc.stdout[-2000:] + proc.stderr[-3000:])
@@ -43,7 +44,9 @@ def timed(cmd: list[str], cwd: Path | None = None) -> tuple[float, float]:
     parts = [float(p) for p in wall.split(":")]
     seconds = sum(p * 60 ** i for i, p in enumerate(reversed(parts)))
     peak = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", proc.stderr).group(1))
-    return seconds, peak / 1024 / 1024
+    cpu = sum(float(re.search(rf"{kind} time \(seconds\): (\S+)", proc.stderr).group(1))
+              for kind in ("User", "System"))
+    return seconds, peak / 1024 / 1024, cpu
 
 
 def measure(name: str, options: dict, out: Path, stop: float) -> dict:
@@ -66,7 +69,7 @@ def measure(name: str, options: dict, out: Path, stop: float) -> dict:
     subprocess.run(["cmake", "-S", str(HERE), "-B", str(work), "-G", "Unix Makefiles"]
                    + [f"-D{k}={v}" for k, v in definitions.items()], check=True,
                    stdout=subprocess.DEVNULL)
-    row["dynamics_tu_s"], row["dynamics_tu_gb"] = timed(
+    row["dynamics_tu_s"], row["dynamics_tu_gb"], row["dynamics_tu_cpu_s"] = timed(
         ["cmake", "--build", str(work), "--target", "native_dynamics", "--parallel", "1"])
     tic = time.perf_counter()
     native_build.build(ROOT / "build", folder, options, jobs=2)
@@ -88,6 +91,7 @@ def measure(name: str, options: dict, out: Path, stop: float) -> dict:
     floor = subprocess.run([str(folder / "native_floor"), "20", "0.001"], capture_output=True,
                            text=True, check=True).stdout
     row["floor_20s_s"] = float(re.search(r"wall_s (\S+)", floor).group(1))
+    row["floor_20s_cpu_s"] = float(re.search(r"cpu_s (\S+)", floor).group(1))
     import numpy as np
 
     import cosim
