@@ -6,8 +6,8 @@
 1. the compiled floor: ``native_floor``, the same closed loop in C++ without FMI, built from the
    same sources as the FMUs (native/floor/floor.cpp);
 2. the native FMUs through our master (``verification.bench.master``: set-up, run, recording the
-   floor's variables, free), and where its time goes per FMU and call kind
-   (``verification.bench.breakdown``), per call;
+   floor's variables, free), and where its CPU time goes per FMU and call kind
+   (``cpu_breakdown``), per call;
 3. the native FMUs in libcosim (libcosimpy), if installed;
 4. for scale, the pythonfmu FMUs through our master.
 
@@ -23,6 +23,7 @@ import re
 import subprocess
 import sys
 import time
+from collections import defaultdict
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -51,6 +52,40 @@ def _best(runs: list[tuple[float, float]]) -> tuple[float, float]:
     return min(r[0] for r in runs), min(r[1] for r in runs)
 
 
+def cpu_breakdown(ssp: Path, stop: float, step: float) -> dict:
+    """CPU seconds (this thread) per (FMU, call kind) and of the master loop around them, for
+    one run: ``verification.bench``'s stopwatch with ``time.thread_time`` instead of the wall
+    clock, so the split holds on a loaded machine. Reading the clock costs ~0.3 us a call."""
+    from cosim.recorder import MemoryRecorder
+    from cosim.ssd import read_system_description
+    from verification import bench
+
+    master = bench.TimedCoSimulation.__mro__[1]  # the master itself, without the stopwatch
+
+    class CpuTimed(master):
+        def _bind(self) -> None:
+            super()._bind()
+            self.times: dict = defaultdict(float)
+            clock = time.thread_time
+
+            def timed(f, key):
+                def wrapper(*args):
+                    tic = clock()
+                    f(*args)
+                    self.times[key] += clock() - tic
+                return wrapper
+
+            self.calls = [(n, k, timed(f, (n, k))) for n, k, f in self.calls]
+            self.steppers = [(n, timed(f, (n, "doStep"))) for n, f in self.steppers]
+
+    sim = CpuTimed(read_system_description(ssp, bench.CASE), record=bench.FLOOR_RECORD)
+    tic = time.thread_time()
+    sim.run(stop=stop, step=step, recorder=MemoryRecorder())
+    total = time.thread_time() - tic
+    calls = {f"{k[0]}.{k[1]}": v for k, v in sorted(sim.times.items())}
+    return {"cpu_s": total, "calls_s": calls, "overhead_s": total - sum(calls.values())}
+
+
 def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = ROOT / "build" /
             "SpaceRobot.ssp", stop: float = 20.0, step: float = 1e-3, repeat: int = 3) -> dict:
     """The numbers of the module docstring (seconds; per-call microseconds)."""
@@ -64,11 +99,11 @@ def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = 
         [_clocked(bench.master, ssp, stop, step) for _ in range(repeat)])
     out["master_over_floor"] = out["master_s"] / out["floor_s"]
     out["master_over_floor_cpu"] = out["master_cpu_s"] / out["floor_cpu_s"]
-    parts = bench.breakdown(ssp, stop, step)
+    parts = cpu_breakdown(ssp, stop, step)
     calls = out["steps"] + 1
-    out["breakdown_s"] = parts["calls_s"]
-    out["master_own_s"] = parts["overhead_s"]
-    out["per_call_us"] = {k: v / calls * 1e6 for k, v in parts["calls_s"].items()}
+    out["breakdown_cpu_s"] = parts["calls_s"]
+    out["master_own_cpu_s"] = parts["overhead_s"]
+    out["per_call_cpu_us"] = {k: v / calls * 1e6 for k, v in parts["calls_s"].items()}
     try:
         import libcosimpy  # noqa: F401
     except ImportError:
@@ -94,11 +129,12 @@ def report(r: dict) -> str:
     if r.get("python_fmus_master_s") is not None:
         lines.append(f"  pythonfmu FMUs, our master     wall {r['python_fmus_master_s']:8.3f}  cpu "
                      f"{r['python_fmus_master_cpu_s']:8.3f}")
-    lines.append("  our master's wall time per call (native FMUs, one run):")
-    for key, us in sorted(r["per_call_us"].items(), key=lambda kv: -kv[1]):
-        lines.append(f"    {key:28s} {us:8.2f} us/step  ({r['breakdown_s'][key]:.3f} s)")
-    lines.append(f"    {'master loop itself':28s} {r['master_own_s'] / (r['steps'] + 1) * 1e6:8.2f} "
-                 f"us/step  ({r['master_own_s']:.3f} s)")
+    lines.append("  our master's CPU time per call (native FMUs, one run):")
+    for key, us in sorted(r["per_call_cpu_us"].items(), key=lambda kv: -kv[1]):
+        lines.append(f"    {key:28s} {us:8.2f} us/step  ({r['breakdown_cpu_s'][key]:.3f} s)")
+    own = r["master_own_cpu_s"]
+    lines.append(f"    {'master loop around them':28s} {own / (r['steps'] + 1) * 1e6:8.2f} "
+                 f"us/step  ({own:.3f} s)")
     return "\n".join(lines)
 
 
