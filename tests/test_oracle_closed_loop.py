@@ -15,9 +15,10 @@ test; the initial state is the case's (an input of the experiment, not a result)
   a Controller that ignores model.* would reproduce the parametric case instead.
 
 Tolerance 1e-11 relative to each signal's largest value (or 1): per step, RK4 at 1 ms against
-DOP853 differs by ~1e-15 and the stable loop does not amplify it over these 0.2 s (measured
-at 0.3 s: q <= 3.3e-16, u <= 2.1e-15, s <= 1.1e-15, the co-simulation the same); the model
-mismatch of the parametric case moves u by 7.5e-2.
+DOP853 differs by ~1e-15 and the stable loop does not amplify it over these 50 ms (measured
+over 0.3 s: q <= 3.3e-16, u <= 2.1e-15, s <= 1.1e-15, the co-simulation the same); the model
+mismatch of the parametric case moves u by 7.5e-2. 50 ms keeps the test a few seconds, as the
+mutation kill set needs (docs/testing.md).
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ from spacerobot.simulation import simulate
 from verification import lagrangian_oracle as oracle
 from verification import references
 
-STOP, STEP = 0.2, 1e-3
+STOP, STEP = 0.05, 1e-3
 TOL = 1e-11
 
 
