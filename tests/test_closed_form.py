@@ -104,12 +104,16 @@ def planar_constants():
     return mu, IL + mu * A**2, m_base + M1
 
 
+def run_planar(fmu_dir, channel: str, value: float):
+    """The planar robot from rest under one constant input channel for 2 s: (t, q, qd)."""
+    u = np.zeros(9)
+    u[CHANNELS.index(channel)] = value
+    return run_plant(fmu_dir, planar_robot(), np.zeros(9), np.zeros(9), u, stop=2.0)
+
+
 def test_one_link_arm_on_a_free_base_under_a_joint_torque(fmu_dir):
     tau = 0.5
-    robot = planar_robot()
-    u = np.zeros(9)
-    u[6] = tau
-    t, q, _ = run_plant(fmu_dir, robot, np.zeros(9), np.zeros(9), u, stop=2.0)
+    t, q, _ = run_planar(fmu_dir, "tau1", tau)
     _, j, m_tot = planar_constants()
     psi = -tau * t**2 / (2 * IB)
     th1 = tau * t**2 / 2 * (1 / j + 1 / IB)
@@ -126,9 +130,7 @@ def test_one_link_arm_on_a_free_base_under_a_joint_torque(fmu_dir):
 def test_one_link_arm_on_a_free_base_under_a_base_torque(fmu_dir):
     tau_z = 0.8
     robot = planar_robot()
-    u = np.zeros(9)
-    u[5] = tau_z
-    t, q, qd = run_plant(fmu_dir, robot, np.zeros(9), np.zeros(9), u, stop=2.0)
+    t, q, qd = run_planar(fmu_dir, "torque_z", tau_z)
     psi = tau_z * t**2 / (2 * IB)
     assert _rel(q[:, COORDS.index("psi")], psi) <= TOL
     assert _rel(q[:, COORDS.index("th1")], -psi) <= TOL        # the link keeps its orientation
