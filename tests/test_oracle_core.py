@@ -62,8 +62,10 @@ def odd(tmp_path):
     return path
 
 
-def test_loader_reads_every_field_as_the_oracle_does(odd):
-    for path in (robot.NOMINAL_FILE, odd):
+def test_loader_reads_every_field_as_the_oracle_does(odd, tmp_path):
+    no_products = tmp_path / "no_products.toml"                   # products default to 0
+    no_products.write_text(ODD_ROBOT.replace("products = [0.1, -0.2, 0.3]\n", ""))
+    for path in (robot.NOMINAL_FILE, odd, no_products):
         desc, ref = robot.load(path), oracle.load(path)
         bodies = [desc.base] + [link.body for link in desc.links]
         assert [b.mass for b in bodies] == [b.mass for b in ref.bodies]

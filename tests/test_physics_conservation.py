@@ -31,7 +31,7 @@ def test_free_flight_momentum_and_energy_conserved(free_flight):
 
 @pytest.mark.fmu
 def test_free_flight_com_moves_uniformly_on_a_line(free_flight):
-    """The system CoM (RobotDynamics.center_of_mass of the output q) follows
+    """The system CoM (the oracle's, from the output q) follows
     com(0) + p(0) t / m_tot. Tolerance 1e-9 of the distance travelled |v| t_end, as above."""
     c = free_flight["free flight: CoM off straight uniform line"]
     assert c.measured <= 1e-9, c

@@ -7,7 +7,8 @@ orientation R, so products of inertia are nonzero; random CoMs, mount and DH row
 (verification/lagrangian_oracle.py, which shares no code with the runtime). Properties:
 
 * H(q) of the runtime (pinocchio CRBA) equals the oracle's sum over bodies, and the oracle's
-  H (not symmetrised by construction) is symmetric; both positive definite;
+  H (not symmetrised by construction) is symmetric; both positive definite; the system CoM,
+  momenta and kinetic energy equal the oracle's;
 * free flight (zero actuation) conserves linear and angular momentum (RK4, 1 ms, 0.1 s);
 * forward and inverse dynamics invert each other, and forward dynamics equals the oracle's
   H^-1 (Q - C qd);
@@ -101,12 +102,20 @@ def test_mass_matrix_is_symmetric_positive_definite_and_matches_the_oracle(data)
     """1e-10 relative (the runtime against the oracle) and 1e-13 (the oracle's symmetry):
     exact formulations, measured <= 1.2e-15 and 2e-16 on these examples."""
     desc, ref = data.draw(robots())
-    q, _ = data.draw(states(6 + desc.n_joints))
-    h = RobotDynamics(desc).mass_matrix(q)
+    q, qd = data.draw(states(6 + desc.n_joints))
+    dyn = RobotDynamics(desc)
+    h = dyn.mass_matrix(q)
     h_ref = oracle.mass_matrix(ref, q)
     assert _rel(h, h_ref) <= 1e-10
     assert np.max(np.abs(h_ref - h_ref.T)) <= 1e-13 * np.max(np.abs(h_ref))
     assert np.linalg.eigvalsh(h)[0] > 0 and np.linalg.eigvalsh(h_ref)[0] > 0
+    # the diagnostics the Plant FMU outputs: CoM, momenta, kinetic energy (same 1e-10)
+    lin, ang, com = oracle.momenta(ref, q, qd)
+    assert _rel(dyn.center_of_mass(q), com) <= 1e-10
+    p, l_com = dyn.momentum(q, qd)
+    assert _rel(p, lin) <= 1e-10 and _rel(l_com, ang) <= 1e-10
+    assert abs(dyn.kinetic_energy(q, qd) - oracle.kinetic_energy(ref, q, qd)) <= 1e-10 * max(
+        1.0, oracle.kinetic_energy(ref, q, qd))
 
 
 @SETTINGS
