@@ -156,6 +156,13 @@ SSV_FILE_CASES = [  # (id, how the file is spoiled, message)
     ("missing file", lambda p: p.unlink(), "component Gain: parameter set 'Gain.ssv' not found"),
     ("a folder", lambda p: (p.unlink(), p.mkdir()),
      "component Gain: parameter set 'Gain.ssv' not found"),
+    ("entity expansion bomb", lambda p: p.write_text(
+        '<?xml version="1.0"?><!DOCTYPE b [<!ENTITY a "aaaaaaaaaa">'
+        + "".join(f'<!ENTITY a{i + 1} "{("&a%s;" % (i or "")) * 10}">' for i in range(8))
+        + ']><b>&a8;</b>'), r"Gain\.ssv: not well-formed XML: limit on input amplification"),
+    ("external entity", lambda p: p.write_text(
+        '<?xml version="1.0"?><!DOCTYPE b [<!ENTITY x SYSTEM "file:///etc/passwd">]><b>&x;</b>'),
+     r"Gain\.ssv: not well-formed XML: undefined entity"),
     ("root not a parameter set", lambda p: p.write_text(
         '<a xmlns="http://ssp-standard.org/SSP1/SystemStructureParameterValues"/>'),
      "the root element is ssv:a, not ssv:ParameterSet"),
