@@ -52,7 +52,8 @@ class Mock(Fmi2Slave):
 
     def add(self, kind, name, causality, variability=None, getter=None, **kw):
         if variability is None:
-            variability = V.fixed if causality == C.parameter else V.discrete if kind is not Real else V.continuous
+            variability = (V.fixed if causality == C.parameter
+                           else V.continuous if kind is Real else V.discrete)
         if causality == C.output and getter is None:
             getter = lambda: getattr(self, name)
         self.register_variable(kind(name, causality=causality, variability=variability,

@@ -75,8 +75,8 @@ def loop(mocks, folder):
 
 def test_an_algebraic_loop_is_refused_by_gauss_seidel_and_delayed_by_jacobi(mocks, tmp_path):
     system = cosim.read_system_description(loop(mocks, tmp_path))
-    with pytest.raises(cosim.SystemDescriptionError,
-                       match=r"algebraic loop: direct feedthrough around (A -> B -> A|B -> A -> B)"):
+    loop_message = r"algebraic loop: direct feedthrough around (A -> B -> A|B -> A -> B)"
+    with pytest.raises(cosim.SystemDescriptionError, match=loop_message):
         cosim.CoSimulation(system)
     assert cli(["run", str(tmp_path / "SystemStructure.ssd"), "--out",
                 str(tmp_path / "out")]) == 2

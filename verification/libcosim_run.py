@@ -232,8 +232,9 @@ def main(argv=None) -> int:
                       for g, (c, p) in GROUPS.items()}
                 print(_row("  (row t0 alone)", t0))
             if args.replay:
+                jacobi = run_master(args.ssp, case, args.stop, h, "jacobi")
                 print(f"  our master's jacobi algorithm, h = {h:g}: max |difference| = "
-                      f"{max_difference(lc, run_master(args.ssp, case, args.stop, h, 'jacobi')):.3g}")
+                      f"{max_difference(lc, jacobi):.3g}")
         for i, (a, b) in enumerate(zip(table[case], table[case][1:])):
             o = {g: math.log2(a[g] / b[g]) if b[g] > 0 else float("nan") for g in COLUMNS}
             print(f"  order h/{2**i}->h/{2**(i + 1)}".ljust(22)
