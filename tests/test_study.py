@@ -1,7 +1,7 @@
 """The study end to end on a short horizon through the FMUs, and the claims of its report.
 
-The six cases run through the co-simulation master for STOP seconds (FMUs built fresh from the
-sources into a temporary folder); the claims that need the steady state (t in [20, 30] s) use
+The six cases run through the co-simulation master for STOP seconds (the session's FMUs, built
+fresh from the sources by conftest.py); the claims that need the steady state (t in [20, 30] s) use
 six 30 s runs of the monolithic loop, which gives the same numbers as the master bit for bit
 (``test_cosimulation_itae_equals_the_monolithic_loop``). The report's claims are checked twice:
 computed from the runs here, independently of ``study.facts``, and against what the facts say;
@@ -19,7 +19,6 @@ import numpy as np
 import pytest
 
 from cosim.recorder import read_csv
-from fmus import build as build_fmus
 from spacerobot.config import CHANNELS, COORDINATES
 from spacerobot.control import Gains
 from spacerobot.scenarios import CASES, INITIAL_DEVIATION, scenario
@@ -41,19 +40,10 @@ pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 
 
 @pytest.fixture(scope="session")
-def study_ssp(tmp_path_factory):
-    """SpaceRobot.ssp with the four FMUs, built from the sources into a temporary folder."""
-    out = tmp_path_factory.mktemp("study_build")
-    for identifier in build_fmus.FMUS:
-        build_fmus.build_fmu(identifier, out)
-    return build_fmus.build_ssp(out)
-
-
-@pytest.fixture(scope="session")
-def short_study(study_ssp, tmp_path_factory):
+def short_study(ssp, tmp_path_factory):
     """Output folder of ``python -m study`` over STOP seconds, and the loaded runs."""
     out = tmp_path_factory.mktemp("study_results")
-    rc = study.main(["--ssp", str(study_ssp), "--out", str(out), "--stop", str(STOP),
+    rc = study.main(["--ssp", str(ssp), "--out", str(out), "--stop", str(STOP),
                      "--jobs", "2", "--no-progress", "--window", "1"])
     assert rc == 0
     return out, {case: read_csv(out / f"{case}.csv") for case in CASES}
