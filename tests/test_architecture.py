@@ -22,6 +22,23 @@ def _modules():
             yield path, ast.parse(path.read_text(), str(path))
 
 
+def _is_sys_path(node) -> bool:
+    return (isinstance(node, ast.Attribute) and node.attr == "path"
+            and isinstance(node.value, ast.Name) and node.value.id == "sys")
+
+
+def _edits_sys_path(node) -> bool:
+    """sys.path.insert/append/extend/remove(...), or an assignment to sys.path (reading it,
+    e.g. for an error message, is fine)."""
+    if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
+        return node.func.attr in ("insert", "append", "extend", "remove") and \
+            _is_sys_path(node.func.value)
+    if isinstance(node, (ast.Assign, ast.AugAssign)):
+        targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+        return any(_is_sys_path(t) for t in targets)
+    return False
+
+
 def test_import_linter_contracts_are_kept():
     importlinter = pytest.importorskip("importlinter", reason="import-linter not installed")
     from importlinter.cli import lint_imports
@@ -41,9 +58,8 @@ def test_nothing_imports_tests_or_edits_sys_path():
                 names = [node.module.split(".")[0]]
             problems += [f"{path.relative_to(ROOT)}:{node.lineno} imports {n}"
                          for n in names if n in TEST_MODULES or n == "tests"]
-            if (isinstance(node, ast.Attribute) and node.attr == "path"
-                    and isinstance(node.value, ast.Name) and node.value.id == "sys"):
-                problems.append(f"{path.relative_to(ROOT)}:{node.lineno} touches sys.path")
+            if _edits_sys_path(node):
+                problems.append(f"{path.relative_to(ROOT)}:{node.lineno} edits sys.path")
     assert problems == []
 
 

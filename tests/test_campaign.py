@@ -236,7 +236,7 @@ def test_missing_file_and_broken_ssp(tmp_path, ssp):
     broken = tmp_path / "broken.ssp"
     broken.write_bytes(b"not a zip archive")
     path = write_campaign(tmp_path, broken)
-    with pytest.raises(CampaignError, match="broken.ssp.*cannot read: BadZipFile"):
+    with pytest.raises(CampaignError, match="broken.ssp: not a readable SSP archive"):
         definition.load(path)
     no_ssp = tmp_path / "no-ssp.toml"
     no_ssp.write_text(HEAD + TAIL)

@@ -9,6 +9,7 @@ singularity crossing, the gain rules and the disturbance profile.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -185,10 +186,18 @@ def test_pitch_singularity_crossing_is_refused():
 
 
 def test_gain_rules():
+    """Kp > 0; Ki, Ks, G >= 0 with Ks + G > 0 per coordinate (docs/conventions.md)."""
     Gains(g=np.zeros(9)).validate()                # G = 0 switches the switching term off
-    for name in ("kp", "ki", "ks"):
-        with pytest.raises(ValueError, match=rf"^{name}\[3\] = 0\.0: gain must be finite and > 0$"):
-            Gains(**{name: np.array([1, 1, 1, 0, 1, 1, 1, 1, 1.0])}).validate()
+    Gains(ki=np.zeros(9)).validate()               # Ki = 0: a PD sliding surface
+    Gains(ks=np.zeros(9)).validate()               # Ks = 0 with G > 0: pure switching
+    with pytest.raises(ValueError, match=r"^kp\[3\] = 0\.0: gain must be finite and > 0$"):
+        Gains(kp=np.array([1, 1, 1, 0, 1, 1, 1, 1, 1.0])).validate()
+    for name in ("ki", "ks"):
+        with pytest.raises(ValueError, match=rf"^{name}\[3\] = -1\.0: gain must be finite and >= 0$"):
+            Gains(**{name: np.array([1, 1, 1, -1, 1, 1, 1, 1, 1.0])}).validate()
+    with pytest.raises(ValueError, match=r"^ks\[2\] = 0\.0 and g\[2\] = 0\.0: at least one"):
+        Gains(ks=np.array([1, 1, 0, 1, 1, 1, 1, 1, 1.0]),
+              g=np.array([1, 1, 0, 1, 1, 1, 1, 1, 1.0])).validate()
     with pytest.raises(ValueError, match=r"^g\[0\] = -0\.1: gain must be finite and >= 0$"):
         Gains(g=np.array([-0.1] + [0.1] * 8)).validate()
     Gains(kp=np.full(9, 1.0)).validate()           # 1 is a valid gain
@@ -213,4 +222,4 @@ def test_disturbance_profile_is_the_papers_with_eq19_sign():
         # 1e-15 on values <= 0.4: cos(x) against sin(x + pi/2), one ulp apart
         np.testing.assert_allclose(profile(t), references.paper_disturbance(t), rtol=0,
                                    atol=1e-15)
-    assert not DisturbanceProfile(enabled=False)(3.0).any()
+    assert not dataclasses.replace(profile, enabled=False)(3.0).any()
