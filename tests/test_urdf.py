@@ -151,3 +151,46 @@ def test_paper_arm_urdf_fmus_give_the_paper_cases(tmp_path):
         eb = np.column_stack([b[f"Trajectory.q_des.{c}"] for c in coords]) - qb
         np.testing.assert_allclose(itae(b["time"], eb), itae(a["time"], ea), rtol=1e-9,
                                    err_msg=case)
+
+
+@needs_erd
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_urdf_arm_physics_checks(tmp_path, name):
+    """The checks of docs/validation.md on the URDF arms: H symmetric positive definite,
+    forward/inverse dynamics round trip (1e-9 relative; measured ~1e-14), and the power balance
+    T(t) - T(0) = int Q . qd dt over 1 s of RK4 under constant actuation (1e-8 relative to the
+    work; RK4 at 1 ms gives ~1e-12)."""
+    from spacerobot.dynamics import generalized_force
+    from spacerobot.integrator import integrate, plant_rhs
+
+    desc = robot.load(robot_file(tmp_path, name))
+    dyn = RobotDynamics(desc)
+    rng = np.random.default_rng(5)
+    mid = (dyn.lower + dyn.upper) / 2
+    for _ in range(30):
+        q = np.concatenate([rng.uniform(-1, 1, 3), rng.uniform(-1.2, 1.2, 3),
+                            mid + 0.3 * rng.uniform(-1, 1, desc.n_joints)])
+        qd = rng.normal(size=dyn.nq)
+        h = dyn.mass_matrix(q)
+        assert np.array_equal(h, h.T) and np.linalg.eigvalsh(h)[0] > 0
+        force = rng.normal(size=dyn.nq)
+        qdd = dyn.forward_dynamics(q, qd, force)
+        back = dyn.inverse_dynamics(q, qd, qdd)
+        assert np.max(np.abs(back - force)) <= 1e-9 * max(1.0, np.max(np.abs(force)))
+
+    def with_work(t, x, u, d):
+        n = d.nq
+        dx = np.empty_like(x)
+        dx[:2 * n] = plant_rhs(t, x[:2 * n], u, d)
+        dx[2 * n] = generalized_force(x[:n], u) @ x[n:2 * n]
+        return dx
+
+    n = dyn.nq
+    x = np.concatenate([np.zeros(6), mid, 0.2 * rng.normal(size=n), [0.0]])
+    u = 0.5 * rng.normal(size=n)
+    t0 = dyn.kinetic_energy(x[:n], x[n:2 * n])
+    for k in range(100):
+        x = integrate(with_work, 0.01 * k, x, u, 0.01, 1e-3, dyn)
+    work = x[2 * n]
+    balance = dyn.kinetic_energy(x[:n], x[n:2 * n]) - t0 - work
+    assert abs(work) > 1e-3 and abs(balance) <= 1e-8 * abs(work)
