@@ -115,25 +115,7 @@ def test_plant_alone_momentum_is_impulse(fmu_dir):
     assert r["kinetic_energy"][-1] > 128.0**2 / (2 * 128.0)
 
 
-@pytest.mark.parametrize("name, inputs", [
-    ("Plant", {"u.tau1": 0.3, "u.torque_y": -0.2, "u.force_z": 1.0}),
-    ("Controller", {"q_des.th2": 0.2, "q.x": 0.01, "qd.phi": 0.1}),
-    ("Trajectory", {}), ("Disturbance", {}),
-])
-def test_get_set_state_restores_the_same_bits(fmu_dir, tmp_path, name, inputs):
-    f = Fmu(fmu_dir, name, tmp_path)
-    slave = f.instance()
-    f.initialize(slave, {"qd0.th1": 0.5} if name == "Plant" else None)
-    f.steps(slave, 0, 10, inputs)
-    state = slave.getFMUstate()
-    first = f.steps(slave, 10, 25, inputs)
-    slave.setFMUstate(state)
-    np.testing.assert_array_equal(first, f.steps(slave, 10, 25, inputs))
-    restored = slave.deSerializeFMUstate(slave.serializeFMUstate(state))
-    slave.setFMUstate(restored)
-    np.testing.assert_array_equal(first, f.steps(slave, 10, 25, inputs))
-    slave.freeFMUstate(state)
-    Fmu.close(slave)
+# get/set/serialize FMU state to the same bits: tests/test_native_fmus.py, on both builds.
 
 
 def test_fmus_in_one_process_use_their_own_core_copies(fmu_dir, tmp_path):
