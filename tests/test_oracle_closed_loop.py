@@ -96,3 +96,15 @@ def test_controller_model_parameters_reach_the_cosimulated_law(ssp):
         assert _rel(runs["model = plant"][key], ref[key]) <= TOL, key
     # ... and that is not the parametric case: the model matters by far more than TOL
     assert _rel(runs["parametric case"]["u"], ref["u"]) > 1e-3
+
+
+def test_monolithic_loop_time_grid_default_step_and_late_start():
+    """The default communication step is 1 ms and a run may start later than 0: the grid is
+    start + n step and the reference is evaluated there (the quintic at t = 0.5 s)."""
+    sc = scenarios.scenario("fsmc-nominal")
+    run = simulate(sc, stop=0.01)
+    np.testing.assert_allclose(run["time"], np.arange(11) * 1e-3, rtol=0, atol=1e-15)
+    late = simulate(sc, stop=0.51, start=0.5)
+    np.testing.assert_allclose(late["time"], 0.5 + np.arange(11) * 1e-3, rtol=0, atol=1e-15)
+    expected = references.quintic(0.5, references.PAPER_START, references.PAPER_END)[0]
+    np.testing.assert_allclose(late["q_des"][0], expected, rtol=0, atol=1e-15)
