@@ -10,6 +10,7 @@ singularity crossing, the gain rules and the disturbance profile.
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -170,8 +171,11 @@ def test_quintic_with_a_start_time_other_than_zero(t0, tf):
 def test_pitch_singularity_crossing_is_refused():
     x, prev = np.zeros(18), np.zeros(18)
     prev[4], x[4] = 1.5, 1.6                       # crosses pi/2 = 1.5708 between the steps
-    prev[5] = x[5] = 0.3                           # yaw: not the pitch
-    with pytest.raises(SimulationError, match=r"^pitch theta = 1\.6 rad at t = 2\.5 s is at "):
+    prev[5] = x[5] = 2.0                           # yaw (cos < 0): must not mask the crossing
+    with pytest.raises(SimulationError, match=(
+            r"^pitch theta = 1\.6 rad at t = 2\.5 s is at the Euler-angle singularity "
+            r"\(\|cos theta\| < 1e-6 or crossed\): the body-rate map of Eq\. 2 is not "
+            r"invertible$")):
         check_state(x, 2.5, prev)
     prev[4], x[4] = 1.2, 1.3                       # near, not across
     prev[5], x[5] = 1.5, 1.7                       # a "crossing" of the yaw must not count
@@ -212,4 +216,33 @@ def test_disturbance_profile_is_the_papers_with_eq19_sign():
         # 1e-15 on values <= 0.4: cos(x) against sin(x + pi/2), one ulp apart
         np.testing.assert_allclose(profile(t), references.paper_disturbance(t), rtol=0,
                                    atol=1e-15)
-    assert not DisturbanceProfile(enabled=False)(3.0).any()
+    np.testing.assert_array_equal(DisturbanceProfile(enabled=False)(3.0), np.zeros(9))
+
+
+def test_block_configurations_round_trip_every_value():
+    """from_parameters(to_parameters) keeps every value, with none at its default (a field
+    dropped on the way back to its default would pass with the defaults)."""
+    from spacerobot import config as cfg
+    rng = np.random.default_rng(8)
+    plant = dict(cfg.PlantConfig().to_parameters())
+    plant.update({k: v + 0.01 * (1 + rng.random()) for k, v in plant.items()
+                  if k.startswith(("q0.", "qd0."))}, max_step=4e-4)
+    back = cfg.PlantConfig.from_parameters(plant).to_parameters()
+    assert back == plant
+    traj = {**cfg.TrajectoryConfig().to_parameters(), "t0": 1.5, "tf": 12.5}
+    assert cfg.TrajectoryConfig.from_parameters(traj).to_parameters() == traj
+    dist = {k: (v + 0.1 if isinstance(v, float) else v)
+            for k, v in cfg.disturbance_parameters(DisturbanceProfile()).items()}
+    dist.update(enabled=False, gain=0.5)
+    assert cfg.disturbance_parameters(cfg.disturbance_from_parameters(dist)) == dist
+    assert cfg.disturbance_parameters(DisturbanceProfile())["enabled"] is True
+
+
+@pytest.mark.parametrize("label", ["Kp", "Ki", "Ks", "G"])
+def test_controller_gain_errors_name_the_fmu_variable(label):
+    from spacerobot import config as cfg
+    params = {**cfg.ControllerConfig().to_parameters(), f"{label}.th2": -1.0}
+    rule = ">= 0" if label == "G" else "> 0"
+    with pytest.raises(ValueError, match=rf"^{label}\.th2 = -1\.0: gain must be finite and "
+                                         rf"{re.escape(rule)}$"):
+        cfg.ControllerConfig.from_parameters(params)
