@@ -246,3 +246,10 @@ def test_controller_gain_errors_name_the_fmu_variable(label):
     with pytest.raises(ValueError, match=rf"^{label}\.th2 = -1\.0: gain must be finite and "
                                          rf"{re.escape(rule)}$"):
         cfg.ControllerConfig.from_parameters(params)
+
+
+def test_unknown_switching_mode_is_refused_by_name():
+    from spacerobot.control import SlidingModeController
+    from spacerobot.dynamics import RobotDynamics
+    with pytest.raises(ValueError, match=r"^mode = 'PID': must be one of \('FSMC', 'SMC'\)$"):
+        SlidingModeController(RobotDynamics(robot.nominal()), mode="PID")
