@@ -26,6 +26,7 @@ run: build
 
 test: build
 	@tests/hosts/build.sh || echo "make test: no C host (see above); tests/test_c_host.py will skip"
+	@$(MAKE) --no-print-directory native || echo "make test: no native build (see above); the native tests will skip"
 	$(PY) -m pytest
 
 # The C FMI host of tests/test_c_host.py (tests/hosts/fmi2host.c -> build/hosts/fmi2host). As root
