@@ -15,9 +15,10 @@ test; the initial state is the case's (an input of the experiment, not a result)
   a Controller that ignores model.* would reproduce the parametric case instead.
 
 Tolerance 1e-11 relative to each signal's largest value (or 1): per step, RK4 at 1 ms against
-DOP853 differs by ~1e-15 and the stable loop does not amplify it over these 0.2 s (measured
-at 0.3 s: q <= 3.3e-16, u <= 2.1e-15, s <= 1.1e-15, the co-simulation the same); the model
-mismatch of the parametric case moves u by 7.5e-2.
+DOP853 differs by ~1e-15 and the stable loop does not amplify it over these 50 ms (measured
+over 0.3 s: q <= 3.3e-16, u <= 2.1e-15, s <= 1.1e-15, the co-simulation the same); the model
+mismatch of the parametric case moves u by 7.5e-2. 50 ms keeps the test a few seconds, as the
+mutation kill set needs (docs/testing.md).
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ from spacerobot.simulation import simulate
 from verification import lagrangian_oracle as oracle
 from verification import references
 
-STOP, STEP = 0.2, 1e-3
+STOP, STEP = 0.05, 1e-3
 TOL = 1e-11
 
 
@@ -95,3 +96,15 @@ def test_controller_model_parameters_reach_the_cosimulated_law(ssp):
         assert _rel(runs["model = plant"][key], ref[key]) <= TOL, key
     # ... and that is not the parametric case: the model matters by far more than TOL
     assert _rel(runs["parametric case"]["u"], ref["u"]) > 1e-3
+
+
+def test_monolithic_loop_time_grid_default_step_and_late_start():
+    """The default communication step is 1 ms and a run may start later than 0: the grid is
+    start + n step and the reference is evaluated there (the quintic at t = 0.5 s)."""
+    sc = scenarios.scenario("fsmc-nominal")
+    run = simulate(sc, stop=0.01)
+    np.testing.assert_allclose(run["time"], np.arange(11) * 1e-3, rtol=0, atol=1e-15)
+    late = simulate(sc, stop=0.51, start=0.5)
+    np.testing.assert_allclose(late["time"], 0.5 + np.arange(11) * 1e-3, rtol=0, atol=1e-15)
+    expected = references.quintic(0.5, references.PAPER_START, references.PAPER_END)[0]
+    np.testing.assert_allclose(late["q_des"][0], expected, rtol=0, atol=1e-15)

@@ -9,7 +9,9 @@ singularity crossing, the gain rules and the disturbance profile.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -63,8 +65,10 @@ def odd(tmp_path):
     return path
 
 
-def test_loader_reads_every_field_as_the_oracle_does(odd):
-    for path in (robot.NOMINAL_FILE, odd):
+def test_loader_reads_every_field_as_the_oracle_does(odd, tmp_path):
+    no_products = tmp_path / "no_products.toml"                   # products default to 0
+    no_products.write_text(ODD_ROBOT.replace("products = [0.1, -0.2, 0.3]\n", ""))
+    for path in (robot.NOMINAL_FILE, odd, no_products):
         desc, ref = robot.load(path), oracle.load(path)
         bodies = [desc.base] + [link.body for link in desc.links]
         assert [b.mass for b in bodies] == [b.mass for b in ref.bodies]
@@ -169,8 +173,11 @@ def test_quintic_with_a_start_time_other_than_zero(t0, tf):
 def test_pitch_singularity_crossing_is_refused():
     x, prev = np.zeros(18), np.zeros(18)
     prev[4], x[4] = 1.5, 1.6                       # crosses pi/2 = 1.5708 between the steps
-    prev[5] = x[5] = 0.3                           # yaw: not the pitch
-    with pytest.raises(SimulationError, match=r"^pitch theta = 1\.6 rad at t = 2\.5 s is at "):
+    prev[5] = x[5] = 2.0                           # yaw (cos < 0): must not mask the crossing
+    with pytest.raises(SimulationError, match=(
+            r"^pitch theta = 1\.6 rad at t = 2\.5 s is at the Euler-angle singularity "
+            r"\(\|cos theta\| < 1e-6 or crossed\): the body-rate map of Eq\. 2 is not "
+            r"invertible$")):
         check_state(x, 2.5, prev)
     prev[4], x[4] = 1.2, 1.3                       # near, not across
     prev[5], x[5] = 1.5, 1.7                       # a "crossing" of the yaw must not count
@@ -183,10 +190,18 @@ def test_pitch_singularity_crossing_is_refused():
 
 
 def test_gain_rules():
+    """Kp > 0; Ki, Ks, G >= 0 with Ks + G > 0 per coordinate (docs/conventions.md)."""
     Gains(g=np.zeros(9)).validate()                # G = 0 switches the switching term off
-    for name in ("kp", "ki", "ks"):
-        with pytest.raises(ValueError, match=rf"^{name}\[3\] = 0\.0: gain must be finite and > 0$"):
-            Gains(**{name: np.array([1, 1, 1, 0, 1, 1, 1, 1, 1.0])}).validate()
+    Gains(ki=np.zeros(9)).validate()               # Ki = 0: a PD sliding surface
+    Gains(ks=np.zeros(9)).validate()               # Ks = 0 with G > 0: pure switching
+    with pytest.raises(ValueError, match=r"^kp\[3\] = 0\.0: gain must be finite and > 0$"):
+        Gains(kp=np.array([1, 1, 1, 0, 1, 1, 1, 1, 1.0])).validate()
+    for name in ("ki", "ks"):
+        with pytest.raises(ValueError, match=rf"^{name}\[3\] = -1\.0: gain must be finite and >= 0$"):
+            Gains(**{name: np.array([1, 1, 1, -1, 1, 1, 1, 1, 1.0])}).validate()
+    with pytest.raises(ValueError, match=r"^ks\[2\] = 0\.0 and g\[2\] = 0\.0: at least one"):
+        Gains(ks=np.array([1, 1, 0, 1, 1, 1, 1, 1, 1.0]),
+              g=np.array([1, 1, 0, 1, 1, 1, 1, 1, 1.0])).validate()
     with pytest.raises(ValueError, match=r"^g\[0\] = -0\.1: gain must be finite and >= 0$"):
         Gains(g=np.array([-0.1] + [0.1] * 8)).validate()
     Gains(kp=np.full(9, 1.0)).validate()           # 1 is a valid gain
@@ -211,4 +226,40 @@ def test_disturbance_profile_is_the_papers_with_eq19_sign():
         # 1e-15 on values <= 0.4: cos(x) against sin(x + pi/2), one ulp apart
         np.testing.assert_allclose(profile(t), references.paper_disturbance(t), rtol=0,
                                    atol=1e-15)
-    assert not DisturbanceProfile(enabled=False)(3.0).any()
+    np.testing.assert_array_equal(dataclasses.replace(profile, enabled=False)(3.0), np.zeros(9))
+
+
+def test_block_configurations_round_trip_every_value():
+    """from_parameters(to_parameters) keeps every value, with none at its default (a field
+    dropped on the way back to its default would pass with the defaults)."""
+    from spacerobot import config as cfg
+    rng = np.random.default_rng(8)
+    plant = dict(cfg.PlantConfig().to_parameters())
+    plant.update({k: v + 0.01 * (1 + rng.random()) for k, v in plant.items()
+                  if k.startswith(("q0.", "qd0."))}, max_step=4e-4)
+    back = cfg.PlantConfig.from_parameters(plant).to_parameters()
+    assert back == plant
+    traj = {**cfg.TrajectoryConfig().to_parameters(), "t0": 1.5, "tf": 12.5}
+    assert cfg.TrajectoryConfig.from_parameters(traj).to_parameters() == traj
+    dist = {k: (v + 0.1 if isinstance(v, float) else v)
+            for k, v in cfg.DisturbanceConfig().to_parameters().items()}
+    dist.update(enabled=False, gain=0.5)
+    assert cfg.disturbance_parameters(cfg.disturbance_from_parameters(dist)) == dist
+    assert cfg.DisturbanceConfig().to_parameters()["enabled"] is True
+
+
+@pytest.mark.parametrize("label", ["Kp", "Ki", "Ks", "G"])
+def test_controller_gain_errors_name_the_fmu_variable(label):
+    from spacerobot import config as cfg
+    params = {**cfg.ControllerConfig().to_parameters(), f"{label}.th2": -1.0}
+    rule = "> 0" if label == "Kp" else ">= 0"
+    with pytest.raises(ValueError, match=rf"^{label}\.th2 = -1\.0: gain must be finite and "
+                                         rf"{re.escape(rule)}$"):
+        cfg.ControllerConfig.from_parameters(params)
+
+
+def test_unknown_switching_mode_is_refused_by_name():
+    from spacerobot.control import SlidingModeController
+    from spacerobot.dynamics import RobotDynamics
+    with pytest.raises(ValueError, match=r"^mode = 'PID': must be one of \('FSMC', 'SMC'\)$"):
+        SlidingModeController(RobotDynamics(robot.nominal()), mode="PID")
