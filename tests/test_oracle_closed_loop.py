@@ -35,11 +35,14 @@ TOL = 1e-11
 
 
 def independent_loop(plant, model, q0, qd0, mode, disturbed, stop=STOP, step=STEP) -> dict:
-    """(N + 1, 9) arrays q, u, s of the loop described in the module docstring."""
+    """(N + 1, 9) arrays q, qd, q_des, qd_des, qdd_des, u, d, s and (N + 1, 3) ee of the loop
+    described in the module docstring (the monolithic loop's keys)."""
     n_steps = int(round(stop / step))
     x = np.concatenate((q0, qd0)).astype(float)
     e_int = np.zeros(9)
-    out = {k: np.empty((n_steps + 1, 9)) for k in ("q", "u", "s")}
+    out = {k: np.empty((n_steps + 1, 9)) for k in ("q", "qd", "q_des", "qd_des", "qdd_des", "u",
+                                                  "d", "s")}
+    out["ee"] = np.empty((n_steps + 1, 3))
     for n in range(n_steps + 1):
         t = n * step
         q, qd = x[:9], x[9:]
@@ -47,7 +50,10 @@ def independent_loop(plant, model, q0, qd0, mode, disturbed, stop=STOP, step=STE
                                                     references.PAPER_END)
         d = references.paper_disturbance(t) if disturbed else np.zeros(9)
         u, s = references.control_law(model, q, qd, q_des, qd_des, qdd_des, e_int, mode=mode)
-        out["q"][n], out["u"][n], out["s"][n] = q, u, s
+        for key, value in (("q", q), ("qd", qd), ("q_des", q_des), ("qd_des", qd_des),
+                           ("qdd_des", qdd_des), ("u", u), ("d", d), ("s", s),
+                           ("ee", oracle.end_effector(plant, q))):
+            out[key][n] = value
         if n == n_steps:
             break
         x = oracle.simulate_held(plant, x, [t, t + step], [u + d])[-1]
@@ -71,8 +77,13 @@ def test_monolithic_loop_equals_the_independent_loop(case, plant, model, mode, d
     sc = scenarios.scenario(case)
     ref = independent_loop(plant, model, sc.plant.q0, sc.plant.qd0, mode, disturbed)
     run = simulate(sc, stop=STOP, step=STEP)
-    for key in ("q", "u", "s"):
-        assert _rel(run[key], ref[key]) <= TOL, (case, key, _rel(run[key], ref[key]))
+    assert set(run) == set(ref) | {"time"}
+    for key, value in ref.items():
+        assert run[key].shape == value.shape, key
+        assert _rel(run[key], value) <= TOL, (case, key, _rel(run[key], value))
+    # the case starts the plant at the paper's start plus the documented initial deviation
+    np.testing.assert_array_equal(sc.plant.q0, references.PAPER_START
+                                  + scenarios.INITIAL_DEVIATION)
 
 
 @pytest.mark.fmu

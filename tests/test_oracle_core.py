@@ -236,6 +236,25 @@ def test_block_configurations_round_trip_every_value():
     dist.update(enabled=False, gain=0.5)
     assert cfg.disturbance_parameters(cfg.disturbance_from_parameters(dist)) == dist
     assert cfg.disturbance_parameters(DisturbanceProfile())["enabled"] is True
+    ctrl = {k: (v * 1.1 if isinstance(v, float) and not k.startswith("model.") else v)
+            for k, v in cfg.ControllerConfig().to_parameters().items()}
+    ctrl["mode"] = "SMC"
+    assert cfg.ControllerConfig.from_parameters(ctrl).to_parameters() == ctrl
+
+
+@pytest.mark.parametrize("field", ["mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz", "com_x",
+                                   "com_y", "com_z", "dh_alpha", "dh_l", "dh_d"])
+@pytest.mark.parametrize("body", ["base", "link2"])
+def test_a_non_finite_robot_parameter_is_named(body, field):
+    if body == "base" and field.startswith(("com_", "dh_")):
+        field = {"com_x": "mount_x", "com_y": "mount_y", "com_z": "mount_z"}.get(field)
+        if field is None:
+            return
+    params = robot.nominal().to_parameters()
+    params[f"{body}.{field}"] = float("nan")
+    with pytest.raises(robot.ParameterError,
+                       match=rf"^{body}\.{field} = nan: must be a finite number$"):
+        robot.RobotDescription.from_parameters(params)
 
 
 @pytest.mark.parametrize("label", ["Kp", "Ki", "Ks", "G"])
