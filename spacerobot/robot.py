@@ -16,11 +16,14 @@ import math
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
 from .parameters import Parameter, ParameterError, apply
+
+if TYPE_CHECKING:  # spacerobot.urdf imports pinocchio's parser only when a robot has an arm
+    from . import urdf
 
 NOMINAL_FILE = Path(__file__).with_name("data") / "robot.toml"
 N_BASE = 6  # base coordinates x, y, z, phi, theta, psi
@@ -156,7 +159,7 @@ class RobotDescription:
     links: tuple[Link, ...]
     task: Mapping = dataclasses.field(default_factory=dict, compare=False, repr=False)
     #: the arm's joints and frames when it comes from a URDF file (spacerobot.urdf), else None
-    arm: "UrdfArm | None" = None
+    arm: "urdf.UrdfArm | None" = None
 
     def __post_init__(self):
         self.validate()

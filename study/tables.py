@@ -8,7 +8,6 @@ title (1 for the files, 3 inside the report).
 """
 from __future__ import annotations
 
-import numpy as np
 
 from spacerobot.config import CHANNEL_UNITS, CHANNELS, COORDINATE_UNITS, COORDINATES
 

@@ -19,7 +19,6 @@ import pytest
 from spacerobot import attitude, kinematics, robot
 from spacerobot import config as cfg
 from spacerobot.control import Gains
-from spacerobot.disturbance import DisturbanceProfile
 from spacerobot.dynamics import actuation, generalized_force
 from spacerobot.fuzzy import FuzzyMap
 from spacerobot.integrator import SimulationError, check_state, integrate, rk4_step

@@ -37,7 +37,6 @@ from fmpy import read_model_description
 
 from fmu_helpers import Fmu
 from spacerobot import config as cfg
-from spacerobot.disturbance import DisturbanceProfile
 from verification import lagrangian_oracle as oracle
 from verification import references
 
