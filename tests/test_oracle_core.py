@@ -216,7 +216,8 @@ def test_disturbance_profile_is_the_papers_with_eq19_sign():
         # 1e-15 on values <= 0.4: cos(x) against sin(x + pi/2), one ulp apart
         np.testing.assert_allclose(profile(t), references.paper_disturbance(t), rtol=0,
                                    atol=1e-15)
-    np.testing.assert_array_equal(DisturbanceProfile(enabled=False)(3.0), np.zeros(9))
+    off = DisturbanceProfile(enabled=False)(3.0)
+    assert off.shape == (9,) and off.dtype == float and not off.any()
 
 
 def test_block_configurations_round_trip_every_value():
@@ -272,3 +273,18 @@ def test_unknown_switching_mode_is_refused_by_name():
     from spacerobot.dynamics import RobotDynamics
     with pytest.raises(ValueError, match=r"^mode = 'PID': must be one of \('FSMC', 'SMC'\)$"):
         SlidingModeController(RobotDynamics(robot.nominal()), mode="PID")
+
+
+def test_inertia_validity_rules_at_their_edges():
+    """A lamina (I1 + I2 = I3) is physical; a zero or negative principal moment is not; the
+    triangle inequality uses the two smallest moments (0.1 + 1.0 < 1.5 is refused even though
+    1.0 + 1.0 >= 1.5)."""
+    def body(diag):
+        return robot.RigidBody(1.0, diag).validate("b")
+    body((1.0, 2.0, 3.0))
+    with pytest.raises(robot.ParameterError, match="triangle inequality I1 \\+ I2 >= I3$"):
+        body((0.1, 1.0, 1.5))
+    with pytest.raises(robot.ParameterError, match=r"smallest principal moment 0 kg m\^2\)$"):
+        body((0.0, 1.0, 1.0))
+    with pytest.raises(robot.ParameterError, match=r"smallest principal moment -3 kg m\^2\)$"):
+        body((30.0, 30.0, -3.0))
