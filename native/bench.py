@@ -23,7 +23,6 @@ import re
 import subprocess
 import sys
 import time
-from collections import defaultdict
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -60,23 +59,8 @@ def cpu_breakdown(ssp: Path, stop: float, step: float) -> dict:
     from cosim.ssd import read_system_description
     from verification import bench
 
-    master = bench.TimedCoSimulation.__mro__[1]  # the master itself, without the stopwatch
-
-    class CpuTimed(master):
-        def _bind(self) -> None:
-            super()._bind()
-            self.times: dict = defaultdict(float)
-            clock = time.thread_time
-
-            def timed(f, key):
-                def wrapper(*args):
-                    tic = clock()
-                    f(*args)
-                    self.times[key] += clock() - tic
-                return wrapper
-
-            self.calls = [(n, k, timed(f, (n, k))) for n, k, f in self.calls]
-            self.steppers = [(n, timed(f, (n, "doStep"))) for n, f in self.steppers]
+    class CpuTimed(bench.TimedCoSimulation):  # the same stopwatch, counting CPU time
+        clock = staticmethod(time.thread_time)
 
     sim = CpuTimed(read_system_description(ssp, bench.CASE), record=bench.FLOOR_RECORD)
     tic = time.thread_time()

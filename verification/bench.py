@@ -87,12 +87,15 @@ def libcosim(ssp: Path, stop: float, step: float) -> float | None:
 
 # -- 4: where the master's time goes ---------------------------------------------------------
 class TimedCoSimulation(CoSimulation):
-    """The master with a stopwatch around every FMI call, per FMU and call kind."""
+    """The master with a stopwatch around every FMI call, per FMU and call kind. ``clock``:
+    wall time by default; a subclass may count CPU time (``time.thread_time``)."""
+
+    clock = staticmethod(time.perf_counter)
 
     def _bind(self) -> None:
         super()._bind()
         self.times: dict[tuple[str, str], float] = defaultdict(float)
-        clock = time.perf_counter
+        clock = self.clock
 
         def timed(f, key):
             def wrapper(*args):
