@@ -23,7 +23,7 @@ from . import robot as robot_mod
 from .control import MODES, Gains
 from .disturbance import DisturbanceProfile
 from .fuzzy import FuzzyMap
-from .parameters import Parameter, ParameterError, apply, prefixed
+from .parameters import Parameter, ParameterError, apply, prefixed, values
 from .robot import Coordinate, RobotDescription
 
 DEG = np.pi / 180.0
@@ -135,7 +135,7 @@ class PlantConfig:
 
     def to_parameters(self) -> dict[str, float]:
         """Flat ``{name: value}`` of every plant parameter."""
-        return {p.name: p.value for p in self.parameters()}
+        return values(self.parameters())
 
     @classmethod
     def from_parameters(cls, v: Mapping[str, float], robot: RobotDescription | None = None
@@ -185,7 +185,7 @@ class TrajectoryConfig:
 
     def to_parameters(self) -> dict[str, float]:
         """Flat ``{name: value}`` of every trajectory parameter."""
-        return {p.name: p.value for p in self.parameters()}
+        return values(self.parameters())
 
     @classmethod
     def from_parameters(cls, v: Mapping[str, float], robot: RobotDescription | None = None
@@ -247,7 +247,7 @@ class ControllerConfig:
 
     def to_parameters(self) -> dict[str, float | str]:
         """Flat ``{name: value}`` of every controller parameter (``mode`` is a string)."""
-        return {p.name: p.value for p in self.parameters()}
+        return values(self.parameters())
 
     @classmethod
     def from_parameters(cls, v: Mapping[str, float | str], robot: RobotDescription | None = None
@@ -296,7 +296,7 @@ class DisturbanceConfig:
 
     def to_parameters(self) -> dict[str, float | bool]:
         """Flat ``{name: value}`` of every disturbance parameter."""
-        return {p.name: p.value for p in self.parameters()}
+        return values(self.parameters())
 
     @classmethod
     def from_parameters(cls, v: Mapping[str, float | bool], robot: RobotDescription | None = None
@@ -305,13 +305,3 @@ class DisturbanceConfig:
         _check_finite(v)
         template = cls(robot=(robot or robot_mod.nominal()).with_links(_n_joints(v, "amplitude")))
         return apply(template, template.parameters(), v)
-
-
-def disturbance_parameters(profile: DisturbanceProfile) -> dict[str, float | bool]:
-    """Flat ``{name: value}`` of a disturbance profile of the build's robot."""
-    return DisturbanceConfig(profile=profile).to_parameters()
-
-
-def disturbance_from_parameters(v: Mapping[str, float | bool]) -> DisturbanceProfile:
-    """Rebuild a disturbance profile; raises ParameterError naming a bad parameter."""
-    return DisturbanceConfig.from_parameters(v).profile

@@ -7,7 +7,7 @@ name, unit, description, current value and *path* into the tree (field names and
 indices). From that one declaration follow
 
 * the defaults of the FMU variables (``values``),
-* their units and descriptions (``describe``),
+* their units and descriptions (the table itself),
 * and the way back, flat values -> configuration (``apply``): the tree is rebuilt with the
   given values at their paths, so the dataclasses' own validation runs on the result.
 
@@ -42,11 +42,6 @@ class Parameter:
 def values(table: Iterable[Parameter]) -> dict[str, Any]:
     """``{name: value}`` in declaration order (the order of the FMU variables)."""
     return {p.name: p.value for p in table}
-
-
-def describe(table: Iterable[Parameter]) -> dict[str, tuple[str, str]]:
-    """``{name: (unit, description)}``."""
-    return {p.name: (p.unit, p.description) for p in table}
 
 
 def prefixed(table: Iterable[Parameter], prefix: str, path: Path, text: str = "") -> list[Parameter]:

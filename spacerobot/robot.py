@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Mapping
 import numpy as np
 
 from .parameters import Parameter, ParameterError, apply
+from .parameters import values as parameter_values
 
 if TYPE_CHECKING:  # spacerobot.urdf imports pinocchio's parser only when a robot has an arm
     from . import urdf
@@ -237,7 +238,7 @@ class RobotDescription:
 
     def to_parameters(self) -> dict[str, float]:
         """``{name: value}`` of every parameter, in declaration order."""
-        return {p.name: p.value for p in self.parameters()}
+        return parameter_values(self.parameters())
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, float],

@@ -62,9 +62,10 @@ def case_parameters(case: str, deviation=INITIAL_DEVIATION,
     plant_robot = robot.parametric_change(desc) if variant == "parametric" else desc
     plant = {k: v for k, v in plant_robot.to_parameters().items()
              if k.startswith(("base.mass", "base.I", "link3.mass", "link3.I"))}
-    plant.update(cfg.vector_parameters("q0", cfg.Q_START + np.asarray(deviation)))
+    q0 = cfg.PlantConfig(robot=desc).q0 + np.asarray(deviation)
+    plant.update(cfg.vector_parameters("q0", q0, [c.name for c in desc.coordinates()]))
     return {
-        "Trajectory": cfg.TrajectoryConfig().to_parameters(),
+        "Trajectory": cfg.TrajectoryConfig(robot=desc).to_parameters(),
         "Plant": plant,
         "Controller": {"mode": mode.upper()},
         "Disturbance": {"enabled": variant == "disturbance"},

@@ -244,7 +244,7 @@ def test_block_configurations_round_trip_every_value():
     dist = {k: (v + 0.1 if isinstance(v, float) else v)
             for k, v in cfg.DisturbanceConfig().to_parameters().items()}
     dist.update(enabled=False, gain=0.5)
-    assert cfg.disturbance_parameters(cfg.disturbance_from_parameters(dist)) == dist
+    assert cfg.DisturbanceConfig.from_parameters(dist).to_parameters() == dist
     assert cfg.DisturbanceConfig().to_parameters()["enabled"] is True
     ctrl = {k: (v * 1.1 if isinstance(v, float) and not k.startswith("model.") else v)
             for k, v in cfg.ControllerConfig().to_parameters().items()}
