@@ -61,17 +61,18 @@ browser:
 		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
 			--no-install-recommends chromium >/dev/null && echo "chromium installed"; \
 	else echo "chromium missing and not root: the browser test will skip"; fi
-# Mutation testing, on demand (not in `make test` or CI): mutmut 3 over the core with the fast
-# kill set of pyproject.toml [tool.mutmut]; survivors and score in docs/testing.md.
-# MUTANTS='spacerobot.fuzzy*' limits the run; MUTATION_JOBS sets the parallel children.
+# Mutation testing, on demand and on a schedule (docs/testing.md), never in `make test` or CI:
+# mutmut 3 over SCOPE (core: spacerobot/, plumbing: fmus/common/, master: cosim/; default all
+# three, one after the other), each scope with its fast kill set from pyproject.toml
+# [tool.mutation.<scope>], run by verification/mutation.py in build/mutation/<scope>/.
+# MUTANTS='fmus.common.slave*' (with one SCOPE) limits the run; MUTATION_JOBS the children.
+SCOPE ?= core plumbing master
 MUTANTS ?=
 MUTATION_JOBS ?= 2
 mutation: $(STAMP)
-	$(PY) -m pip install --quiet -e '.[test,mutation]'
-	$(VENV)/bin/mutmut run --max-children $(MUTATION_JOBS) $(MUTANTS)
-	$(VENV)/bin/mutmut results > mutants/survivors.txt; \
-	  echo "survivors: $$(grep -c ': survived' mutants/survivors.txt || true)" \
-	       "(list: mutants/survivors.txt, \`$(VENV)/bin/mutmut show NAME\` for the diff)"
+	$(PY) -m verification.mutation --install
+	@for scope in $(SCOPE); do \
+	  $(PY) -m verification.mutation $$scope --jobs $(MUTATION_JOBS) $(MUTANTS) || exit 1; done
 
 # Interop matrix (docs/interop.md): the SSP in every engine we can reach, 20 s at 1 ms each.
 # CoFmuPy gets its own venv (build/venv-cofmupy, from PyPI: it pins old fmpy/pythonfmu).
