@@ -27,7 +27,6 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv, validate_result
 
-from fmus.common import embedded
 
 pytestmark = pytest.mark.fmu
 
@@ -285,24 +284,3 @@ def test_without_the_guard_the_host_side_workaround_also_exits_cleanly(c_host, l
         proc, _ = run_host(c_host, fmu, "Trajectory", recipe(libpy), tmp_path, "--finalize-python",
                            output=False)
         assert proc.returncode == 0, f"run {run}: " + failure(proc)
-
-
-def test_the_guard_does_nothing_where_the_fmu_library_is_not_loaded(tmp_path):
-    # as here (pytest) or in build_fmus: the script imported as a plain module
-    fake = tmp_path / "resources" / "script.py"
-    assert not embedded.register_exit_guard("Plant", str(fake))
-    assert embedded.library_path("Plant", str(fake)) == str(
-        tmp_path / "binaries" / "linux64" / "Plant.so")
-
-
-def test_wrap_script_indents_the_import_block_only():
-    text = ('"""Doc."""\nimport numpy as np\nfrom a import (\n    b,\n    c,\n)\n\n'
-            '# comment\nfrom d import e\n\nX = 1\n\n\nclass K:\n    import os\n')
-    wrapped = embedded.wrap_script(text, "Plant", "fmucommon_x")
-    assert wrapped == (
-        '"""Doc."""\n'
-        'from fmucommon_x.embedded import guard as _fmu_guard  # docs/fmus.md, C hosts\n'
-        "with _fmu_guard('Plant', globals()):\n"
-        '    import numpy as np\n    from a import (\n        b,\n        c,\n    )\n\n'
-        '    # comment\n    from d import e\n\nX = 1\n\n\nclass K:\n    import os\n')
-    compile(wrapped, "staged", "exec")

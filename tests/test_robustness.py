@@ -5,6 +5,10 @@ from do_step into fmi2Discard. So an invalid parameter makes fmi2ExitInitializat
 fmi2Fatal (the standard would say fmi2Error; pythonfmu cannot return it there), and a refused
 step returns fmi2Discard, each with an error-level log message naming the variable, its value
 and the rule.
+
+Each script runs twice: in the built FMU through fmpy in a child process (``fmu``) and on the
+Python slave class in process (``python``: ``slave_driver``, what pythonfmu's wrapper does
+around each call, no FMU built; the fast kill set of ``make mutation SCOPE=plumbing``).
 """
 from __future__ import annotations
 
@@ -17,7 +21,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytestmark = pytest.mark.fmu
+import slave_driver
+
 DRIVER = Path(__file__).with_name("fmu_driver.py")
 OK, DISCARD, FATAL = 0, 2, 4
 NAN, INF = float("nan"), float("inf")
@@ -111,15 +116,25 @@ def _script(name, start, actions, stop=None):
     return {"name": name, "start": start, "actions": actions, "stop": stop}
 
 
-@pytest.fixture(scope="module")
-def results(fmu_dir, tmp_path_factory):
+@pytest.fixture(scope="module", params=[pytest.param("fmu", marks=pytest.mark.fmu), "python"])
+def drive(request, tmp_path_factory):
+    """``drive(fmu, scripts)``: the results of the scripts, each on a fresh instance of the
+    built FMU (child process) or of its Python slave class (in process)."""
+    if request.param == "python":
+        return lambda fmu, scripts: [slave_driver.run(fmu, script) for script in scripts]
+    fmu_dir = request.getfixturevalue("fmu_dir")
     tmp = tmp_path_factory.mktemp("robustness")
+    return lambda fmu, scripts: _drive(fmu_dir, fmu, scripts, tmp)
+
+
+@pytest.fixture(scope="module")
+def results(drive):
     out = {}
     for fmu in ("Plant", "Controller", "Trajectory", "Disturbance"):
         scripts = [_script(n, s, STEP) for f, n, s, _ in INIT_CASES if f == fmu]
         scripts += [_script(n, s, a, 2.5e-3 if "stop" in n else None)
                     for f, n, s, a, _ in STEP_CASES if f == fmu]
-        for r in _drive(fmu_dir, fmu, scripts, tmp):
+        for r in drive(fmu, scripts):
             out[(fmu, r["name"])] = r
     return out
 
@@ -148,14 +163,13 @@ def test_refused_step_is_discarded_with_a_message(results, fmu, name, start, act
 
 @pytest.mark.parametrize("fmu, name, actions, message", MISUSE_CASES,
                          ids=[f"{c[0]}-{c[1]}" for c in MISUSE_CASES])
-def test_call_not_allowed_by_the_standard_is_refused(fmu_dir, tmp_path, fmu, name, actions,
-                                                      message):
-    (r,) = _drive(fmu_dir, fmu, [_script(name, {}, actions)], tmp_path)
+def test_call_not_allowed_by_the_standard_is_refused(drive, fmu, name, actions, message):
+    (r,) = drive(fmu, [_script(name, {}, actions)])
     assert r["calls"][-1][1] == FATAL, r["calls"]  # refused, never OK
     assert any(line.startswith("error:") and message in line for line in r["log"]), r["log"]
 
 
-def test_no_step_near_the_singularity_returns_a_wrong_state_as_ok(fmu_dir, tmp_path):
+def test_no_step_near_the_singularity_returns_a_wrong_state_as_ok(drive):
     """Free flight from theta = 1.4 rad rising at 1 rad/s: the kinetic energy is conserved in
     every step the Plant accepts, and the step where the attitude reaches the singularity is
     refused with a message. Measured: 163 steps accepted, largest drift 9.0e-6 relative (the
@@ -164,8 +178,7 @@ def test_no_step_near_the_singularity_returns_a_wrong_state_as_ok(fmu_dir, tmp_p
     actions = [["values", ["kinetic_energy"]]]
     for k in range(400):
         actions += [["step", k * 1e-3, 1e-3], ["values", ["kinetic_energy"]]]
-    (r,) = _drive(fmu_dir, "Plant", [_script("energy", {"q0.theta": 1.4, "qd0.theta": 1.0},
-                                              actions)], tmp_path)
+    (r,) = drive("Plant", [_script("energy", {"q0.theta": 1.4, "qd0.theta": 1.0}, actions)])
     calls = r["calls"][4:]
     energy0 = calls[0][2][0]
     accepted = [calls[i + 1][2][0] for i in range(1, len(calls) - 1, 2) if calls[i][1] == OK]
@@ -174,20 +187,20 @@ def test_no_step_near_the_singularity_returns_a_wrong_state_as_ok(fmu_dir, tmp_p
     assert any("the motion is not resolved" in line or "singularity" in line for line in r["log"])
 
 
-def test_state_before_a_refused_step_restores_a_usable_instance(fmu_dir, tmp_path):
+def test_state_before_a_refused_step_restores_a_usable_instance(drive):
     actions = [["step", 0.0, 1e-3], ["save"], ["set", {"u.tau1": NAN}], ["step", 1e-3, 1e-3],
                ["restore"], ["set", {"u.tau1": 0.1}], ["step", 1e-3, 1e-3], ["get"]]
-    (r,) = _drive(fmu_dir, "Plant", [_script("restore", {}, actions)], tmp_path)
+    (r,) = drive("Plant", [_script("restore", {}, actions)])
     kinds = [(c[0], c[1]) for c in r["calls"]]
     assert kinds[-5:] == [("step", DISCARD), ("restore", OK), ("set", OK), ("step", OK),
                           ("get", OK)]
     assert r["calls"][-1][2] is True  # outputs finite
 
 
-def test_unknown_value_reference_and_late_parameter(fmu_dir, tmp_path):
+def test_unknown_value_reference_and_late_parameter(drive):
     scripts = [_script("bad vr", {}, [["get_vr", 100000]]),
                _script("late parameter", {}, [["set", {"base.mass": 50.0}]] + STEP + [["get"]])]
-    bad_vr, late = _drive(fmu_dir, "Plant", scripts, tmp_path)
+    bad_vr, late = drive("Plant", scripts)
     assert bad_vr["calls"][-1] == ["get_vr", FATAL]
     assert any("value reference 100000 is not a Real variable of Plant" in l
                for l in bad_vr["log"])
@@ -220,6 +233,7 @@ def _random_actions(inputs: list[str], rng, n_steps: int) -> list:
     return actions
 
 
+@pytest.mark.fmu
 @pytest.mark.slow
 def test_random_and_extreme_inputs_always_give_a_defined_status(fmu_dir, tmp_path):
     from fmpy import read_model_description
