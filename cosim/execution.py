@@ -356,10 +356,20 @@ class CoSimulation:
                 calls.append((name, "set", fmu.string_setter(
                     names, self.strings, [string_index[k] for k in keys])))
                 continue
-            source = np.array([numeric_index[k] for k in keys], dtype=np.intp)
+            # inputs in the order of their sources: consecutive sources are one slice copy, and
+            # a batch whose sources are one slice of ``outputs`` is set from it, with no copy
+            order = sorted(range(len(batch)), key=lambda i: numeric_index[keys[i]])
+            names = [names[i] for i in order]
+            source = [numeric_index[keys[i]] for i in order]
+            runs = _runs(source)
+            if len(runs) == 1:
+                (first, last), = runs
+                calls.append((name, "set", fmu.setter(kind, names,
+                                                       self.outputs[first:last])))
+                continue
             buffer = np.zeros(len(batch))
             transfer = fmu.setter(kind, names, buffer)
-            calls.append((name, "set", _gather(self.outputs, source, buffer, transfer)))
+            calls.append((name, "set", _gather(self.outputs, runs, buffer, transfer)))
         return calls
 
     # -- running ---------------------------------------------------------------------------
@@ -407,20 +417,21 @@ class CoSimulation:
         status = {"complete": False, "algorithm": self.algorithm.name, "start": start,
                   "stop": stop, "step": step}
         t = last = clock.time(0)
-        record = recorder.record if recorder is not None else None
-        row = self.outputs.copy if self._record_all else (
-            lambda take=self.outputs.take, index=self._record_index: take(index))
+        rows = None if recorder is None else _RowBlock(recorder, self.outputs,
+                                                       None if self._record_all
+                                                       else self._record_index)
         failure: SimulationError | Interrupted | None = None
         with _Signals(signals) as signals:
             try:
                 self.initialize(start, stop)
                 self.exchange()
+                keep = None if rows is None else rows.keep
+                calls = [call for _, _, call in self.calls]
+                steps = [step for _, step in self.steppers]
+                time_at, step_size = clock.time, clock.step_size
                 for n in range(n_steps + 1):
-                    if record is not None:
-                        try:
-                            record(t, row())
-                        except OSError as exc:
-                            raise RecordingError(t, exc) from exc
+                    if keep is not None:
+                        keep(t)
                     last = t
                     if progress is not None:
                         progress(n, n_steps)
@@ -428,9 +439,12 @@ class CoSimulation:
                         break
                     if signals.received:
                         raise Interrupted(t, signals.received)
-                    self.do_step(t, clock.step_size(n))
-                    t = clock.time(n + 1)
-                    self.exchange()
+                    h = step_size(n)
+                    for step in steps:
+                        step(t, h)
+                    t = time_at(n + 1)
+                    for call in calls:
+                        call()
                 status["complete"] = True
             except (SimulationError, KeyboardInterrupt) as exc:
                 # a second Ctrl-C raises inside an FMU call, which then fails: still the user's
@@ -438,7 +452,8 @@ class CoSimulation:
                 failure = exc if isinstance(exc, Interrupted) or not interrupted \
                     else Interrupted(last, signals.received or signal.SIGINT)
                 if isinstance(failure, SimulationError) and (
-                        failure.time is None or failure.function != "fmi2DoStep"):
+                        failure.time is None or failure.function not in ("fmi2DoStep",
+                                                                         "record")):
                     failure.time = t  # the communication point at which the call failed
                 status.update(reason=failure.reason, failed_component=failure.component,
                               function=failure.function, time=failure.time,
@@ -450,22 +465,29 @@ class CoSimulation:
                 raise
             finally:
                 status["last_time"] = last
-                self._finish(recorder, status, failure)
+                self._finish(recorder, rows, status, failure)
         return recorder
 
-    def _finish(self, recorder, status: dict, failure) -> None:
-        """Free the FMUs, then close the recorder; a recorder error is raised as
-        RecordingError, or noted on the failure already on its way."""
+    def _finish(self, recorder, rows, status: dict, failure) -> None:
+        """Free the FMUs, then hand the last rows to the recorder and close it; a recorder
+        error is raised as RecordingError, or noted on the failure already on its way."""
         try:
             self.close()
         finally:
             if recorder is not None:
+                problems = []
+                try:
+                    rows.flush()
+                except RecordingError as exc:
+                    problems.append(exc)
                 try:
                     recorder.close(status)
                 except OSError as exc:
-                    if failure is None:
-                        raise RecordingError(status["last_time"], exc) from exc
-                    failure.notes.append(f"also, closing the results failed: {exc}")
+                    problems.append(RecordingError(status["last_time"], exc))
+                if problems and failure is None:
+                    raise problems[0]
+                if failure is not None:
+                    failure.notes += [f"also, {p.what}" for p in problems]
 
     def close(self) -> None:
         """Terminate and free every FMU instance."""
@@ -473,11 +495,69 @@ class CoSimulation:
             fmu.close()
 
 
-def _gather(outputs: np.ndarray, source: np.ndarray, buffer: np.ndarray, transfer):
-    """A no-argument call: gather ``outputs[source]`` into ``buffer``, then ``transfer()``."""
-    take = np.take
+class _RowBlock:
+    """The rows of the last communication points, kept in a preallocated block of
+    ``BLOCK_ROWS`` rows and handed to the recorder together (``record_block``, or ``record``
+    per row for a recorder without it). ``keep(t)`` copies ``outputs`` (a plain copy, ~0.4 us);
+    the choice of the recorded columns (``index``, None for all) is made per block."""
+
+    BLOCK_ROWS = 256
+
+    def __init__(self, recorder, outputs: np.ndarray, index: np.ndarray | None):
+        self.recorder, self.outputs, self.index = recorder, outputs, index
+        self.times = np.empty(self.BLOCK_ROWS)
+        self.block = np.empty((self.BLOCK_ROWS, len(outputs)))
+        self.views = list(self.block)
+        self.pending = 0
+        self.hand = getattr(recorder, "record_block", None) or self._row_by_row
+
+    def keep(self, t: float) -> None:
+        """Keep the row of communication point ``t`` (s): the current ``outputs``."""
+        i = self.pending
+        self.times[i] = t
+        np.copyto(self.views[i], self.outputs)
+        self.pending = i + 1
+        if i + 1 == self.BLOCK_ROWS:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand the kept rows to the recorder (RecordingError if it fails)."""
+        n, self.pending = self.pending, 0
+        if n == 0:
+            return
+        rows = self.block[:n].copy() if self.index is None else self.block[:n, self.index]
+        try:
+            self.hand(self.times[:n].copy(), rows)
+        except OSError as exc:
+            raise RecordingError(getattr(exc, "time", float(self.times[n - 1])), exc) from exc
+
+    def _row_by_row(self, times: np.ndarray, rows: np.ndarray) -> None:
+        for t, row in zip(times.tolist(), rows):
+            self.recorder.record(t, row)
+
+
+def _runs(index: list[int]) -> list[tuple[int, int]]:
+    """``index`` as maximal runs of consecutive numbers, each (first, last + 1)."""
+    runs = []
+    for i in index:
+        if runs and runs[-1][1] == i:
+            runs[-1] = (runs[-1][0], i + 1)
+        else:
+            runs.append((i, i + 1))
+    return runs
+
+
+def _gather(outputs: np.ndarray, runs: list[tuple[int, int]], buffer: np.ndarray, transfer):
+    """A no-argument call: copy the slices ``runs`` of ``outputs`` one after the other into
+    ``buffer``, then ``transfer()`` (a slice copy costs a fifth of a fancy-index gather)."""
+    copies, at = [], 0
+    for first, last in runs:
+        copies.append((buffer[at:at + last - first], outputs[first:last]))
+        at += last - first
+    copyto = np.copyto
 
     def push():
-        take(outputs, source, out=buffer)
+        for target, source in copies:
+            copyto(target, source)
         transfer()
     return push

@@ -15,7 +15,7 @@ import collections
 import ctypes
 import shutil
 import tempfile
-from ctypes import POINTER, byref, c_char_p, c_double, c_int
+from ctypes import byref, c_char_p, c_double, c_int, c_size_t, c_void_p
 from pathlib import Path
 
 import numpy as np
@@ -26,9 +26,9 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FATAL = 4
-#: FMI type -> (C type of its buffer, numpy dtype, name part of fmi2Get*/fmi2Set*).
-NUMERIC = {"Real": (c_double, np.float64, "Real"), "Integer": (c_int, np.int32, "Integer"),
-           "Enumeration": (c_int, np.int32, "Integer"), "Boolean": (c_int, np.int32, "Boolean")}
+#: FMI type -> (numpy dtype of its C buffer, name part of fmi2Get*/fmi2Set*).
+NUMERIC = {"Real": (np.float64, "Real"), "Integer": (np.int32, "Integer"),
+           "Enumeration": (np.int32, "Integer"), "Boolean": (np.int32, "Boolean")}
 
 # fmpy's native logger proxy (which formats printf-style messages) keeps ONE Python logger for
 # the whole process, the last one registered. So every instance registers the same dispatcher
@@ -209,15 +209,26 @@ class FmuInstance:
             else:
                 self.call("fmi2SetString", vr, 1, (c_char_p * 1)(str(value).encode()))
 
-    def _batched(self, function: str, c_type, names, array: np.ndarray):
+    def raw(self, function: str):
+        """The fmi2 ``function`` of this FMU's library as a ctypes pointer *without* argtypes
+        (restype fmi2Status): its arguments must be ctypes objects (the component as
+        ``c_void_p``, sizes as ``c_size_t``, times as ``c_double``) and are passed as given.
+        fmpy's own pointers convert every argument through their argtypes, which costs about
+        1 us a call here; the prepared transfers below are called ten times per step."""
+        dll = self.slave.dll
+        function_pointer = dll._FuncPtr((function, dll))
+        function_pointer.restype = c_int
+        return function_pointer
+
+    def _batched(self, function: str, names, array: np.ndarray):
         """A no-argument function calling ``function`` (an fmi2Get*/fmi2Set*) for ``names`` on
         the memory of the numpy ``array`` (which must outlive it); value references, the C
-        pointer and the call are prepared once, as this runs several times per step."""
-        c_function, component, check = self._fn[function], self.component, self._check
-        vrs, n = self.value_references(names), len(names)
-        pointer = array.ctypes.data_as(POINTER(c_type))
+        arguments and the call are prepared once, as this runs several times per step."""
+        c_function, check = self.raw(function), self._check
+        component, vrs = c_void_p(self.component), self.value_references(names)
+        n, pointer = c_size_t(len(names)), c_void_p(array.ctypes.data)
 
-        def transfer():
+        def transfer(keep=array):  # ``keep``: the memory behind ``pointer`` stays alive
             status = c_function(component, vrs, n, pointer)
             if status > 1:
                 check(function, status)
@@ -227,10 +238,10 @@ class FmuInstance:
         """A no-argument function reading the ``kind`` variables ``names`` into the contiguous
         float64 view ``out`` (which must outlive it). Real outputs that come back non-finite
         raise NonFiniteOutput naming the first one (unless ``check_finite`` is false)."""
-        c_type, dtype, part = NUMERIC[kind]
+        dtype, part = NUMERIC[kind]
         _check_buffer(out)
         if kind == "Real":
-            transfer = self._batched("fmi2GetReal", c_double, names, out)
+            transfer = self._batched("fmi2GetReal", names, out)
             if not check_finite:
                 return transfer
             # out . 0 is NaN if and only if some value is NaN or infinite: one BLAS call, no
@@ -245,7 +256,7 @@ class FmuInstance:
                     raise NonFiniteOutput(self.name, names[i], float(out[i]), list(self.log))
             return get_real
         scratch = np.zeros(len(names), dtype=dtype)
-        transfer, copyto = self._batched(f"fmi2Get{part}", c_type, names, scratch), np.copyto
+        transfer, copyto = self._batched(f"fmi2Get{part}", names, scratch), np.copyto
 
         def get_numbers():
             transfer()
@@ -255,12 +266,12 @@ class FmuInstance:
     def setter(self, kind: str, names, values: np.ndarray):
         """A no-argument function writing the contiguous float64 ``values`` (which must outlive
         it) to the ``kind`` inputs ``names`` (Integer/Boolean: converted to C int)."""
-        c_type, dtype, part = NUMERIC[kind]
+        dtype, part = NUMERIC[kind]
         _check_buffer(values)
         if kind == "Real":
-            return self._batched("fmi2SetReal", c_double, names, values)
+            return self._batched("fmi2SetReal", names, values)
         scratch = np.zeros(len(names), dtype=dtype)
-        transfer, copyto = self._batched(f"fmi2Set{part}", c_type, names, scratch), np.copyto
+        transfer, copyto = self._batched(f"fmi2Set{part}", names, scratch), np.copyto
 
         def set_numbers():
             copyto(scratch, values, casting="unsafe")
@@ -270,12 +281,13 @@ class FmuInstance:
     def string_getter(self, names, store: list, index: list[int]):
         """A no-argument function reading the String variables ``names`` into
         ``store[index[i]]`` (as bytes, copied out of the FMU's memory)."""
-        c_function, component, check = self._fn["fmi2GetString"], self.component, self._check
-        vrs, n = self.value_references(names), len(names)
-        buffer = (c_char_p * n)()
+        c_function, check = self.raw("fmi2GetString"), self._check
+        component, vrs = c_void_p(self.component), self.value_references(names)
+        n = len(names)
+        buffer, size = (c_char_p * n)(), c_size_t(n)
 
         def get_strings():
-            status = c_function(component, vrs, n, buffer)
+            status = c_function(component, vrs, size, buffer)
             if status > 1:
                 check("fmi2GetString", status)
             for i, k in enumerate(index):
@@ -284,22 +296,24 @@ class FmuInstance:
 
     def string_setter(self, names, store: list, index: list[int]):
         """A no-argument function writing ``store[index[i]]`` (bytes) to String inputs."""
-        c_function, component, check = self._fn["fmi2SetString"], self.component, self._check
-        vrs, n = self.value_references(names), len(names)
+        c_function, check = self.raw("fmi2SetString"), self._check
+        component, vrs = c_void_p(self.component), self.value_references(names)
+        n = len(names)
+        size = c_size_t(n)
 
         def set_strings():
             buffer = (c_char_p * n)(*[store[k] for k in index])
-            status = c_function(component, vrs, n, buffer)
+            status = c_function(component, vrs, size, buffer)
             if status > 1:
                 check("fmi2SetString", status)
         return set_strings
 
     def stepper(self):
         """A function ``step(t, h)`` calling fmi2DoStep, bound once (the per-step hot path)."""
-        c_function, component = self._fn["fmi2DoStep"], self.component
+        c_function, component, true = self.raw("fmi2DoStep"), c_void_p(self.component), 1
 
         def step(t: float, h: float) -> None:
-            status = c_function(component, t, h, 1)
+            status = c_function(component, c_double(t), c_double(h), true)
             if status > 1:
                 self.time = t
                 self._check("fmi2DoStep", status)

@@ -1,7 +1,13 @@
 """Recorders: where the master puts the values of each communication point.
 
 A recorder has three methods: ``open(columns, units)``, ``record(t, row)`` (``row`` is a fresh
-array the recorder may keep) and ``close(status)``. ``MemoryRecorder`` keeps numpy arrays, for
+array the recorder may keep) and ``close(status)``, and may have a fourth,
+``record_block(times, rows)``: the master keeps the rows of up to ``BLOCK_ROWS`` communication
+points in a preallocated block and hands them over together (``times`` and the 2-D ``rows``,
+fresh arrays the recorder may keep), which costs a fraction of one call per row; a recorder
+without it gets ``record`` once per row. Either way every row reaches the recorder before its
+``close``, also when a run fails. A recorder that fails raises OSError, with an attribute
+``time`` (s) if it knows the row whose write failed (the master's RecordingError names it). ``MemoryRecorder`` keeps numpy arrays, for
 tests and the library API. ``CsvRecorder`` streams to disk (memory stays flat in the run
 length) and is
 
@@ -45,16 +51,20 @@ class MemoryRecorder:
         self.status: dict = {}
 
     def record(self, t: float, row: np.ndarray) -> None:
-        self._time.append(t)
-        self._rows.append(row)  # the master hands over a fresh array each step
+        self.record_block(np.array([t]), row.reshape(1, -1))
+
+    def record_block(self, times: np.ndarray, rows: np.ndarray) -> None:
+        self._time.append(times)
+        self._rows.append(rows)  # the master hands over fresh arrays
 
     def close(self, status: dict) -> None:
         self.status = status
 
     def result(self) -> dict[str, np.ndarray]:
         """Columns as arrays, ``time`` first."""
-        data = np.array(self._rows).reshape(len(self._rows), len(self.columns))
-        out = {"time": np.array(self._time)}
+        n = len(self.columns)
+        data = np.concatenate(self._rows) if self._rows else np.zeros((0, n))
+        out = {"time": np.concatenate(self._time) if self._time else np.zeros(0)}
         out.update({c: data[:, i] for i, c in enumerate(self.columns)})
         return out
 
@@ -167,12 +177,27 @@ class CsvRecorder:
         if self._pending == self.block_rows:
             self._flush()
 
+    def record_block(self, times: np.ndarray, rows: np.ndarray) -> None:
+        done = 0
+        while done < len(times):
+            i = self._pending
+            take = min(self.block_rows - i, len(times) - done)
+            self._block[i:i + take, 0] = times[done:done + take]
+            self._block[i:i + take, 1:] = rows[done:done + take]
+            self._pending, done = i + take, done + take
+            if self._pending == self.block_rows:
+                self._flush()
+
     def _flush(self) -> None:
         n, self._pending = self._pending, 0
         if n == 0:
             return
         fmt = self._block_format if n == self.block_rows else self._row_format * n
-        self._write((fmt % tuple(self._block[:n].ravel().tolist())).encode())
+        try:
+            self._write((fmt % tuple(self._block[:n].ravel().tolist())).encode())
+        except OSError as exc:
+            exc.time = float(self._block[n - 1, 0])  # the master names this row's time
+            raise
         self._rows += n
         self._last_time = float(self._block[n - 1, 0])
 
