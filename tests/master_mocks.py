@@ -188,6 +188,20 @@ class Sink(Mock):
     def do_step(self, t, h):
         return True
 ''',
+    "Mixer": '''
+class Mixer(Mock):
+    DEPENDS = {"y": ["a", "b", "c"]}
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.a, self.b, self.c = 0.0, 0.0, 0.0
+        for name in "abc":
+            self.add(Real, name, C.input, start=0.0)
+        self.add(Real, "y", C.output, getter=lambda: self.a + 10.0 * self.b + 100.0 * self.c)
+
+    def do_step(self, t, h):
+        return True
+''',
     "Probe": '''
 class Probe(Mock):
     def __init__(self, **kwargs):

@@ -163,6 +163,54 @@ def test_an_output_nobody_records_or_connects_is_never_read(mocks, tmp_path):
     np.testing.assert_array_equal(every["Probe.cost"], np.arange(1, 12))  # once per row
 
 
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+def test_inputs_from_scattered_and_shared_outputs_arrive_where_they_are_connected(
+        mocks, tmp_path, algorithm):
+    # The Mixer's three inputs come from two FMUs, one output feeding two of them (a == c):
+    # the master sorts a batch by source and copies slices (not one contiguous slice here),
+    # so a wrong copy offset or a lost fan-out shows in y = a + 10 b + 100 c.
+    ssd = write_ssd(tmp_path, {"Mix": mocks["Mixer"], "Gain": mocks["Gain"],
+                               "Ramp": mocks["Ramp"]},
+                    ["Ramp.y -> Gain.u", "Gain.y -> Mix.b", "Ramp.y -> Mix.c", "Ramp.y -> Mix.a"],
+                    stop=0.1, step=H, parameters={"Gain": {"k": 3.0, "bias": 0.25},
+                                                  "Ramp": {"a": 0.5, "b": 2.0}})
+    sim = cosim.CoSimulation(cosim.read_system_description(ssd), algorithm=algorithm,
+                             record=["Gain.y", "Mix.y", "Ramp.y"])
+    r = sim.run(recorder=cosim.MemoryRecorder()).result()
+    ramp, gain = r["Ramp.y"], r["Gain.y"]
+    if algorithm == "jacobi":  # every connection one step late (see the Jacobi test)
+        ramp, gain = np.r_[ramp[0], ramp[:-1]], np.r_[gain[0], gain[:-1]]
+    # the same float operations as the mock's getter: exact
+    np.testing.assert_array_equal(r["Mix.y"], ramp + 10.0 * gain + 100.0 * ramp)
+
+
+class RowByRow:
+    """A recorder with only ``record`` (no ``record_block``): the master's fallback."""
+
+    def open(self, columns, units):
+        self.columns, self.rows, self.times = columns, [], []
+
+    def record(self, t, row):
+        self.times.append(t)
+        self.rows.append(row.copy())
+
+    def close(self, status):
+        self.status = status
+
+
+def test_a_recorder_without_record_block_gets_every_row_in_order(mocks, tmp_path):
+    # 0.6 s at 1 ms: 601 rows, more than two of the master's blocks of 256
+    ssd = write_ssd(tmp_path, {"Int": mocks["Integrator"], "Gain": mocks["Gain"],
+                               "Ramp": mocks["Ramp"]},
+                    ["Ramp.y -> Gain.u", "Gain.y -> Int.u"], stop=0.6, step=1e-3)
+    rows = cosim.CoSimulation(cosim.read_system_description(ssd)).run(recorder=RowByRow())
+    blocks = cosim.simulate(ssd)
+    assert rows.status["complete"] and len(rows.times) == 601
+    np.testing.assert_array_equal(rows.times, blocks["time"])
+    np.testing.assert_array_equal(np.array(rows.rows),
+                                  np.column_stack([blocks[c] for c in rows.columns]))
+
+
 @pytest.mark.parametrize("edit, message", [
     # an integrator's output (m.s) into a gain's input (m)
     (dict(connections=["Ramp.y -> Int.u", "Int.x -> Gain.u"]),
