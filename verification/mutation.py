@@ -9,9 +9,10 @@ table ``[tool.mutation.<scope>]`` of the project's ``pyproject.toml`` (mutmut's 
 ``source_paths``, ``do_not_mutate``, ``pytest_add_cli_args_test_selection`` ...), and this script
 runs mutmut in a folder of its own, ``build/mutation/<scope>/``: symbolic links to the project's
 files (``[tool.mutation] copy``, plus ``tests/``) and a generated ``pyproject.toml``, the
-project's with a ``[tool.mutmut]`` table for the scope appended. So each scope keeps its own
-mutants and results between runs (a re-run only re-tests what changed), and the project's
-``pyproject.toml`` stays free of any one scope.
+project's with a ``[tool.mutmut]`` table for the scope appended, so the project's
+``pyproject.toml`` stays free of any one scope. Each run starts from no results (mutmut keeps a
+mutant's verdict even after the tests changed, so a kept result could be stale); ``--keep``
+keeps them and, with mutant names, re-tests only those (the quick loop while killing survivors).
 
 After the run: ``build/mutation/<scope>/survivors.txt`` (every mutant not killed, as mutmut's
 ``results`` prints it), ``build/mutation/<scope>/stats.json`` (mutmut's counts, the score and
@@ -23,6 +24,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import shutil
 import subprocess
 import sys
 import time
@@ -141,6 +143,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("scope", nargs="?", choices=sorted(found))
     parser.add_argument("mutants", nargs="*", help="mutant names or globs (default: all)")
     parser.add_argument("--jobs", type=int, default=2, help="mutmut's --max-children")
+    parser.add_argument("--keep", action="store_true",
+                        help="keep the results of the last run (re-test only MUTANTS)")
     parser.add_argument("--list", action="store_true", help="print the scopes and exit")
     parser.add_argument("--install", action="store_true",
                         help="install mutmut (the mutation extra) if missing, and exit")
@@ -153,6 +157,8 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{name}: {' '.join(scope['source_paths'])}")
         return 0
     folder = prepare(args.scope, common, found[args.scope])
+    if not args.keep:
+        shutil.rmtree(folder / "mutants", ignore_errors=True)
     start = time.monotonic()
     run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
                           str(args.jobs), *args.mutants], cwd=folder)
