@@ -38,6 +38,7 @@ class Toy(ArraySlave):
     exactly (x += h a.x); k and offset Real parameters, label a String and loud a Boolean."""
 
     feedthrough = True
+    dependencies = {"y": ("a",), "z": ()}  # None: declare none
 
     def declare(self):
         self.add_parameters([_Parameter("k", "1", "gain", 2.0),
@@ -50,7 +51,8 @@ class Toy(ArraySlave):
         self.add_real("w", C.output, "m", "the state")
         self.add_real("v", C.output, "m", "b + offset")
         self.add_group("z", ("x",), C.output, ("m",), ("twice the state",), derived=True)
-        self.output_dependencies = {"y": ("a",), "z": ()}
+        if self.dependencies is not None:
+            self.output_dependencies = dict(self.dependencies)
         self.x = 0.0
         self.derived_calls = 0
 
@@ -249,6 +251,30 @@ def test_outputs_in_initialization_mode_follow_what_is_set_so_far():
     assert logged(s) == ["toy: invalid parameter: k = -1.0: must be >= 0"]
 
 
+def test_diagnostics_in_initialization_mode_follow_what_is_set_so_far():
+    s = Toy(instance_name="toy")
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    reals(s, "z.x")
+    s.set_real([s.vr("b")], [3.0])
+    reals(s, "z.x")
+    assert s.derived_calls == 2  # each read in Initialization Mode: the parameters may change
+
+
+class Diagnosed(Toy):
+    """The Toy with a derived vector output."""
+
+    def declare(self):
+        super().declare()
+        self.add_vector("r", COORDS, C.output, "", lambda m: f"rest {m}", derived=True)
+
+
+def test_a_derived_vector_is_derived():
+    s = Diagnosed(instance_name="d")
+    assert s._is_derived.tolist() == [False] * 9 + [True] * 3
+    assert s._outputs[1].tolist() == [5, 6, 7, 8]
+
+
 def test_leaving_initialization_mode_computes_the_outputs_once():
     s = toy(k=4.0)
     assert s.state == ModelState.STEP_COMPLETE and s.initialized
@@ -337,6 +363,10 @@ def test_a_refused_step_request_changes_nothing(t, h, message):
 def test_the_tolerances_on_time_are_relative_to_the_time():
     s = toy(stop=1.0)
     assert s.do_step(5e-10, 1.0)  # within 1e-9 of the expected point and of the stop time
+    s = toy(stop=1.0)
+    assert s.do_step(1e-9, 1.0 - 1e-9)  # exactly at the tolerance: still accepted
+    s = toy(stop=1.0)
+    assert 0.0 + (1.0 + 1e-9) == 1.0 + 1e-9 and s.do_step(0.0, 1.0 + 1e-9)  # ends exactly at it
     s = toy()
     s.time = s._clock[0] = 1000.0
     assert s.do_step(1000.0 + 5e-7, 1.0)  # 1e-9 x 1000 s
@@ -426,7 +456,7 @@ def test_diagnostics_are_computed_only_when_read_and_once_per_state():
 # -- get and set -----------------------------------------------------------------------------
 def test_value_references_are_validated_and_cached():
     s = toy()
-    for bad in (99, -1, s.vr("label")):
+    for bad in (99, len(s.vars), -1, s.vr("label")):
         with pytest.raises(ValueError, match=f"value reference {bad} is not a Real variable "
                                              "of Toy"):
             s.get_real([s.vr("w"), bad])
@@ -588,6 +618,7 @@ def test_the_model_description_has_units_and_their_si_definitions():
     assert names.index("UnitDefinitions") == names.index("CoSimulation") + 1
     units = root.find("UnitDefinitions")
     assert [u.get("name") for u in units] == ["1", "m", "m/s", "rad/s"]
+    assert {u.tag for u in units} == {"Unit"} and {u[0].tag for u in units} == {"BaseUnit"}
     for u in units:
         assert u.find("BaseUnit").attrib == {k: str(v) for k, v in UNITS[u.get("name")].items()}
     assert units[2].find("BaseUnit").attrib == {"m": "1", "s": "-1"}
@@ -597,6 +628,10 @@ def test_the_model_description_has_units_and_their_si_definitions():
     kinds = {v.get("name"): (v.get("variability"), v.get("initial")) for v in variables}
     assert (kinds["k"], kinds["a.x"], kinds["w"]) == (("fixed", "exact"), ("continuous", None),
                                                       ("continuous", "calculated"))
+    discrete = {v.get("name"): (v.get("causality"), v.get("variability"), v[0].tag,
+                                v[0].get("start")) for v in variables if v.find("Real") is None}
+    assert discrete == {"label": ("parameter", "fixed", "String", "toy"),
+                        "loud": ("parameter", "fixed", "Boolean", "true")}
 
 
 def test_the_model_structure_declares_each_output_dependency():
@@ -607,6 +642,7 @@ def test_the_model_structure_declares_each_output_dependency():
     parameters = [i["k"], i["label"], i["loud"], i["offset"]]
     expected = {"y.x": inputs[:2], "y.phi": inputs[:2], "w": inputs, "v": inputs, "z.x": []}
     for tag, extra in (("Outputs", []), ("InitialUnknowns", parameters)):
+        assert {u.tag for u in structure.find(tag)} == {"Unknown"}
         got = {u.get("index"): u.get("dependencies") for u in structure.find(tag)}
         assert got == {str(i[n]): " ".join(map(str, extra + d)) for n, d in expected.items()}
     root, variables, i = _description(Lagging(instance_name="lag"))  # no feedthrough
@@ -614,6 +650,19 @@ def test_the_model_structure_declares_each_output_dependency():
     assert {u.get("dependencies") for u in structure.find("Outputs")} == {""}
     assert {u.get("dependencies") for u in structure.find("InitialUnknowns")} == {
         " ".join(str(i[n]) for n in ("k", "label", "loud", "offset"))}
+
+
+class Undeclared(Toy):
+    """The Toy without ``output_dependencies``: every output on every input."""
+
+    dependencies = None
+
+
+def test_undeclared_dependencies_of_a_feedthrough_slave_are_all_inputs():
+    root, variables, i = _description(Undeclared(instance_name="u"))
+    inputs = " ".join(str(i[n]) for n in ("a.x", "a.phi", "b"))
+    assert {u.get("dependencies") for u in root.find("ModelStructure").find("Outputs")} == {
+        inputs}
 
 
 class Retold(Toy):
@@ -667,9 +716,10 @@ class _Recorder:
 
     def __init__(self, calls, status):
         self.calls, self.status = calls, status
+        self.argtypes = self.restype = "unset"
 
     def __call__(self, *args):
-        self.calls.append(("atexit", args))
+        self.calls.append(("atexit", args, self.argtypes, self.restype))
         return self.status
 
 
@@ -703,7 +753,9 @@ def test_the_exit_guard_registers_the_library_finalizer_once(monkeypatch, tmp_pa
     assert load == ("load", so, os.RTLD_NOW | os.RTLD_NOLOAD | os.RTLD_NODELETE)
     assert libc == ("load", None, 0)
     assert atexit[0] == "atexit" and atexit[1][1:] == (None, None)
-    assert atexit[1][0] is not None and embedded._GUARDED == {so}
+    assert atexit[1][0].value == ctypes.cast(FINALIZE, ctypes.c_void_p).value is not None
+    assert atexit[2:] == ([ctypes.c_void_p] * 3, ctypes.c_int)  # int (*)(void *, ...)
+    assert embedded._GUARDED == {so}
     assert not embedded.register_exit_guard("Plant", script)  # once per library and process
     assert len(calls) == 3
 
@@ -731,6 +783,14 @@ def test_library_path_is_beside_the_resources_folder(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert embedded.library_path("Ctl", "resources/c.py") == str(
         tmp_path / "binaries" / "linux64" / "Ctl.so")
+
+
+def test_the_guard_registers_its_own_library(monkeypatch):
+    calls = []
+    monkeypatch.setattr(embedded, "register_exit_guard", lambda *a: calls.append(a))
+    with embedded.guard("Trajectory", {"__file__": "/f/resources/t.py"}):
+        pass
+    assert calls == [("Trajectory", "/f/resources/t.py")]
 
 
 def test_the_guard_reports_an_import_error_and_re_raises_it(monkeypatch, capsys):
@@ -770,17 +830,19 @@ def test_the_import_report_names_what_is_missing_and_where_it_looked(monkeypatch
                         f"= {sys.executable}")
     assert lines[2] == "  site-packages = " + os.pathsep.join(embedded._site_packages())
     assert lines[3] == "  It needs numpy and pin (pinocchio) importable there" + hint
-    assert lines[4].startswith("  To use a virtual environment that has them, start the tool "
-                               "with <venv>/bin first on PATH") and len(lines) == 5
-    assert "see 'C hosts' in docs/fmus.md." in lines[4]
+    assert lines[4] == (
+        "  To use a virtual environment that has them, start the tool with <venv>/bin first on "
+        "PATH, or with PYTHONEXECUTABLE=<venv>/bin/python (PYTHONPATH alone skips the .pth files "
+        "that make pinocchio importable); see 'C hosts' in docs/fmus.md.") and len(lines) == 5
 
 
 def test_the_import_report_shows_pythonpath_and_works_without_sys_stderr(monkeypatch, capfd):
     monkeypatch.setenv("PYTHONPATH", "/some/where")
     monkeypatch.setattr(embedded.sys, "executable", "")
     monkeypatch.setattr(embedded.sys, "stderr", None)  # an embedded interpreter may have none
-    embedded.report_import_error("Ctl", ImportError("x"))
+    embedded.report_import_error("Ctl", ImportError("bad \udcff byte"))  # not encodable
     lines = capfd.readouterr().err.splitlines()
+    assert lines[0] == "Ctl.fmu: cannot load its Python code: ImportError: bad ? byte"
     assert lines[1].endswith("sys.executable = (none)")
     assert lines[2].endswith(", PYTHONPATH = /some/where")
 
@@ -798,6 +860,19 @@ def test_site_packages_are_the_interpreters_or_unknown(monkeypatch):
 def test_a_script_without_imports_is_refused(text, message):
     with pytest.raises(ValueError, match=message):
         embedded.wrap_script(text, "Plant", "fmucommon_x")
+
+
+@pytest.mark.parametrize("text, block", [
+    ("import a\n \t\nimport b\nX = 1\n", 3),  # a whitespace-only line is not a statement
+    ("import a\n\t\nimport b\nX = 1\n", 3),
+    ("from x import (\n    a,\n    b)\nY = 1\n", 2),  # up to the last line inside (
+    ("from x import (\n    a,\n    )\nY = 1\n", 3),  # an indented closing line
+])
+def test_wrap_script_takes_the_whole_import_block(text, block):
+    lines = text.splitlines(keepends=True)
+    wrapped = embedded.wrap_script(text, "P", "c").splitlines(keepends=True)
+    assert wrapped[2:2 + block] == ["    " + l if l.strip() else l for l in lines[:block]]
+    assert wrapped[2 + block:] == lines[block:]
 
 
 def test_wrap_script_leaves_future_imports_and_what_follows_the_block():
