@@ -148,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--list", action="store_true", help="print the scopes and exit")
     parser.add_argument("--install", action="store_true",
                         help="install mutmut (the mutation extra) if missing, and exit")
-    args = parser.parse_args(argv)
+    args = parser.parse_intermixed_args(argv)
     if args.install:
         install()
         return 0
