@@ -256,3 +256,34 @@ def test_units_spelled_differently_agree_when_their_definitions_do(mocks, tmp_pa
     ssd.write_text(ssd.read_text().replace('unit="metre"', 'unit="mm"'))
     with pytest.raises(cosim.SystemDescriptionError, match="unit is 'mm', the FMU's is 'm'"):
         cosim.CoSimulation(cosim.read_system_description(ssd))
+
+
+def test_simulate_passes_every_argument_on(mocks, tmp_path):
+    ssd = chain(mocks, tmp_path)  # DefaultExperiment 0 .. 0.2 s, step H
+    for algorithm in ("jacobi", "gauss-seidel"):
+        r = cosim.simulate(ssd, start=0.1, stop=0.2, step=0.05, record=["Ramp.y"],
+                           algorithm=algorithm)
+        assert list(r) == ["time", "Ramp.y"]
+        np.testing.assert_allclose(r["time"], [0.1, 0.15, 0.2], rtol=0, atol=1e-15)
+        np.testing.assert_allclose(r["Ramp.y"], 0.5 + 3.0 * r["time"], rtol=0, atol=1e-15)
+    jacobi = cosim.simulate(ssd, algorithm=cosim.Jacobi())  # an Algorithm instance as well
+    np.testing.assert_array_equal(jacobi["Gain.y"],
+                                  cosim.simulate(ssd, algorithm="jacobi")["Gain.y"])
+
+
+def test_parameter_overrides_make_a_new_system(mocks, tmp_path):
+    from cosim.ssd import with_parameters
+
+    system = cosim.read_system_description(chain(mocks, tmp_path))
+    changed = with_parameters(system, {"Gain.k": 5.0, "Ramp.b": 1.0})
+    assert changed.components["Gain"].parameters["k"] == 5.0
+    assert system.components["Gain"].parameters["k"] == 2.0  # the original stays
+    source = changed.components["Gain"].parameter_sources["k"]
+    assert (source.type, source.unit, source.origin) == (None, None, "override Gain.k")
+    r = cosim.CoSimulation(changed).run(recorder=cosim.MemoryRecorder()).result()
+    np.testing.assert_allclose(r["Ramp.y"], 0.5 + 1.0 * r["time"], rtol=0, atol=4e-16)
+    np.testing.assert_array_equal(r["Gain.y"], 5.0 * r["Ramp.y"])
+    with pytest.raises(cosim.SystemDescriptionError) as info:
+        with_parameters(system, {"Nope.k": 1.0, "Gain": 2.0, "Gain.k": 3.0})
+    assert info.value.problems == [f"parameter 'Nope.k': no component 'Nope' in {system.name}",
+                                   f"parameter 'Gain': no component 'Gain' in {system.name}"]

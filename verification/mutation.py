@@ -14,8 +14,8 @@ project's with a ``[tool.mutmut]`` table for the scope appended, so the project'
 mutant's verdict even after the tests changed, so a kept result could be stale); ``--keep``
 keeps them and, with mutant names, re-tests only those (the quick loop while killing survivors).
 
-After the run: ``build/mutation/<scope>/survivors.txt`` (every mutant not killed, as mutmut's
-``results`` prints it), ``build/mutation/<scope>/stats.json`` (mutmut's counts, the score and
+After the run: ``build/mutation/<scope>/survivors.txt`` (every mutant checked and not killed,
+as mutmut's ``results`` prints it), ``build/mutation/<scope>/stats.json`` (mutmut's counts, the score and
 the wall time) and one summary line on stdout. ``mutmut show NAME`` in that folder prints a
 mutant's diff. On demand only (``make mutation``): never in ``make test`` or CI (docs/testing.md).
 """
@@ -119,8 +119,9 @@ def summarize(folder: Path, seconds: float) -> dict:
                    stdout=subprocess.DEVNULL)
     stats = json.loads((folder / "mutants" / "mutmut-cicd-stats.json").read_text())
     survivors = subprocess.run([*mutmut, "results"], cwd=folder, check=True,
-                               capture_output=True, text=True).stdout
-    (folder / "survivors.txt").write_text(survivors)
+                               capture_output=True, text=True).stdout.splitlines(keepends=True)
+    (folder / "survivors.txt").write_text(  # not the mutants a partial run did not reach
+        "".join(line for line in survivors if not line.rstrip().endswith(": not checked")))
     caught = stats["killed"] + stats["timeout"]
     stats["score"] = round(100 * caught / stats["total"], 1) if stats["total"] else None
     stats["seconds"] = round(seconds)

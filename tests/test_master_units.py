@@ -1,0 +1,206 @@
+"""Pieces of the master (``cosim``) alone, without any FMU: the errors' messages, the log
+dispatcher, units and enumerations, libcosim's nanosecond clock, the recorders' per-row path,
+the lazy re-exports. Each was left unchecked by the system-level tests (mutation run of
+``make mutation SCOPE=master``, docs/testing.md), whose kill set this file is part of."""
+from __future__ import annotations
+
+import collections
+import json
+import math
+import os
+import signal
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import cosim
+from cosim import algorithm, execution, fmu, recorder
+from cosim.algorithm import NanosecondClock, whole_ns
+from cosim.execution import Interrupted, RecordingError
+from cosim.fmu import FmiError, NonFiniteOutput, SimulationError
+
+
+# -- errors ----------------------------------------------------------------------------------
+def test_a_simulation_error_says_who_what_when_and_the_last_five_log_lines():
+    log = [f"[Error] line {k}" for k in range(7)]
+    e = SimulationError("Plant", "fmi2DoStep", 1.25, log, what="it broke")
+    assert e.args == ("Plant", "fmi2DoStep", 1.25) and e.reason == "simulation"
+    assert (e.component, e.function, e.time, e.what, e.notes) == ("Plant", "fmi2DoStep", 1.25,
+                                                                  "it broke", [])
+    assert e.messages == log and e.messages is not log
+    assert e.headline() == "Plant: fmi2DoStep at t = 1.25 s: it broke"
+    assert str(e) == ("Plant: fmi2DoStep at t = 1.25 s: it broke; FMU log:"
+                      + "".join(f"\n    [Error] line {k}" for k in range(2, 7)))
+    e.notes += ["closing failed", "twice"]
+    assert e.headline().endswith("it broke; closing failed; twice")
+    assert str(SimulationError("Ctl", "setup", None)) == ("Ctl: setup: ; FMU log:\n    (the FMU "
+                                                          "logged nothing)")
+    master = SimulationError(None, "plan", 0.123456789012, ["ignored"], what="no order")
+    assert str(master) == master.headline() == "plan at t = 0.123456789 s: no order"
+    bare = SimulationError(None, "x", 0.0)
+    assert (bare.messages, bare.what) == ([], "")
+
+
+@pytest.mark.parametrize("status, name", [(0, "OK"), (1, "Warning"), (2, "Discard"),
+                                          (3, "Error"), (4, "Fatal"), (5, "Pending"), (6, "6"),
+                                          (-1, "-1")])
+def test_an_fmi_error_names_the_status_the_fmu_returned(status, name):
+    e = FmiError("Plant", "fmi2DoStep", status, 0.5, ["[Error] m"])
+    assert (e.status, e.time, e.messages, e.reason) == (status, 0.5, ["[Error] m"], "fmu")
+    assert e.headline() == f"Plant: fmi2DoStep at t = 0.5 s returned fmi2{name}"
+    assert str(e) == f"{e.headline()}; FMU log:\n    [Error] m"
+
+
+def test_a_non_finite_output_names_the_variable_and_its_value():
+    e = NonFiniteOutput("Plant", "q.x", math.inf, ["[OK] m"])
+    assert (e.function, e.time, e.messages, e.reason) == ("fmi2GetReal", None, ["[OK] m"],
+                                                          "non-finite output")
+    assert e.headline() == "Plant: output q.x = inf is not finite (fmi2GetReal)"
+    e.time = 2.0  # the loop fills the time in
+    assert e.headline() == "Plant: output q.x = inf at t = 2 s is not finite (fmi2GetReal)"
+
+
+def test_a_recording_error_is_the_masters_and_an_interruption_a_keyboard_interrupt():
+    e = RecordingError(1.5, OSError(28, "No space left on device"))
+    assert (e.component, e.function, e.time, e.reason) == (None, "record", 1.5, "recorder")
+    assert str(e) == ("record at t = 1.5 s: writing the results failed: [Errno 28] No space left "
+                      "on device")
+    stop = Interrupted(2.0)
+    assert isinstance(stop, KeyboardInterrupt) and stop.args == (2.0,)
+    assert (stop.time, stop.signal, stop.reason, stop.component, stop.function, stop.notes) == (
+        2.0, signal.SIGINT, "interrupted", None, "run", [])
+    assert str(stop) == "interrupted by the user at t = 2 s"
+    term = Interrupted(0.123456789012, signal.SIGTERM)
+    term.notes.append("the recorder was closed")
+    assert str(term) == "stopped by SIGTERM at t = 0.123456789 s; the recorder was closed"
+
+
+# -- the FMU side ----------------------------------------------------------------------------
+def test_the_log_dispatcher_files_each_message_under_its_instance():
+    logs = {0: collections.deque(), 7: collections.deque()}
+    saved = dict(fmu._LOGS)
+    fmu._LOGS.clear()
+    fmu._LOGS.update(logs)
+    try:
+        fmu._dispatch(7, None, 3, b"logStatusError", b"bad \xff byte")
+        fmu._dispatch(7, None, 0, b"", None)
+        fmu._dispatch(7, None, 5, b"", b"pending")
+        fmu._dispatch(7, None, 6, b"", b"odd")
+        fmu._dispatch(None, None, 1, b"", b"no environment")  # NULL componentEnvironment
+        fmu._dispatch(99, None, 1, b"", b"freed instance")  # gone: dropped
+    finally:
+        fmu._LOGS.clear()
+        fmu._LOGS.update(saved)
+    assert list(logs[7]) == ["[Error] bad \ufffd byte", "[OK] ", "[Pending] pending", "[6] odd"]
+    assert list(logs[0]) == ["[Warning] no environment"]
+
+
+def test_units_come_from_the_variable_or_its_declared_type():
+    unit_of = fmu.unit_of
+    assert unit_of(SimpleNamespace(unit="m", declaredType=SimpleNamespace(unit="s"))) == "m"
+    assert unit_of(SimpleNamespace(unit=None, declaredType=SimpleNamespace(unit="N.m"))) == "N.m"
+    assert unit_of(SimpleNamespace(unit=None, declaredType=SimpleNamespace(unit=None))) == ""
+    assert unit_of(SimpleNamespace(unit="", declaredType=SimpleNamespace())) == ""
+    assert unit_of(SimpleNamespace(unit=None, declaredType=None)) == ""
+
+
+def test_an_enumeration_value_is_an_item_name_or_a_number():
+    items = [SimpleNamespace(name="low", value="1"), SimpleNamespace(name="high", value="3")]
+    var = SimpleNamespace(name="mode", declaredType=SimpleNamespace(items=items))
+    assert fmu.enumeration_value(var, "high") == 3 and fmu.enumeration_value(var, "low") == 1
+    assert fmu.enumeration_value(var, 2) == 2 and fmu.enumeration_value(var, 2.0) == 2
+    with pytest.raises(ValueError, match=r"^mode: 'mid' is not an item of its enumeration "
+                                         r"\(low, high\)$"):
+        fmu.enumeration_value(var, "mid")
+    for bare in (SimpleNamespace(name="e", declaredType=None),
+                 SimpleNamespace(name="e", declaredType=SimpleNamespace(items=None))):
+        with pytest.raises(ValueError, match=r"^e: '1' is not an item of its enumeration "
+                                             r"\(none\)$"):
+            fmu.enumeration_value(bare, "1")
+
+
+def test_transfer_buffers_must_be_contiguous_float64():
+    fmu._check_buffer(np.zeros(3))
+    for bad in (np.zeros(6)[::2], np.zeros(3, dtype=np.float32), np.zeros(3, dtype=np.int32)):
+        with pytest.raises(TypeError, match="buffer must be a contiguous float64 array"):
+            fmu._check_buffer(bad)
+
+
+# -- algorithm -------------------------------------------------------------------------------
+def test_the_nanosecond_clock_counts_whole_nanoseconds():
+    clock = NanosecondClock(0.5, 1e-3)
+    assert (clock.start_ns, clock.step_ns) == (500_000_000, 1_000_000)
+    assert clock.time(0) == 0.5 and clock.time(3) == 0.503
+    assert clock.step_size(2) == 0.503 - 0.502
+    assert NanosecondClock(0.0, 1e-9).step_ns == 1
+    for step in (0.0, -1e-3):
+        with pytest.raises(ValueError, match=f"^step = {step!r} s: must be at least 1 ns$"):
+            NanosecondClock(0.0, step)
+
+
+def test_whole_nanoseconds_are_checked_to_a_millionth_of_a_nanosecond():
+    assert whole_ns(2.0, "t") == 2_000_000_000 and type(whole_ns(2.0, "t")) is int
+    assert whole_ns(-3e-9, "t") == -3
+    assert whole_ns(1e-9 + 0.5e-15, "t") == 1  # 5e-7 ns off: within 1e-6 x max(1, 1 ns)
+    with pytest.raises(ValueError, match=r"^start = 1\.5e-10 s is not a whole number of "
+                                         r"nanoseconds, the time unit of the jacobi algorithm "
+                                         r"\(as libcosim\)$"):
+        whole_ns(1.5e-10, "start")
+    with pytest.raises(ValueError, match="^step = "):
+        whole_ns(1e-9 + 2e-15, "step")  # 2e-6 ns off one nanosecond
+
+
+def test_the_execution_names_are_still_importable_from_the_algorithm_module():
+    assert algorithm.CoSimulation is execution.CoSimulation
+    assert algorithm.check_run_arguments is execution.check_run_arguments
+    with pytest.raises(AttributeError, match="^module 'cosim.algorithm' has no attribute 'nope'$"):
+        algorithm.nope  # noqa: B018
+
+
+# -- recorders -------------------------------------------------------------------------------
+def test_the_memory_recorder_keeps_rows_given_one_by_one_or_in_blocks():
+    r = cosim.MemoryRecorder()
+    r.open(("a", "b"), ("m", ""))
+    assert (r.columns, r.units, r.status) == (["a", "b"], ["m", ""], {})
+    empty = r.result()
+    assert list(empty) == ["time", "a", "b"] and all(v.shape == (0,) for v in empty.values())
+    r.record(0.0, np.array([1.0, 2.0]))
+    r.record_block(np.array([0.5, 1.0]), np.array([[3.0, 4.0], [5.0, 6.0]]))
+    r.record(1.5, np.array([7.0, 8.0]))
+    r.close({"complete": True})
+    out = r.result()
+    assert r.status == {"complete": True}
+    assert out["time"].tolist() == [0.0, 0.5, 1.0, 1.5]
+    assert (out["a"].tolist(), out["b"].tolist()) == ([1.0, 3.0, 5.0, 7.0], [2.0, 4.0, 6.0, 8.0])
+
+
+def test_the_csv_recorder_writes_rows_given_one_by_one_in_blocks(tmp_path):
+    assert recorder.CsvRecorder(tmp_path / "x.csv").block_rows == 1000
+    r = recorder.CsvRecorder(tmp_path / "out" / "run.csv", block_rows=2)
+    assert r._fd is None
+    r.open(["q", "n"], ["rad", ""])
+    r.record(0.0, np.array([0.1, 1.0]))
+    assert r.partial.read_text() == "time [s],q [rad],n\n"  # the block is not full yet
+    r.record(0.5, np.array([0.2, 2.0]))
+    assert r.partial.read_text().count("\n") == 3 and r._rows == 2
+    r.record(1.0, np.array([1 / 3, 3.0]))
+    r.close({"complete": True})
+    assert (tmp_path / "out" / "run.csv").read_text() == (
+        "time [s],q [rad],n\n0,0.10000000000000001,1\n0.5,0.20000000000000001,2\n"
+        "1,0.33333333333333331,3\n")
+    assert json.loads(r.sidecar.read_text()) == {"complete": True, "rows": 3, "last_time": 1.0,
+                                                 "csv": "run.csv"}
+    assert r._fd is None and not r.partial.exists()
+
+
+def test_an_atomic_write_leaves_nothing_behind_when_it_fails(tmp_path):
+    target = tmp_path / "status.json"
+    assert recorder.atomic_write_text(target, "one") == target and target.read_text() == "one"
+    blocked = tmp_path / "folder"
+    blocked.mkdir()
+    with pytest.raises(OSError):
+        recorder.atomic_write_text(blocked, "two")  # a folder cannot be replaced by a file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "status.json"]
+    assert list(blocked.iterdir()) == []
+    assert not (tmp_path / f".folder.{os.getpid()}.tmp").exists()
