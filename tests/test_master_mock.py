@@ -287,3 +287,10 @@ def test_parameter_overrides_make_a_new_system(mocks, tmp_path):
         with_parameters(system, {"Nope.k": 1.0, "Gain": 2.0, "Gain.k": 3.0})
     assert info.value.problems == [f"parameter 'Nope.k': no component 'Nope' in {system.name}",
                                    f"parameter 'Gain': no component 'Gain' in {system.name}"]
+
+
+def test_a_variable_recorded_twice_is_refused(mocks, tmp_path):
+    system = cosim.read_system_description(chain(mocks, tmp_path))
+    with pytest.raises(cosim.SystemDescriptionError) as info:
+        cosim.CoSimulation(system, record=["Int.x", "Gain.y", "Int.x"])
+    assert info.value.problems == ["record: a variable is listed twice"]

@@ -177,7 +177,7 @@ def test_the_memory_recorder_keeps_rows_given_one_by_one_or_in_blocks():
 
 def test_the_csv_recorder_writes_rows_given_one_by_one_in_blocks(tmp_path):
     assert recorder.CsvRecorder(tmp_path / "x.csv").block_rows == 1000
-    r = recorder.CsvRecorder(tmp_path / "out" / "run.csv", block_rows=2)
+    r = recorder.CsvRecorder(tmp_path / "out" / "deeper" / "run.csv", block_rows=2)
     assert r._fd is None
     r.open(["q", "n"], ["rad", ""])
     r.record(0.0, np.array([0.1, 1.0]))
@@ -186,7 +186,7 @@ def test_the_csv_recorder_writes_rows_given_one_by_one_in_blocks(tmp_path):
     assert r.partial.read_text().count("\n") == 3 and r._rows == 2
     r.record(1.0, np.array([1 / 3, 3.0]))
     r.close({"complete": True})
-    assert (tmp_path / "out" / "run.csv").read_text() == (
+    assert (tmp_path / "out" / "deeper" / "run.csv").read_text() == (
         "time [s],q [rad],n\n0,0.10000000000000001,1\n0.5,0.20000000000000001,2\n"
         "1,0.33333333333333331,3\n")
     assert json.loads(r.sidecar.read_text()) == {"complete": True, "rows": 3, "last_time": 1.0,
@@ -204,3 +204,56 @@ def test_an_atomic_write_leaves_nothing_behind_when_it_fails(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["folder", "status.json"]
     assert list(blocked.iterdir()) == []
     assert not (tmp_path / f".folder.{os.getpid()}.tmp").exists()
+
+
+def test_the_partial_file_is_not_inherited_by_child_processes(tmp_path):
+    import fcntl
+    r = recorder.CsvRecorder(tmp_path / "run.csv")
+    r.open(["x"], [""])
+    try:
+        assert fcntl.fcntl(r._fd, fcntl.F_GETFD) & fcntl.FD_CLOEXEC
+    finally:
+        r.close({})
+
+
+def test_a_failed_open_leaves_no_partial_file_behind(tmp_path):
+    (tmp_path / "run.csv").mkdir()  # the previous result cannot be removed: not a file
+    r = recorder.CsvRecorder(tmp_path / "run.csv")
+    with pytest.raises(recorder.OutputError, match=r"^cannot write .*run\.csv\.partial: "):
+        r.open(["x"], [""])
+    assert r._fd is None and not r.partial.exists()
+
+
+def test_a_block_cut_short_by_a_full_disk_is_cut_off_again(tmp_path, monkeypatch):
+    r = recorder.CsvRecorder(tmp_path / "run.csv", block_rows=2)
+    r.open(["x"], [""])
+    r.record_block(np.array([0.0, 1.0]), np.array([[1.0], [2.0]]))
+    whole = r.partial.stat().st_size
+    real_write, calls = os.write, []
+
+    def write(fd, data):  # half of the next block fits, then the disk is full
+        calls.append(len(data))
+        if len(calls) == 1:
+            return real_write(fd, bytes(data[:len(data) // 2]))
+        raise OSError(28, "No space left on device")
+    monkeypatch.setattr(recorder.os, "write", write)
+    with pytest.raises(OSError) as info:
+        r.record_block(np.array([2.0, 3.0]), np.array([[3.0], [4.0]]))
+    monkeypatch.undo()
+    assert info.value.errno == 28 and info.value.time == 3.0  # the row the master names
+    assert r.partial.stat().st_size == whole and os.lseek(r._fd, 0, os.SEEK_CUR) == whole
+    r.close({"complete": True})  # the failure was raised where it happened
+    status = json.loads(r.sidecar.read_text())
+    assert (status["complete"], status["rows"], status["last_time"]) == (False, 2, 1.0)
+    assert status["recorder_error"] == "[Errno 28] No space left on device"
+    assert r.path.read_text() == "time [s],x\n0,1\n1,2\n"  # whole rows only
+
+
+def test_elements_are_named_with_their_namespace_prefix():
+    import xml.etree.ElementTree as ET
+    from cosim import ssd
+    assert ssd._where("a.ssd", ET.Element(f"{ssd.SSD}Component", name="Plant")) == (
+        "a.ssd: ssd:Component name='Plant'")
+    assert ssd._where("a.ssv", ET.Element(f"{ssd.SSV}Real")) == "a.ssv: ssv:Real"
+    assert ssd._where("a.ssd", ET.Element("Loose")) == "a.ssd: Loose"
+    assert ssd._where("a.ssd", ET.Element("{urn:other}Thing")) == "a.ssd: Thing"
