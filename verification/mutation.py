@@ -112,8 +112,9 @@ def prepare(name: str, common: dict, scope: dict, build: Path = ROOT / "build" /
 
 
 def summarize(folder: Path, seconds: float) -> dict:
-    """mutmut's counts, the caught share (killed + timeout, as mutmut counts them) and the
-    time, written to ``stats.json``; the not-killed mutants to ``survivors.txt``."""
+    """mutmut's counts, the caught share of the checked mutants (killed, timed out or
+    crashed: the tests noticed) and the time, written to ``stats.json``; the checked mutants
+    not killed to ``survivors.txt``."""
     mutmut = [sys.executable, "-m", "mutmut"]
     subprocess.run([*mutmut, "export-cicd-stats"], cwd=folder, check=True,
                    stdout=subprocess.DEVNULL)
@@ -122,8 +123,12 @@ def summarize(folder: Path, seconds: float) -> dict:
                                capture_output=True, text=True).stdout.splitlines(keepends=True)
     (folder / "survivors.txt").write_text(  # not the mutants a partial run did not reach
         "".join(line for line in survivors if not line.rstrip().endswith(": not checked")))
-    caught = stats["killed"] + stats["timeout"]
-    stats["score"] = round(100 * caught / stats["total"], 1) if stats["total"] else None
+    caught = stats["killed"] + stats["timeout"] + stats["segfault"]  # the tests noticed
+    counted = ("killed", "survived", "no_tests", "skipped", "suspicious", "timeout",
+               "check_was_interrupted_by_user", "segfault")
+    stats["not_checked"] = stats["total"] - sum(stats[k] for k in counted)
+    checked = stats["total"] - stats["not_checked"]
+    stats["score"] = round(100 * caught / checked, 1) if checked else None
     stats["seconds"] = round(seconds)
     (folder / "stats.json").write_text(json.dumps(stats, indent=2) + "\n")
     return stats
@@ -164,9 +169,10 @@ def main(argv: list[str] | None = None) -> int:
     run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children",
                           str(args.jobs), *args.mutants], cwd=folder)
     stats = summarize(folder, time.monotonic() - start)
-    print(f"mutation {args.scope}: {stats['total']} mutants, {stats['killed']} killed, "
-          f"{stats['timeout']} timeout, {stats['survived']} survived, {stats['no_tests']} "
-          f"without tests: {stats['score']} % caught in {stats['seconds']} s "
+    print(f"mutation {args.scope}: {stats['total']} mutants ({stats['not_checked']} not "
+          f"checked), {stats['killed']} killed, {stats['timeout']} timeout, {stats['segfault']} "
+          f"crashed, {stats['survived']} survived, {stats['no_tests']} without tests: "
+          f"{stats['score']} % of the checked caught in {stats['seconds']} s "
           f"(survivors: {folder.relative_to(ROOT) / 'survivors.txt'}, "
           f"`cd {folder.relative_to(ROOT)} && mutmut show NAME` for a diff)")
     return run.returncode
