@@ -148,7 +148,7 @@ def test_whole_nanoseconds_are_checked_to_a_millionth_of_a_nanosecond():
                                          r"\(as libcosim\)$"):
         whole_ns(1.5e-10, "start")
     with pytest.raises(ValueError, match="^step = "):
-        whole_ns(1e-9 + 2e-15, "step")  # 2e-6 ns off one nanosecond
+        whole_ns(1e-9 + 1.5e-15, "step")  # 1.5e-6 ns off one nanosecond
 
 
 def test_the_execution_names_are_still_importable_from_the_algorithm_module():
