@@ -9,6 +9,8 @@ and that an output nobody records or connects is never read.
 from __future__ import annotations
 
 import json
+import os
+import signal
 
 import numpy as np
 import pytest
@@ -294,3 +296,38 @@ def test_a_variable_recorded_twice_is_refused(mocks, tmp_path):
     with pytest.raises(cosim.SystemDescriptionError) as info:
         cosim.CoSimulation(system, record=["Int.x", "Gain.y", "Int.x"])
     assert info.value.problems == ["record: a variable is listed twice"]
+
+
+def test_simulate_runs_the_variant_asked_for(mocks, tmp_path):
+    chain(mocks, tmp_path)  # SystemStructure.ssd: 0 .. 0.2 s
+    write_ssd(tmp_path, {"Int": mocks["Integrator"], "Gain": mocks["Gain"], "Ramp": mocks["Ramp"]},
+              ["Ramp.y -> Gain.u", "Gain.y -> Int.u"], stop=0.1, step=H,
+              parameters={"Gain": {"k": 2.0}, "Ramp": {"a": 0.5, "b": 3.0}}, name="Short")
+    assert cosim.simulate(tmp_path)["time"][-1] == pytest.approx(0.2, abs=1e-15)
+    assert cosim.simulate(tmp_path, variant="Short")["time"][-1] == pytest.approx(0.1, abs=1e-15)
+    assert cosim.simulate(tmp_path, stop=0.15)["time"][-1] == pytest.approx(0.15, abs=1e-15)
+
+
+@pytest.mark.skipif(signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL,
+                    reason="SIGTERM has a handler here: the master would not install its own")
+def test_a_signal_stops_the_run_at_the_next_communication_point(mocks, tmp_path):
+    seen = []
+
+    def progress(n, n_steps):
+        seen.append((n, n_steps))
+        if n == 3:
+            os.kill(os.getpid(), signal.SIGTERM)  # arrives during this call
+
+    sim = cosim.CoSimulation(cosim.read_system_description(chain(mocks, tmp_path)))
+    r = cosim.MemoryRecorder()
+    with pytest.raises(cosim.Interrupted) as info:
+        sim.run(recorder=r, progress=progress, signals=(signal.SIGTERM,))
+    assert seen == [(n, 20) for n in range(4)]
+    assert info.value.signal == signal.SIGTERM and info.value.time == pytest.approx(3 * H)
+    assert str(info.value) == "stopped by SIGTERM at t = 0.03 s"
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # put back
+    assert r.result()["time"].tolist() == pytest.approx([0.0, H, 2 * H, 3 * H])
+    assert (r.status["complete"], r.status["reason"], r.status["interrupted"]) == (
+        False, "interrupted", True)
+    assert (r.status["algorithm"], r.status["start"], r.status["stop"], r.status["step"]) == (
+        "gauss-seidel", 0.0, 0.2, H)

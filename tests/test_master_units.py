@@ -72,8 +72,8 @@ def test_a_recording_error_is_the_masters_and_an_interruption_a_keyboard_interru
         2.0, signal.SIGINT, "interrupted", None, "run", [])
     assert str(stop) == "interrupted by the user at t = 2 s"
     term = Interrupted(0.123456789012, signal.SIGTERM)
-    term.notes.append("the recorder was closed")
-    assert str(term) == "stopped by SIGTERM at t = 0.123456789 s; the recorder was closed"
+    term.notes += ["the recorder was closed", "twice"]
+    assert str(term) == "stopped by SIGTERM at t = 0.123456789 s; the recorder was closed; twice"
 
 
 # -- the FMU side ----------------------------------------------------------------------------
@@ -134,6 +134,8 @@ def test_the_nanosecond_clock_counts_whole_nanoseconds():
     assert clock.time(0) == 0.5 and clock.time(3) == 0.503
     assert clock.step_size(2) == 0.503 - 0.502
     assert NanosecondClock(0.0, 1e-9).step_ns == 1
+    with pytest.raises(ValueError, match=r"^start = 1e-10 s is not a whole number"):
+        NanosecondClock(1e-10, 1e-3)
     for step in (0.0, -1e-3):
         with pytest.raises(ValueError, match=f"^step = {step!r} s: must be at least 1 ns$"):
             NanosecondClock(0.0, step)
@@ -142,6 +144,7 @@ def test_the_nanosecond_clock_counts_whole_nanoseconds():
 def test_whole_nanoseconds_are_checked_to_a_millionth_of_a_nanosecond():
     assert whole_ns(2.0, "t") == 2_000_000_000 and type(whole_ns(2.0, "t")) is int
     assert whole_ns(-3e-9, "t") == -3
+    assert whole_ns(1.1, "t") == 1_100_000_000  # 1.1 * 1e9 is 2.4e-7 off in doubles
     assert whole_ns(1e-9 + 0.5e-15, "t") == 1  # 5e-7 ns off: within 1e-6 x max(1, 1 ns)
     with pytest.raises(ValueError, match=r"^start = 1\.5e-10 s is not a whole number of "
                                          r"nanoseconds, the time unit of the jacobi algorithm "
