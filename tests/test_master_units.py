@@ -144,7 +144,7 @@ def test_the_nanosecond_clock_counts_whole_nanoseconds():
 def test_whole_nanoseconds_are_checked_to_a_millionth_of_a_nanosecond():
     assert whole_ns(2.0, "t") == 2_000_000_000 and type(whole_ns(2.0, "t")) is int
     assert whole_ns(-3e-9, "t") == -3
-    assert whole_ns(1.1, "t") == 1_100_000_000  # 1.1 * 1e9 is 2.4e-7 off in doubles
+    assert whole_ns(0.1 + 0.2, "t") == 300_000_000  # 0.30000000000000004 s: 6e-8 ns off
     assert whole_ns(1e-9 + 0.5e-15, "t") == 1  # 5e-7 ns off: within 1e-6 x max(1, 1 ns)
     with pytest.raises(ValueError, match=r"^start = 1\.5e-10 s is not a whole number of "
                                          r"nanoseconds, the time unit of the jacobi algorithm "
