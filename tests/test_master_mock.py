@@ -331,3 +331,33 @@ def test_a_signal_stops_the_run_at_the_next_communication_point(mocks, tmp_path)
         False, "interrupted", True)
     assert (r.status["algorithm"], r.status["start"], r.status["stop"], r.status["step"]) == (
         "gauss-seidel", 0.0, 0.2, H)
+
+
+def test_a_keyboard_interrupt_inside_the_loop_is_the_users_interruption(mocks, tmp_path):
+    def progress(n, n_steps):
+        if n == 2:
+            raise KeyboardInterrupt  # as a second Ctrl-C inside a call
+
+    sim = cosim.CoSimulation(cosim.read_system_description(chain(mocks, tmp_path)))
+    with pytest.raises(cosim.Interrupted) as info:
+        sim.run(recorder=cosim.MemoryRecorder(), progress=progress)
+    assert info.value.signal == signal.SIGINT and info.value.time == pytest.approx(2 * H)
+    assert str(info.value) == "interrupted by the user at t = 0.02 s"
+
+
+class FailingOnTheFirstRow(cosim.MemoryRecorder):
+    """A recorder whose disk is full from the first row of the first block on."""
+
+    def record_block(self, times, rows):
+        error = OSError(28, "No space left on device")
+        error.time = float(times[0])  # the row whose write failed
+        raise error
+
+
+def test_a_recording_error_keeps_the_time_of_the_row_that_failed(mocks, tmp_path):
+    sim = cosim.CoSimulation(cosim.read_system_description(chain(mocks, tmp_path)))
+    r = FailingOnTheFirstRow()
+    with pytest.raises(cosim.RecordingError) as info:  # the first block is full at t = 2.55 s
+        sim.run(stop=3.0, recorder=r)
+    assert info.value.time == 0.0 and r.status["time"] == 0.0
+    assert str(info.value).startswith("record at t = 0 s: writing the results failed: [Errno 28]")
