@@ -331,6 +331,7 @@ def test_a_signal_stops_the_run_at_the_next_communication_point(mocks, tmp_path)
         False, "interrupted", True)
     assert (r.status["algorithm"], r.status["start"], r.status["stop"], r.status["step"]) == (
         "gauss-seidel", 0.0, 0.2, H)
+    assert r.status["message"] == "stopped by SIGTERM at t = 0.03 s"
 
 
 def test_a_keyboard_interrupt_inside_the_loop_is_the_users_interruption(mocks, tmp_path):

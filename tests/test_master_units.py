@@ -260,3 +260,15 @@ def test_elements_are_named_with_their_namespace_prefix():
     assert ssd._where("a.ssv", ET.Element(f"{ssd.SSV}Real")) == "a.ssv: ssv:Real"
     assert ssd._where("a.ssd", ET.Element("Loose")) == "a.ssd: Loose"
     assert ssd._where("a.ssd", ET.Element("{urn:other}Thing")) == "a.ssd: Thing"
+
+
+@pytest.mark.parametrize("start, stop, step, message", [
+    (0.0, 1.0, math.nan, "step = nan: must be a finite number of seconds"),
+    (0.0, 1.0, True, "step = True: must be a finite number of seconds"),
+    (0.5, 0.8, 0.2, "stop - start = 0.30000000000000004 s is not a whole number of steps of "
+                    "0.2 s"),
+])
+def test_run_arguments_are_refused_naming_the_argument(start, stop, step, message):
+    with pytest.raises(ValueError) as info:
+        execution.check_run_arguments(start, stop, step)
+    assert str(info.value) == message
