@@ -35,7 +35,8 @@ c-host:
 	tests/hosts/build.sh
 
 bench: build
-	$(PY) -m verification.bench --ssp build/SpaceRobot.ssp --out results/bench.json
+	@$(MAKE) --no-print-directory native || echo "make bench: no native build (see above); no native rows"
+	$(PY) -m verification.bench --ssp build/SpaceRobot.ssp --native build/native --out results/bench.json
 
 # Native (C++) twins of the four FMUs and their SSP, in build/native/ (native/README.md)
 NATIVE_SOURCES := $(shell find native -type f -not -path '*__pycache__*')

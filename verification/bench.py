@@ -1,23 +1,30 @@
 """Benchmark: what the co-simulation costs on top of the physics.
 
-    python -m verification.bench [--ssp build/SpaceRobot.ssp] [--out results/bench.json] [--quick]
+    python -m verification.bench [--ssp build/SpaceRobot.ssp] [--native build/native]
+                                 [--out results/bench.json] [--quick]
 
 In one invocation, on this machine, for the nominal FSMC case (20 s simulated, 1 ms step):
 
 1. physics floor: ``spacerobot.simulation.simulate``, the same core calls with no FMI;
-2. our master running the FMUs through fmpy (recording every output in memory);
+2. our master running the pythonfmu FMUs through fmpy (recording the floor's variables in
+   memory);
 3. libcosim (libcosimpy) running the same .ssp (if libcosimpy is installed);
 
-then a breakdown of the master's time per FMU and call kind, per-call times of the dynamics
-(pinocchio against the paper's Lagrangian formulation), the six-case study end to end, memory
-against run length, and communication step against wall time and accuracy. Prints tables and
-writes ``results/bench.json``. Numbers, not assertions: nothing here fails on slowness.
+then a breakdown of the master's time per FMU and call kind and per-call times of the dynamics
+(pinocchio against the paper's Lagrangian formulation); if the native FMUs are built (``make
+native``), their rows (``verification.native_bench``: the compiled floor, the native FMUs
+through our master with a per-call breakdown, in libcosim); unless ``--quick``, what users run
+on each build (the default command line run, every output to CSV, and the six-case study end to
+end), memory against run length, and communication step against wall time and accuracy. Prints
+tables and writes ``results/bench.json``. Numbers, not assertions: nothing here fails on
+slowness.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -152,14 +159,37 @@ def _per_call_us(f, repeats: int) -> float:
     return (time.perf_counter() - tic) / repeats * 1e6
 
 
-# -- 6: the six-case study -------------------------------------------------------------------
-def study(ssp: Path) -> float:
-    """Wall seconds of ``python -m study`` (six cases, default horizon, all cores)."""
+# -- 6: what users run: the default command line run and the six-case study ---------------
+def child(command: list[str]) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``command`` in a child process (CPU: the child and the processes
+    it waited for, user + system), run from the project root with its output discarded."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    tic = time.perf_counter()
+    subprocess.run(command, check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - tic
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+
+
+def study(ssp: Path) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``python -m study`` (six cases, default horizon, all cores)."""
     with tempfile.TemporaryDirectory() as out:
-        tic = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "study", "--ssp", str(ssp), "--out", out,
-                        "--no-progress"], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-        return time.perf_counter() - tic
+        return child([sys.executable, "-m", "study", "--ssp", str(ssp), "--out", out,
+                      "--no-progress"])
+
+
+def cli_run(ssp: Path, stop: float) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``python -m cosim run SSP --stop STOP`` as a user types it (its
+    default: every output of every FMU to CSV)."""
+    with tempfile.TemporaryDirectory() as out:
+        return child([sys.executable, "-m", "cosim", "run", str(ssp), "--stop", repr(stop),
+                      "--out", out])
+
+
+def users(builds: dict[str, Path], stop: float) -> dict:
+    """``{build: {"cli": (wall, CPU), "study": (wall, CPU)}}`` for each SSP of ``builds``."""
+    return {name: {"cli": cli_run(ssp, stop), "study": study(ssp)}
+            for name, ssp in builds.items()}
 
 
 # -- 7: memory against run length -------------------------------------------------------------
@@ -221,6 +251,8 @@ def main(argv=None) -> int:
     parser.add_argument("--step", type=float, default=1e-3, help="communication step [s]")
     parser.add_argument("--repeat", type=int, default=3,
                         help="runs of the floor and the master; the best is reported")
+    parser.add_argument("--native", type=Path, default=ROOT / "build" / "native",
+                        help="folder of the native FMUs (make native); their rows if built")
     parser.add_argument("--quick", action="store_true",
                         help="skip the study, memory and step-size sections")
     args = parser.parse_args(argv)
@@ -258,9 +290,26 @@ def main(argv=None) -> int:
     print("\ndynamics per call\n")
     print(_table(rows, ["quantity", "pinocchio [us]", "Lagrangian [us]", "ratio"]))
 
+    native_ssp = args.native / "SpaceRobot.ssp"
+    if (args.native / "native_floor").is_file() and native_ssp.is_file():
+        from . import native_bench
+        res["native"] = native_bench.measure(args.native, None, stop, step, args.repeat)
+        print("\nnative FMUs (docs/fmus.md, \"The native FMUs\"):\n")
+        print(native_bench.report(res["native"]))
+    else:
+        native_ssp = None
+        print(f"\nnative FMUs: not built in {args.native} (make native); no native rows")
+
     if not args.quick:
-        res["study_s"] = study(args.ssp)
-        print(f"\nsix-case study end to end (python -m study): {res['study_s']:.1f} s")
+        builds = {"pythonfmu": args.ssp, **({"native": native_ssp} if native_ssp else {})}
+        res["users"] = users(builds, stop)
+        res["study_s"] = res["users"]["pythonfmu"]["study"][0]
+        rows = [[f"{name}: python -m cosim run SSP --stop {stop:g} (every output to CSV)",
+                 f"{u['cli'][0]:.2f}", f"{u['cli'][1]:.2f}"] for name, u in res["users"].items()]
+        rows += [[f"{name}: python -m study (six cases, end to end)", f"{u['study'][0]:.2f}",
+                  f"{u['study'][1]:.2f}"] for name, u in res["users"].items()]
+        print("\nwhat users run (a child process each; CPU: user + system of it and its pool)\n")
+        print(_table(rows, ["run", "wall [s]", "CPU [s]"]))
         res["memory_mib"] = memory(args.ssp)
         print("peak memory of a CSV-recording run: "
               + ", ".join(f"{k}: {v:.0f} MiB" for k, v in res["memory_mib"].items()))

@@ -17,12 +17,14 @@ Numbers only; no assertion (the tests never assert times).
 from __future__ import annotations
 
 import argparse
-import resource
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
+
+from .bench import cli_run
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -31,18 +33,6 @@ def _cpu_wall(f, *args, **kwargs):
     cpu, wall = time.process_time(), time.perf_counter()
     out = f(*args, **kwargs)
     return time.process_time() - cpu, time.perf_counter() - wall, out
-
-
-def cli_csv(ssp: Path, stop: float) -> tuple[float, float]:
-    """CPU and wall seconds of the default command line run, in a child process."""
-    with tempfile.TemporaryDirectory() as out:
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        tic = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "cosim", "run", str(ssp), "--stop", str(stop),
-                        "--out", out], check=True, cwd=ROOT, stdout=subprocess.DEVNULL)
-        wall = time.perf_counter() - tic
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime, wall
 
 
 def main(argv=None) -> int:
@@ -62,7 +52,7 @@ def main(argv=None) -> int:
         results = [f() for _ in range(args.repeat)]
         rows[key] = min(results)
 
-    best("cli-csv", lambda: cli_csv(args.ssp, args.stop))
+    best("cli-csv", lambda: cli_run(args.ssp, args.stop)[::-1])
     holder = {}
 
     def memory_all():
@@ -82,8 +72,7 @@ def main(argv=None) -> int:
             csv = CsvRecorder(Path(out) / "x.csv")
             cpu, wall = time.process_time(), time.perf_counter()
             csv.open(rec.columns, rec.units)
-            for i, t in enumerate(data["time"]):
-                csv.record(float(t), rec._rows[i])
+            csv.record_block(data["time"], np.column_stack([data[c] for c in rec.columns]))
             csv.close({"complete": True})
             return time.process_time() - cpu, time.perf_counter() - wall
     best("csv-format", csv_only)

@@ -1,7 +1,7 @@
 """Benchmark of the native FMUs, measured in one run (fsmc-nominal, 20 s at 1 ms).
 
-    python native/bench.py [--native build/native] [--stop 20] [--step 0.001] [--repeat 3]
-                           [--json results/native_bench.json]
+    python -m verification.native_bench [--native build/native] [--stop 20] [--step 0.001]
+                                        [--repeat 3] [--json results/native_bench.json]
 
 1. the compiled floor: ``native_floor``, the same closed loop in C++ without FMI, built from the
    same sources as the FMUs (native/floor/floor.cpp);
@@ -11,7 +11,7 @@
 3. the native FMUs in libcosim (libcosimpy), if installed;
 4. for scale, the pythonfmu FMUs through our master.
 
-``measure()`` returns the numbers as a dict, for the project's benchmark to include. Wall clock,
+``measure()`` returns the numbers as a dict; ``make bench`` (``verification.bench``) includes them. Wall clock,
 best of ``repeat``; also the CPU time of each run (the FMUs run in the master's process, so on a
 machine shared with other jobs the CPU time is the better estimate of a quiet machine's wall).
 """
@@ -25,10 +25,9 @@ import sys
 import time
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parent
-ROOT = HERE.parent
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from . import bench
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def floor(binary: Path, stop: float, step: float) -> tuple[float, float]:
@@ -57,8 +56,6 @@ def cpu_breakdown(ssp: Path, stop: float, step: float) -> dict:
     clock, so the split holds on a loaded machine. Reading the clock costs ~0.3 us a call."""
     from cosim.recorder import MemoryRecorder
     from cosim.ssd import read_system_description
-    from verification import bench
-
     class CpuTimed(bench.TimedCoSimulation):  # the same stopwatch, counting CPU time
         clock = staticmethod(time.thread_time)
 
@@ -73,7 +70,6 @@ def cpu_breakdown(ssp: Path, stop: float, step: float) -> dict:
 def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = ROOT / "build" /
             "SpaceRobot.ssp", stop: float = 20.0, step: float = 1e-3, repeat: int = 3) -> dict:
     """The numbers of the module docstring (seconds; per-call microseconds)."""
-    from verification import bench
 
     ssp = native / "SpaceRobot.ssp"
     out: dict = {"stop_s": stop, "step_s": step, "steps": int(round(stop / step))}
