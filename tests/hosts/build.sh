@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Build the C test host tests/hosts/fmi2host.c into build/hosts/fmi2host (make c-host).
+# Build the C test host tests/hosts/fmi2host.c into build/hosts/fmi2host (make c-host); its
+# system mode (--system PLAN) runs several FMUs connected (verification/export_chost.py).
 #
 #   tests/hosts/build.sh [OUT]       (OUT defaults to build/hosts/fmi2host)
 #

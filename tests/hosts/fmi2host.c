@@ -6,6 +6,7 @@
  * applying an input CSV, record the outputs into a CSV, and tear down. No Python anywhere.
  *
  *   fmi2host [options] FMU          (FMU: a .fmu file or an unzipped FMU folder)
+ *   fmi2host --system PLAN --output-file CSV [options]    (several FMUs: "system mode" below)
  *
  * The options follow fmusim's (Reference-FMUs) where they overlap. The calling sequence and the
  * recording order are fmpy's simulateCS (fmpy 0.3.32), which wrote the cross-check references:
@@ -92,6 +93,7 @@ typedef struct {
                              const fmi2Boolean *);
     fmi2Status (*SetString)(fmi2Component, const fmi2ValueReference *, size_t,
                             const fmi2String *);
+    fmi2Status (*GetString)(fmi2Component, const fmi2ValueReference *, size_t, fmi2String *);
     fmi2Status (*DoStep)(fmi2Component, fmi2Real, fmi2Real, fmi2Boolean);
     fmi2Status (*GetRealStatus)(fmi2Component, fmi2StatusKind, fmi2Real *);
     fmi2Status (*GetBooleanStatus)(fmi2Component, fmi2StatusKind, fmi2Boolean *);
@@ -375,15 +377,22 @@ static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status
             category ? " " : "", category ? category : "", text);
 }
 
-static void check(fmi2Status s, const char *call) {
+/* A status worse than fmi2Warning: reported (naming the instance `who` if given); fmi2Error
+ * and fmi2Fatal end the host with exit status 4, and so does any other (fmi2Discard,
+ * fmi2Pending) if `strict`, as our master does (cosim.fmu: every status > fmi2Warning fails). */
+static void check_call(const Fmi2Api *a, fmi2Component c, const char *who, int strict,
+                       fmi2Status s, const char *call) {
     if (s == fmi2OK || s == fmi2Warning) return;
-    fprintf(stderr, "fmi2host: %s returned fmi2%s\n", call, status_name(s));
-    if (s == fmi2Error || s == fmi2Fatal) {
-        if (s == fmi2Error) api.FreeInstance(comp); /* after fmi2Fatal only exit is allowed */
+    fprintf(stderr, "fmi2host: %s%s%s returned fmi2%s\n", who ? who : "", who ? ": " : "", call,
+            status_name(s));
+    if (s == fmi2Error || s == fmi2Fatal || strict) {
+        if (s != fmi2Fatal) a->FreeInstance(c); /* after fmi2Fatal only exit is allowed */
         remove_extracted();
         exit(4);
     }
 }
+
+static void check(fmi2Status s, const char *call) { check_call(&api, comp, NULL, 0, s, call); }
 
 static void *sym(void *lib, const char *name, int required) {
     void *f = dlsym(lib, name);
@@ -391,22 +400,26 @@ static void *sym(void *lib, const char *name, int required) {
     return f;
 }
 
-static void set_value(Variable *v, const char *text) {
+/* Set v from its text form with the setter of its declared type (a Boolean is "true" or "1") */
+static void set_value_in(const Fmi2Api *a, fmi2Component c, const char *who, int strict,
+                         Variable *v, const char *text) {
     fmi2ValueReference vr = v->vr;
     if (v->type == T_REAL) {
         fmi2Real x = strtod(text, NULL);
-        check(api.SetReal(comp, &vr, 1, &x), "fmi2SetReal");
+        check_call(a, c, who, strict, a->SetReal(c, &vr, 1, &x), "fmi2SetReal");
     } else if (v->type == T_INTEGER || v->type == T_ENUM) {
         fmi2Integer x = (fmi2Integer)strtol(text, NULL, 10);
-        check(api.SetInteger(comp, &vr, 1, &x), "fmi2SetInteger");
+        check_call(a, c, who, strict, a->SetInteger(c, &vr, 1, &x), "fmi2SetInteger");
     } else if (v->type == T_BOOLEAN) {
         fmi2Boolean x = !strcmp(text, "true") || !strcmp(text, "1");
-        check(api.SetBoolean(comp, &vr, 1, &x), "fmi2SetBoolean");
+        check_call(a, c, who, strict, a->SetBoolean(c, &vr, 1, &x), "fmi2SetBoolean");
     } else {
         fmi2String x = text;
-        check(api.SetString(comp, &vr, 1, &x), "fmi2SetString");
+        check_call(a, c, who, strict, a->SetString(c, &vr, 1, &x), "fmi2SetString");
     }
 }
+
+static void set_value(Variable *v, const char *text) { set_value_in(&api, comp, NULL, 0, v, text); }
 
 static void apply_input(Input *in, double t, int after_event) {
     for (size_t j = 0; j < in->ncols; j++) {
@@ -447,6 +460,451 @@ static void record(FILE *out, Variable **vars, size_t n, double t) {
     fputc('\n', out);
 }
 
+/* dlopen <dir>/binaries/linux64/<identifier>.so (path into lib_path, PATH_MAX + 64) and
+ * resolve the fmi2 functions into *a (exit 2 naming dlerror() if one is missing) */
+static void *load_library(const char *dir, const char *identifier, int global, Fmi2Api *a,
+                          char *lib_path) {
+    snprintf(lib_path, PATH_MAX + 64, "%s/binaries/linux64/%s.so", dir, identifier);
+    void *lib = dlopen(lib_path, RTLD_NOW | (global ? RTLD_GLOBAL : RTLD_LOCAL));
+    if (!lib) die(2, "cannot load %s: %s", lib_path, dlerror());
+    a->Instantiate = sym(lib, "fmi2Instantiate", 1);
+    a->FreeInstance = sym(lib, "fmi2FreeInstance", 1);
+    a->SetupExperiment = sym(lib, "fmi2SetupExperiment", 1);
+    a->EnterInitializationMode = sym(lib, "fmi2EnterInitializationMode", 1);
+    a->ExitInitializationMode = sym(lib, "fmi2ExitInitializationMode", 1);
+    a->Terminate = sym(lib, "fmi2Terminate", 1);
+    a->GetReal = sym(lib, "fmi2GetReal", 1);
+    a->GetInteger = sym(lib, "fmi2GetInteger", 1);
+    a->GetBoolean = sym(lib, "fmi2GetBoolean", 1);
+    a->SetReal = sym(lib, "fmi2SetReal", 1);
+    a->SetInteger = sym(lib, "fmi2SetInteger", 1);
+    a->SetBoolean = sym(lib, "fmi2SetBoolean", 1);
+    a->SetString = sym(lib, "fmi2SetString", 1);
+    a->GetString = sym(lib, "fmi2GetString", 0);
+    a->DoStep = sym(lib, "fmi2DoStep", 1);
+    a->GetRealStatus = sym(lib, "fmi2GetRealStatus", 0);
+    a->GetBooleanStatus = sym(lib, "fmi2GetBooleanStatus", 0);
+    return lib;
+}
+
+#define URI_MAX (3 * PATH_MAX + 32)
+/* file://<dir>/resources, percent-encoded, into uri (URI_MAX) */
+static void resource_uri(const char *dir, char *uri) {
+    char *u = uri;
+    u += sprintf(u, "file://");
+    for (const unsigned char *p = (const unsigned char *)dir; *p; p++)
+        u += (strchr("-._~/", *p) || (*p >= '0' && *p <= '9') || ((*p | 32) >= 'a' && (*p | 32) <= 'z'))
+                 ? sprintf(u, "%c", *p) : sprintf(u, "%%%02X", *p);
+    sprintf(u, "/resources");
+}
+
+/* ---- system mode: several FMUs connected, from a plan file ---------------------------------
+ * fmi2host --system PLAN --output-file CSV runs the FMUs of PLAN connected, with the schedule
+ * the plan spells out. Python lowers the plan from an SSP (python -m verification.interop export
+ * c-host); this host only executes it. The plan is plain text, one directive a line, fields
+ * separated by blanks ('#' starts a comment line):
+ *
+ *   fmi2host-plan 1
+ *   experiment START STOP STEP            t_n = START + n STEP, n = 0 .. round((STOP-START)/STEP)
+ *   fmu NAME PATH                         instantiation, initialization and fmi2DoStep order
+ *                                         (PATH: a .fmu or an unzipped folder; relative to PLAN)
+ *   start NAME TYPE VARIABLE VALUE        set after fmi2EnterInitializationMode, in plan order
+ *                                         (TYPE Real|Integer|Boolean|String; a String VALUE is
+ *                                         the rest of the line)
+ *   get NAME TYPE VARIABLE...             an exchange step: one fmi2Get<TYPE> call reading the
+ *                                         outputs into the slots NAME.VARIABLE
+ *   set NAME TYPE VARIABLE=SLOT...        an exchange step: one fmi2Set<TYPE> call setting the
+ *                                         inputs from slots (Real, Integer, Boolean)
+ *   record COLUMN...                      CSV columns: a slot, or NAME.VARIABLE of any numeric
+ *                                         variable, read with fmi2Get<TYPE> at each row
+ *
+ * The run, as our master's (cosim/algorithm.py, Gauss-Seidel): per FMU in order fmi2Instantiate
+ * (visible false, loggingOn true), fmi2SetupExperiment(no tolerance, START, STOP),
+ * fmi2EnterInitializationMode, its start values; then fmi2ExitInitializationMode for each; the
+ * exchange; then for n = 0 .. N: record(t_n), and unless n = N, fmi2DoStep(t_n, STEP) for each
+ * FMU in order, t_n+1 = START + (n+1) STEP, the exchange. Every status worse than fmi2Warning
+ * ends the run (exit 4; fmi2DoStep's fmi2Discard: exit 5), and so does a Real output that is
+ * NaN or infinite (exit 4, naming the FMU and the output); the rows so far are written.
+ * --start-values-out FILE: after the last row, each start value read back with fmi2Get<TYPE>
+ * (NAME.VARIABLE TAB TYPE TAB value), what the FMU holds.
+ */
+typedef struct {
+    char *name;
+    Model m;
+    char dir[PATH_MAX];
+    void *lib;
+    Fmi2Api api;
+    fmi2Component comp;
+} Unit;
+
+typedef struct { size_t unit; Variable *var; char *value; } StartValue;
+
+typedef struct {
+    int is_set;
+    size_t unit, n;
+    VarType type;
+    fmi2ValueReference *vr;
+    size_t *slot;       /* get: where each value goes; set: where each comes from */
+    Variable **vars;
+    double *reals;      /* the C buffer of a Real call */
+    fmi2Integer *ints;  /* the C buffer of an Integer or Boolean call */
+} Transfer;
+
+typedef struct { size_t slot, unit; Variable *var; } Column; /* var: read at record time */
+
+typedef struct {
+    double start, stop, step;
+    Unit *units;
+    size_t nunits;
+    StartValue *starts;
+    size_t nstarts;
+    Transfer *xfers;
+    size_t nxfers;
+    char **slot_names;
+    double *slots;
+    size_t nslots;
+    Column *cols;
+    char **col_names;
+    size_t ncols;
+} Plan;
+
+static void *grow(void *p, size_t n, size_t size) { /* room for element n (0-based) */
+    p = realloc(p, (n + 1) * size);
+    if (!p) die(1, "out of memory");
+    return p;
+}
+
+static VarType plan_type(const char *plan, size_t line, const char *t) {
+    if (!strcmp(t, "Real")) return T_REAL;
+    if (!strcmp(t, "Integer")) return T_INTEGER;
+    if (!strcmp(t, "Boolean")) return T_BOOLEAN;
+    if (!strcmp(t, "String")) return T_STRING;
+    die(1, "%s:%zu: type %s: must be Real, Integer, Boolean or String", plan, line, t);
+    return T_REAL;
+}
+
+static size_t unit_named(Plan *p, const char *plan, size_t line, const char *name) {
+    for (size_t i = 0; i < p->nunits; i++)
+        if (!strcmp(p->units[i].name, name)) return i;
+    die(1, "%s:%zu: no fmu %s before this line", plan, line, name);
+    return 0;
+}
+
+static Variable *unit_var(Unit *u, const char *plan, size_t line, const char *name, VarType t) {
+    Variable *v = find_var(&u->m, name);
+    if (!v) die(1, "%s:%zu: %s is not a variable of %s", plan, line, name, u->name);
+    VarType have = v->type == T_ENUM ? T_INTEGER : v->type;
+    if (have != t) die(1, "%s:%zu: %s.%s has another type than the plan says", plan, line, u->name, name);
+    return v;
+}
+
+static size_t slot_named(Plan *p, const char *name, int create) {
+    for (size_t i = 0; i < p->nslots; i++)
+        if (!strcmp(p->slot_names[i], name)) return i;
+    if (!create) return SIZE_MAX;
+    p->slot_names = grow(p->slot_names, p->nslots, sizeof *p->slot_names);
+    p->slots = grow(p->slots, p->nslots, sizeof *p->slots);
+    p->slot_names[p->nslots] = xstrdup(name);
+    p->slots[p->nslots] = 0.0;
+    return p->nslots++;
+}
+
+static char *next_field(char **s) { /* the next blank-separated field of *s, or NULL */
+    char *f = *s + strspn(*s, " \t");
+    if (!*f) return NULL;
+    char *end = f + strcspn(f, " \t");
+    *s = *end ? end + 1 : end;
+    *end = '\0';
+    return f;
+}
+
+/* unzip (into a folder of the host's scratch root) or take the folder; read the model */
+static void open_unit(Unit *u, const char *path, size_t index) {
+    struct stat st;
+    if (stat(path, &st) != 0) die(1, "%s: %s", path, strerror(errno));
+    if (S_ISDIR(st.st_mode)) {
+        if (!realpath(path, u->dir)) die(1, "%s: %s", path, strerror(errno));
+    } else {
+        if (!extracted_dir[0]) {
+            const char *tmp = getenv("TMPDIR");
+            snprintf(extracted_dir, sizeof extracted_dir, "%s/fmi2host.XXXXXX",
+                     tmp && *tmp ? tmp : "/tmp");
+            if (!mkdtemp(extracted_dir)) die(1, "mkdtemp %s: %s", extracted_dir, strerror(errno));
+        }
+        char folder[PATH_MAX + 32];
+        snprintf(folder, sizeof folder, "%s/%zu/", extracted_dir, index);
+        mkdirs(folder);
+        unzip_fmu(path, folder);
+        if (!realpath(folder, u->dir)) die(1, "%s: %s", folder, strerror(errno));
+    }
+    read_model(u->dir, &u->m);
+}
+
+static void read_plan(const char *plan, Plan *p) {
+    FILE *f = fopen(plan, "r");
+    if (!f) die(1, "%s: %s", plan, strerror(errno));
+    char base[PATH_MAX];
+    snprintf(base, sizeof base, "%s", plan);
+    char *slash = strrchr(base, '/');
+    if (slash) *slash = '\0'; else snprintf(base, sizeof base, ".");
+    char *line = NULL;
+    size_t cap = 0, lineno = 0;
+    int version = 0, experiment = 0;
+    while (getline(&line, &cap, f) >= 0) {
+        lineno++;
+        line[strcspn(line, "\r\n")] = '\0';
+        char *rest = line, *what = next_field(&rest);
+        if (!what || what[0] == '#') continue;
+        if (!strcmp(what, "fmi2host-plan")) {
+            char *v = next_field(&rest);
+            if (!v || strcmp(v, "1")) die(1, "%s:%zu: plan version %s, this host reads 1", plan,
+                                          lineno, v ? v : "?");
+            version = 1;
+        } else if (!version) {
+            die(1, "%s:%zu: the first directive must be `fmi2host-plan 1`", plan, lineno);
+        } else if (!strcmp(what, "experiment")) {
+            char *a = next_field(&rest), *b = next_field(&rest), *c = next_field(&rest);
+            if (!c) die(1, "%s:%zu: experiment START STOP STEP", plan, lineno);
+            p->start = strtod(a, NULL), p->stop = strtod(b, NULL), p->step = strtod(c, NULL);
+            experiment = 1;
+        } else if (!strcmp(what, "fmu")) {
+            char *name = next_field(&rest), *path = next_field(&rest);
+            if (!path) die(1, "%s:%zu: fmu NAME PATH", plan, lineno);
+            char full[2 * PATH_MAX];
+            snprintf(full, sizeof full, "%s%s%s", path[0] == '/' ? "" : base,
+                     path[0] == '/' ? "" : "/", path);
+            p->units = grow(p->units, p->nunits, sizeof *p->units);
+            Unit *u = &p->units[p->nunits];
+            memset(u, 0, sizeof *u);
+            u->name = xstrdup(name);
+            open_unit(u, full, p->nunits);
+            p->nunits++;
+        } else if (!strcmp(what, "start")) {
+            char *name = next_field(&rest), *type = next_field(&rest), *var = next_field(&rest);
+            if (!var) die(1, "%s:%zu: start NAME TYPE VARIABLE VALUE", plan, lineno);
+            VarType t = plan_type(plan, lineno, type);
+            char *value = t == T_STRING ? rest : next_field(&rest);
+            if (!value) die(1, "%s:%zu: start %s %s: no value", plan, lineno, name, var);
+            size_t k = unit_named(p, plan, lineno, name);
+            p->starts = grow(p->starts, p->nstarts, sizeof *p->starts);
+            p->starts[p->nstarts++] = (StartValue){k, unit_var(&p->units[k], plan, lineno, var, t),
+                                                  xstrdup(value)};
+        } else if (!strcmp(what, "get") || !strcmp(what, "set")) {
+            char *name = next_field(&rest), *type = next_field(&rest), *field;
+            if (!type) die(1, "%s:%zu: %s NAME TYPE ...", plan, lineno, what);
+            Transfer x = {.is_set = what[0] == 's', .unit = unit_named(p, plan, lineno, name),
+                          .type = plan_type(plan, lineno, type)};
+            if (x.type == T_STRING) die(1, "%s:%zu: String connections are not supported", plan, lineno);
+            Unit *u = &p->units[x.unit];
+            while ((field = next_field(&rest))) {
+                char *src = NULL, key[1024];
+                if (x.is_set) {
+                    src = strchr(field, '=');
+                    if (!src) die(1, "%s:%zu: set ... VARIABLE=SLOT, not %s", plan, lineno, field);
+                    *src++ = '\0';
+                }
+                x.vars = grow(x.vars, x.n, sizeof *x.vars);
+                x.vr = grow(x.vr, x.n, sizeof *x.vr);
+                x.slot = grow(x.slot, x.n, sizeof *x.slot);
+                x.vars[x.n] = unit_var(u, plan, lineno, field, x.type);
+                x.vr[x.n] = x.vars[x.n]->vr;
+                snprintf(key, sizeof key, "%s.%s", u->name, field);
+                x.slot[x.n] = x.is_set ? slot_named(p, src, 0) : slot_named(p, key, 1);
+                if (x.slot[x.n] == SIZE_MAX)
+                    die(1, "%s:%zu: %s is no output read by a get before this line", plan, lineno, src);
+                x.n++;
+            }
+            x.reals = calloc(x.n + 1, sizeof *x.reals);
+            x.ints = calloc(x.n + 1, sizeof *x.ints);
+            if (!x.reals || !x.ints) die(1, "out of memory");
+            p->xfers = grow(p->xfers, p->nxfers, sizeof *p->xfers);
+            p->xfers[p->nxfers++] = x;
+        } else if (!strcmp(what, "record")) {
+            char *col;
+            while ((col = next_field(&rest))) {
+                Column c = {.slot = slot_named(p, col, 0)};
+                if (c.slot == SIZE_MAX) {
+                    char *dot = strchr(col, '.');
+                    if (!dot) die(1, "%s:%zu: record %s: not NAME.VARIABLE", plan, lineno, col);
+                    *dot = '\0';
+                    c.unit = unit_named(p, plan, lineno, col);
+                    c.var = find_var(&p->units[c.unit].m, dot + 1);
+                    if (!c.var || c.var->type == T_STRING)
+                        die(1, "%s:%zu: record %s.%s: not a numeric variable", plan, lineno, col, dot + 1);
+                    *dot = '.';
+                }
+                p->cols = grow(p->cols, p->ncols, sizeof *p->cols);
+                p->col_names = grow(p->col_names, p->ncols, sizeof *p->col_names);
+                p->cols[p->ncols] = c;
+                p->col_names[p->ncols++] = xstrdup(col);
+            }
+        } else {
+            die(1, "%s:%zu: unknown directive %s", plan, lineno, what);
+        }
+    }
+    free(line);
+    fclose(f);
+    if (!version || !experiment || !p->nunits)
+        die(1, "%s: needs `fmi2host-plan 1`, an experiment and at least one fmu", plan);
+}
+
+static void sys_check(Plan *p, size_t k, fmi2Status s, const char *call) {
+    check_call(&p->units[k].api, p->units[k].comp, p->units[k].name, 1, s, call);
+}
+
+static void sys_exchange(Plan *p) {
+    for (size_t i = 0; i < p->nxfers; i++) {
+        Transfer *x = &p->xfers[i];
+        Unit *u = &p->units[x->unit];
+        if (x->is_set) {
+            for (size_t j = 0; j < x->n; j++) {
+                double v = p->slots[x->slot[j]];
+                if (x->type == T_REAL) x->reals[j] = v;
+                else x->ints[j] = (fmi2Integer)v; /* numpy's unsafe cast: toward zero */
+            }
+            fmi2Status s = x->type == T_REAL ? u->api.SetReal(u->comp, x->vr, x->n, x->reals)
+                         : x->type == T_INTEGER ? u->api.SetInteger(u->comp, x->vr, x->n, x->ints)
+                         : u->api.SetBoolean(u->comp, x->vr, x->n, x->ints);
+            sys_check(p, x->unit, s, x->type == T_REAL ? "fmi2SetReal" : x->type == T_INTEGER
+                      ? "fmi2SetInteger" : "fmi2SetBoolean");
+            continue;
+        }
+        fmi2Status s = x->type == T_REAL ? u->api.GetReal(u->comp, x->vr, x->n, x->reals)
+                     : x->type == T_INTEGER ? u->api.GetInteger(u->comp, x->vr, x->n, x->ints)
+                     : u->api.GetBoolean(u->comp, x->vr, x->n, x->ints);
+        sys_check(p, x->unit, s, x->type == T_REAL ? "fmi2GetReal" : x->type == T_INTEGER
+                  ? "fmi2GetInteger" : "fmi2GetBoolean");
+        for (size_t j = 0; j < x->n; j++) {
+            double v = x->type == T_REAL ? x->reals[j] : (double)x->ints[j];
+            if (!isfinite(v)) {
+                fprintf(stderr, "fmi2host: %s: output %s = %g is not finite (fmi2GetReal)\n",
+                        u->name, x->vars[j]->name, v);
+                remove_extracted();
+                exit(4);
+            }
+            p->slots[x->slot[j]] = v;
+        }
+    }
+}
+
+static void sys_record(Plan *p, FILE *out, double t) {
+    fprintf(out, "%.17g", t);
+    for (size_t i = 0; i < p->ncols; i++) {
+        Column *c = &p->cols[i];
+        double v;
+        if (!c->var) {
+            v = p->slots[c->slot];
+        } else {
+            Unit *u = &p->units[c->unit];
+            fmi2ValueReference vr = c->var->vr;
+            fmi2Real x = 0;
+            fmi2Integer n = 0;
+            fmi2Status s = c->var->type == T_REAL ? u->api.GetReal(u->comp, &vr, 1, &x)
+                         : c->var->type == T_BOOLEAN ? u->api.GetBoolean(u->comp, &vr, 1, &n)
+                         : u->api.GetInteger(u->comp, &vr, 1, &n);
+            sys_check(p, c->unit, s, "fmi2Get (record)");
+            v = c->var->type == T_REAL ? x : (double)n;
+        }
+        fprintf(out, ",%.17g", v);
+    }
+    fputc('\n', out);
+}
+
+static void sys_read_back(Plan *p, const char *file) {
+    FILE *f = fopen(file, "w");
+    if (!f) die(1, "%s: %s", file, strerror(errno));
+    for (size_t i = 0; i < p->nstarts; i++) {
+        StartValue *sv = &p->starts[i];
+        Unit *u = &p->units[sv->unit];
+        fmi2ValueReference vr = sv->var->vr;
+        fprintf(f, "%s.%s\t", u->name, sv->var->name);
+        if (sv->var->type == T_REAL) {
+            fmi2Real x;
+            sys_check(p, sv->unit, u->api.GetReal(u->comp, &vr, 1, &x), "fmi2GetReal");
+            fprintf(f, "Real\t%.17g\n", x);
+        } else if (sv->var->type == T_BOOLEAN) {
+            fmi2Boolean x;
+            sys_check(p, sv->unit, u->api.GetBoolean(u->comp, &vr, 1, &x), "fmi2GetBoolean");
+            fprintf(f, "Boolean\t%s\n", x ? "true" : "false");
+        } else if (sv->var->type == T_STRING) {
+            fmi2String x = NULL;
+            if (!u->api.GetString) die(2, "%s: no fmi2GetString", u->name);
+            sys_check(p, sv->unit, u->api.GetString(u->comp, &vr, 1, &x), "fmi2GetString");
+            fprintf(f, "String\t%s\n", x ? x : "");
+        } else {
+            fmi2Integer x;
+            sys_check(p, sv->unit, u->api.GetInteger(u->comp, &vr, 1, &x), "fmi2GetInteger");
+            fprintf(f, "Integer\t%d\n", x);
+        }
+    }
+    fclose(f);
+}
+
+/* --system: returns the exit status (failures exit from where they happen) */
+static int run_system(const char *plan_file, const char *output_file, const char *read_back,
+                      double start, double stop, double step, int global) {
+    Plan p = {0};
+    read_plan(plan_file, &p);
+    if (!isnan(start)) p.start = start;
+    if (!isnan(stop)) p.stop = stop;
+    if (!isnan(step)) p.step = step;
+    if (!(p.step > 0) || !(p.stop > p.start)) die(1, "need stop > start and a step > 0");
+    long n_steps = lround((p.stop - p.start) / p.step);
+    FILE *out = fopen(output_file, "w");
+    if (!out) die(1, "%s: %s", output_file, strerror(errno));
+    fprintf(out, "\"time\"");
+    for (size_t i = 0; i < p.ncols; i++) fprintf(out, ",\"%s\"", p.col_names[i]);
+    fputc('\n', out);
+
+    static fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
+    for (size_t k = 0; k < p.nunits; k++) {
+        Unit *u = &p.units[k];
+        char lib_path[PATH_MAX + 64], uri[URI_MAX];
+        u->lib = load_library(u->dir, u->m.identifier, global, &u->api, lib_path);
+        resource_uri(u->dir, uri);
+        u->comp = u->api.Instantiate(u->name, fmi2CoSimulation, u->m.guid, uri, &callbacks, 0, 1);
+        if (!u->comp) die(3, "%s: fmi2Instantiate returned NULL", u->name);
+        sys_check(&p, k, u->api.SetupExperiment(u->comp, 0, 0.0, p.start, 1, p.stop),
+                  "fmi2SetupExperiment");
+        sys_check(&p, k, u->api.EnterInitializationMode(u->comp), "fmi2EnterInitializationMode");
+        for (size_t i = 0; i < p.nstarts; i++)
+            if (p.starts[i].unit == k)
+                set_value_in(&u->api, u->comp, u->name, 1, p.starts[i].var, p.starts[i].value);
+    }
+    for (size_t k = 0; k < p.nunits; k++)
+        sys_check(&p, k, p.units[k].api.ExitInitializationMode(p.units[k].comp),
+                  "fmi2ExitInitializationMode");
+    sys_exchange(&p);
+    double t = p.start + 0.0 * p.step;
+    for (long n = 0;; n++) {
+        sys_record(&p, out, t);
+        if (n == n_steps) break;
+        for (size_t k = 0; k < p.nunits; k++) {
+            Unit *u = &p.units[k];
+            fmi2Status s = u->api.DoStep(u->comp, t, p.step, 1);
+            if (s == fmi2Discard) {
+                fclose(out);
+                fprintf(stderr, "fmi2host: %s: fmi2DoStep(%.17g, %.17g) returned fmi2Discard\n",
+                        u->name, t, p.step);
+                remove_extracted();
+                exit(5);
+            }
+            sys_check(&p, k, s, "fmi2DoStep");
+        }
+        t = p.start + (double)(n + 1) * p.step;
+        sys_exchange(&p);
+    }
+    if (fclose(out) != 0) die(1, "%s: %s", output_file, strerror(errno));
+    if (read_back) sys_read_back(&p, read_back);
+    for (size_t k = 0; k < p.nunits; k++) {
+        sys_check(&p, k, p.units[k].api.Terminate(p.units[k].comp), "fmi2Terminate");
+        p.units[k].api.FreeInstance(p.units[k].comp);
+    }
+    for (size_t k = 0; k < p.nunits; k++) dlclose(p.units[k].lib);
+    remove_extracted();
+    return 0;
+}
+
 static void usage(void) {
     fputs("usage: fmi2host [options] FMU\n"
           "  --start-time T            (default: DefaultExperiment, else 0)\n"
@@ -463,13 +921,18 @@ static void usage(void) {
           "  --teardown full|keep-library|no-free|quick-exit   (default: full)\n"
           "  --dlopen-global           dlopen with RTLD_GLOBAL (default RTLD_LOCAL)\n"
           "  --finalize-python         call a pythonfmu FMU's finalizePythonInterpreter() after\n"
-          "                            the last fmi2FreeInstance (a host-side workaround)\n",
+          "                            the last fmi2FreeInstance (a host-side workaround)\n"
+          "   or: fmi2host --system PLAN --output-file CSV [--start-time T] [--stop-time T]\n"
+          "                [--output-interval H] [--start-values-out FILE] [--dlopen-global]\n"
+          "  --system PLAN             several FMUs connected, as the plan says (system mode)\n"
+          "  --start-values-out FILE   after the run, the plan's start values read back\n",
           stderr);
     exit(1);
 }
 
 int main(int argc, char **argv) {
     const char *fmu = NULL, *input_file = NULL, *output_file = NULL, *instance = NULL;
+    const char *system_plan = NULL, *read_back = NULL;
     const char *teardown = "full";
     double start = NAN, stop = NAN, step = NAN, tolerance = NAN;
     int logging = 0, global = 0, finalize_python = 0;
@@ -491,6 +954,8 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--instance-name") && more) instance = argv[++i];
         else if (!strcmp(a, "--teardown") && more) teardown = argv[++i];
         else if (!strcmp(a, "--instances") && more) instances = strtol(argv[++i], NULL, 10);
+        else if (!strcmp(a, "--system") && more) system_plan = argv[++i];
+        else if (!strcmp(a, "--start-values-out") && more) read_back = argv[++i];
         else if (!strcmp(a, "--start-value") && i + 2 < argc) {
             start_names[nstart] = argv[++i];
             start_values[nstart++] = argv[++i];
@@ -499,6 +964,10 @@ int main(int argc, char **argv) {
         else if (!strcmp(a, "--finalize-python")) finalize_python = 1;
         else if (a[0] == '-' || fmu) usage();
         else fmu = a;
+    }
+    if (system_plan) {
+        if (fmu || !output_file || input_file || nstart || nout) usage();
+        return run_system(system_plan, output_file, read_back, start, stop, step, global);
     }
     if (!fmu) usage();
     if (strcmp(teardown, "full") && strcmp(teardown, "keep-library") && strcmp(teardown, "no-free")
@@ -542,35 +1011,10 @@ int main(int argc, char **argv) {
     Input in = {0};
     if (input_file) read_input(input_file, &m, &in);
 
-    /* load */
-    char lib_path[PATH_MAX + 64];
-    snprintf(lib_path, sizeof lib_path, "%s/binaries/linux64/%s.so", dir, m.identifier);
-    void *lib = dlopen(lib_path, RTLD_NOW | (global ? RTLD_GLOBAL : RTLD_LOCAL));
-    if (!lib) die(2, "cannot load %s: %s", lib_path, dlerror());
-    api.Instantiate = sym(lib, "fmi2Instantiate", 1);
-    api.FreeInstance = sym(lib, "fmi2FreeInstance", 1);
-    api.SetupExperiment = sym(lib, "fmi2SetupExperiment", 1);
-    api.EnterInitializationMode = sym(lib, "fmi2EnterInitializationMode", 1);
-    api.ExitInitializationMode = sym(lib, "fmi2ExitInitializationMode", 1);
-    api.Terminate = sym(lib, "fmi2Terminate", 1);
-    api.GetReal = sym(lib, "fmi2GetReal", 1);
-    api.GetInteger = sym(lib, "fmi2GetInteger", 1);
-    api.GetBoolean = sym(lib, "fmi2GetBoolean", 1);
-    api.SetReal = sym(lib, "fmi2SetReal", 1);
-    api.SetInteger = sym(lib, "fmi2SetInteger", 1);
-    api.SetBoolean = sym(lib, "fmi2SetBoolean", 1);
-    api.SetString = sym(lib, "fmi2SetString", 1);
-    api.DoStep = sym(lib, "fmi2DoStep", 1);
-    api.GetRealStatus = sym(lib, "fmi2GetRealStatus", 0);
-    api.GetBooleanStatus = sym(lib, "fmi2GetBooleanStatus", 0);
-
-    /* instantiate: file:// URI of the resources folder (percent-encoded) */
-    char uri[3 * PATH_MAX + 32], *u = uri;
-    u += sprintf(u, "file://");
-    for (const unsigned char *p = (const unsigned char *)dir; *p; p++)
-        u += (strchr("-._~/", *p) || (*p >= '0' && *p <= '9') || ((*p | 32) >= 'a' && (*p | 32) <= 'z'))
-                 ? sprintf(u, "%c", *p) : sprintf(u, "%%%02X", *p);
-    sprintf(u, "/resources");
+    /* load; instantiate with the file:// URI of the resources folder */
+    char lib_path[PATH_MAX + 64], uri[URI_MAX];
+    void *lib = load_library(dir, m.identifier, global, &api, lib_path);
+    resource_uri(dir, uri);
     int code = 0;
     for (long k = 0; k < instances && code == 0; k++) { /* --instances: one after the other */
     in.cursor = 0;
