@@ -306,3 +306,60 @@ def test_wrap_script_indents_the_import_block_only():
         '    import numpy as np\n    from a import (\n        b,\n        c,\n    )\n\n'
         '    # comment\n    from d import e\n\nX = 1\n\n\nclass K:\n    import os\n')
     compile(wrapped, "staged", "exec")
+
+
+# -- system mode: the native FMUs in closed loop ---------------------------------------------------
+@pytest.fixture(scope="module")
+def native_ssp() -> Path:
+    ssp = NATIVE_DIR / "SpaceRobot.ssp"
+    if not ssp.is_file():
+        pytest.skip(f"no native SSP: {ssp} is not built (`make native` builds build/native/; "
+                    "FMU_NATIVE_DIR points elsewhere)")
+    return ssp
+
+
+@pytest.mark.parametrize("case", ["fsmc-nominal", "smc-disturbance"])
+def test_native_fmus_in_closed_loop_are_our_master_bit_for_bit(c_host, native_ssp, case,
+                                                              tmp_path):
+    # The plan is our master's schedule (verification/export_chost.py), so the C host must make
+    # the same FMI calls with the same arguments: every recorded output equal to the bit.
+    # smc-disturbance sets the String mode = "SMC" and the Boolean enabled = true.
+    from cosim import CoSimulation, MemoryRecorder, read_system_description
+    from verification import export_chost
+    stop, step = 1.0, 1e-3
+    plan = export_chost.export(native_ssp, case, tmp_path / "plan", stop, step)
+    columns, read_back, _ = export_chost.run(c_host, plan, tmp_path / "out.csv")  # env -i
+    system = read_system_description(native_ssp, case)
+    ref = CoSimulation(system).run(stop=stop, step=step, start=0.0,
+                                   recorder=MemoryRecorder()).result()
+    assert len(columns["time"]) == len(ref["time"]) == 1001
+    differing = {k: float(np.max(np.abs(columns[k] - ref[k]))) for k in ref
+                 if not np.array_equal(columns[k], ref[k])}
+    assert not differing, differing
+    # what the Plant was given in its first step: our u(t0), read back from the FMU
+    for k in ref:
+        if k.startswith("Controller.u."):
+            assert columns["Plant." + k.split(".", 1)[1]][0] == ref[k][0], k
+    for name, comp in system.components.items():  # every start value held, as typed text
+        for pname, value in comp.parameters.items():
+            text = read_back[f"{name}.{pname}"]
+            if isinstance(value, bool):
+                assert text == ("true" if value else "false")
+            elif isinstance(value, str):
+                assert text == value
+            else:
+                assert float(text) == value, (name, pname)
+
+
+def test_system_mode_names_what_is_wrong_with_a_plan(c_host, tmp_path):
+    def run(text):
+        (tmp_path / "p.plan").write_text(text)
+        return subprocess.run([str(c_host), "--system", str(tmp_path / "p.plan"), "--output-file",
+                               str(tmp_path / "o.csv")], env={}, capture_output=True, text=True,
+                              timeout=TIMEOUT)
+    proc = run("experiment 0 1 0.1\n")
+    assert proc.returncode == 1 and "the first directive must be `fmi2host-plan 1`" in proc.stderr
+    proc = run("fmi2host-plan 1\nexperiment 0 1 0.1\nget Plant Real q.x\n")
+    assert proc.returncode == 1 and "p.plan:3: no fmu Plant before this line" in proc.stderr
+    proc = run("fmi2host-plan 2\n")
+    assert proc.returncode == 1 and "plan version 2, this host reads 1" in proc.stderr

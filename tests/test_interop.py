@@ -168,3 +168,47 @@ def test_cofmupy_in_its_own_venv(ssp, master, tmp_path_factory):
                                         "probe", config))
     assert typed["Controller.mode"][1] == "TypeError: must be real number, not str"
     assert "fatal" in typed["Disturbance.enabled"][1]
+
+
+def test_c_host_plan_is_our_gauss_seidel_schedule(ssp):
+    # verification/export_chost.py lowers the SSD to fmi2host's plan: our master's FMU order,
+    # every parameter-set value typed, and per FMU its feedthrough inputs set before its outputs
+    # are read; the inputs no output depends on (the Plant's u and d) set after every read.
+    from verification.export_chost import plan
+    system = cosim.read_system_description(ssp, "smc-disturbance")
+    order = cosim.CoSimulation(system).order
+    lines = plan(system, 0.0, 2.0, H).splitlines()
+    assert lines[0] == "fmi2host-plan 1" and f"experiment 0.0 2.0 {H!r}" in lines
+    assert [ln.split()[1] for ln in lines if ln.startswith("fmu ")] == order
+    starts = [ln for ln in lines if ln.startswith("start ")]
+    assert len(starts) == sum(len(c.parameters) for c in system.components.values())
+    assert "start Controller String mode SMC" in starts
+    assert "start Disturbance Boolean enabled true" in starts
+    ops = [ln.split()[:2] for ln in lines if ln.startswith(("get ", "set "))]
+    gets = [name for op, name in ops if op == "get"]
+    assert gets == order  # one Real read per FMU, in our order
+    last_get = max(i for i, (op, _) in enumerate(ops) if op == "get")
+    plant_sets = [i for i, (op, name) in enumerate(ops) if op == "set" and name == "Plant"]
+    assert plant_sets and min(plant_sets) > last_get
+    controller_set = ops.index(["set", "Controller"])
+    assert controller_set < ops.index(["get", "Controller"])
+    assert ops.index(["get", "Plant"]) < controller_set  # it reads q at t_n, not t_n-1
+    record = next(ln for ln in lines if ln.startswith("record ")).split()[1:]
+    assert record[:len(cosim.CoSimulation(system).record_columns)] == \
+        cosim.CoSimulation(system).record_columns
+
+
+def test_the_c_host_row_is_measured_against_our_master_with_the_native_fmus(ssp):
+    missing = interop.c_host()
+    if missing:
+        pytest.skip(f"the C host row cannot run here: {missing}")
+    m = interop.Matrix(ssp, CASE, STOP, H, 0.2, log=lambda *_: None)
+    notes = []
+    interop.add_c_host(m, notes, interop.DEFAULT_NATIVE_SSP, interop.DEFAULT_HOST)
+    row = m.rows[-1]
+    assert row["engine"].startswith("c-host: `fmi2host --system PLAN`")
+    assert row["dq"] == 0 and row["du"] == 0
+    assert row["cause"].startswith("none: bit for bit against our master with the native FMUs")
+    assert "Controller.mode = 'FSMC', Disturbance.enabled = false" in row["strings"]
+    assert row["bindings"].startswith("yes")
+    assert "reference_wall" in row and notes

@@ -3,6 +3,7 @@
     python -m verification.interop [--ssp S] [--case C] [--stop 20] [--step 1e-3] [--short 2]
                                    [--cofmupy-venv build/venv-cofmupy] [--out docs/interop.md]
     python -m verification.interop export cofmupy [--ssp S] [--case C] [--out build/cofmupy]
+    python -m verification.interop export c-host [--ssp S] [--case C] [--out build/c-host]
     python -m verification.interop setup-cofmupy [VENV]     # CoFmuPy's own venv, from PyPI
 
 The first form runs case ``C`` (default ``fsmc-nominal``) in every engine below for ``stop``
@@ -23,7 +24,11 @@ here. The engines:
 ``cofmupy``       CoFmuPy in its own venv, ``Coordinator().start(<exported JSON>)``.
 ``cofmupy+api``   CoFmuPy with the workaround for what its JSON cannot express
                   (``verification.export_cofmupy``).
-``c-host``        a C host with the native FMUs, if they were built (else "not built here").
+``c-host``        the C host tests/hosts/fmi2host.c in system mode (``--system PLAN``, under
+                  ``env -i``) with the native FMUs of ``--native-ssp``, from the plan
+                  ``verification.export_chost`` lowers from the SSD; if both were built (else
+                  the row says what is missing). Its reference is our master with the same
+                  native FMUs.
 
 How each difference is explained, by measurement: every engine reports which parameter values
 it actually applied; our master is re-run with exactly those values. The difference between
@@ -54,6 +59,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_SSP = ROOT / "build" / "SpaceRobot.ssp"
 DEFAULT_VENV = ROOT / "build" / "venv-cofmupy"
+DEFAULT_NATIVE_SSP = ROOT / "build" / "native" / "SpaceRobot.ssp"
+DEFAULT_HOST = ROOT / "build" / "hosts" / "fmi2host"
 DEFAULT_OUT = ROOT / "docs" / "interop.md"
 #: The compared variable groups: (label, key prefix, unit).
 COMPARED = (("Plant.q", "Plant.q.", "m | rad"), ("Controller.u", "Controller.u.", "N | N.m"))
@@ -435,19 +442,69 @@ def integral_off(ssp, case: str, stop: float, step: float, venv: Path) -> str:
 
 
 # -- a C host with native FMUs -----------------------------------------------------------------
-C_HOSTS = ("fmusim", "fmi2host")
+def c_host(host: Path = DEFAULT_HOST, native_ssp: Path = DEFAULT_NATIVE_SSP) -> str | None:
+    """Why the C host cannot run the closed loop here (None: it can): ``host`` must be built
+    with the system mode (``make c-host``) and ``native_ssp`` exist (``make native``)."""
+    missing = []
+    if not (Path(host).is_file() and os.access(host, os.X_OK)):
+        missing.append(f"no {Path(host).name} at {display_path(host)} (`make c-host`)")
+    else:
+        usage = subprocess.run([str(host)], env={}, capture_output=True, text=True, timeout=60)
+        if "--system" not in usage.stderr:
+            missing.append(f"{display_path(host)} has no system mode (`--system`): rebuild it "
+                           "(`make c-host`)")
+    if not Path(native_ssp).is_file():
+        missing.append(f"no {display_path(native_ssp)} (`make native`)")
+    return "; ".join(missing) or None
 
 
-def c_host() -> tuple[Path | None, list[Path]]:
-    """(C host executable, native FMUs) if built: one of ``C_HOSTS`` in ``build/``,
-    ``build/*/`` or on PATH, and ``build/native/*.fmu``."""
-    build = ROOT / "build"
-    candidates = [p for name in C_HOSTS for p in (build / name, *sorted(build.glob(f"*/{name}")))]
-    found = next((p for p in candidates if p.is_file() and os.access(p, os.X_OK)), None)
-    on_path = next((shutil.which(n) for n in C_HOSTS if shutil.which(n)), None)
-    if found is None and on_path:
-        found = Path(on_path)
-    return found, sorted((build / "native").glob("*.fmu"))
+def display_path(path: Path) -> str:
+    """``path`` relative to the repository if it is inside it."""
+    try:
+        return str(Path(path).resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
+def run_c_host(native_ssp, case: str, stop: float, step: float, host: Path = DEFAULT_HOST) -> Run:
+    """The case's plan (``verification.export_chost``) in ``fmi2host --system`` under an empty
+    environment; what it applied is what the host read back from the FMUs after the run."""
+    from verification import export_chost
+    system = _system(native_ssp, case)
+    work = Path(tempfile.mkdtemp(prefix="interop_chost_"))
+    try:
+        plan = export_chost.export(native_ssp, case, work, stop, step)
+        order = [line.split()[1] for line in plan.read_text().splitlines()
+                 if line.startswith("fmu ")]
+        columns, read_back, wall = export_chost.run(host, plan, work / f"{case}.csv")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    applied, typed = {}, []
+    for name, comp in system.components.items():
+        for pname, value in comp.parameters.items():
+            text = read_back[f"{name}.{pname}"]
+            held = {bool: lambda: text == ("true" if value else "false"),
+                    str: lambda: text == value}.get(type(value), lambda: float(text) == value)()
+            if held:
+                applied.setdefault(name, {})[pname] = value
+            if isinstance(value, (bool, str)):
+                shown = repr(text) if isinstance(value, str) else text
+                typed.append(f"{name}.{pname} = {shown}" + ("" if held else
+                                                              f" (the .ssv: {value!r})"))
+    facts = {"what": "`fmi2host --system PLAN` (tests/hosts/fmi2host.c, `env -i`), native "
+                     "FMUs; reference: our master with the native FMUs",
+             "loads": "needs a conversion: the plan file (`python -m verification.interop "
+                      "export c-host`)",
+             "strings": ("yes: fmi2SetString / fmi2SetBoolean from the plan; read back from the "
+                         "FMUs after the run: " + ", ".join(typed)),
+             "order": "Gauss-Seidel by direct feedthrough, as the plan lists it: "
+                      + ", ".join(order),
+             "initial": "the plan's exchange after fmi2ExitInitializationMode, as ours "
+                        "(Plant.u read back from the Plant before its first fmi2DoStep)"}
+    plant_u0 = {k.split(".", 1)[1]: float(v[0]) for k, v in columns.items()
+                if k.startswith("Plant.u.")}
+    return Run(aligned(columns["time"], columns, step, lag=0, stop=stop), wall, applied,
+               plant_u0, facts)
 
 
 # -- the matrix --------------------------------------------------------------------------------
@@ -459,6 +516,11 @@ COLUMNS = ("engine", "loads the SSP", "applies parameter bindings",
 
 def _fmt(x: float) -> str:
     return "0" if x == 0 else f"{x:.2g}"
+
+
+def _ratio(x: float) -> str:
+    """A ratio of wall times: one decimal, two significant digits below 1."""
+    return f"{x:.1f}" if x >= 0.95 else f"{x:.2g}"
 
 
 class Matrix:
@@ -595,7 +657,8 @@ class Matrix:
             "(`cosim.simulate`, Gauss-Seidel by feedthrough). Wall times are this run's, on a "
             "machine that may have been shared: compare them within one run only. CoFmuPy's is "
             "measured inside its venv, from the start of its coordinator to the last step; the "
-            "others from the call to its return.",
+            "others from the call to its return. The c-host row runs the native FMUs "
+            "(build/native): its differences are against our master with the same native FMUs.",
             "",
             "| " + " | ".join(c.format(stop=self.stop, step=self.step) for c in COLUMNS) + " |",
             "|" + "---|" * len(COLUMNS),
@@ -606,8 +669,12 @@ class Matrix:
             if "unavailable" in r:
                 cells = [r["engine"]] + [r["unavailable"]] + ["—"] * (len(COLUMNS) - 2)
             else:
+                wall = f"{r['wall']:.1f} s ({_ratio(r['wall'] / ours)}× ours"
+                if "reference_wall" in r:
+                    wall += (f"; {_ratio(r['wall'] / r['reference_wall'])}× our master with the "
+                             f"native FMUs, {r['reference_wall']:.1f} s")
                 cells = [r["engine"], r["loads"], r["bindings"], r["strings"], r["order"],
-                         r["initial"], f"{r['wall']:.1f} s ({r['wall'] / ours:.1f}× ours)",
+                         r["initial"], wall + ")",
                          _fmt(r["dq"]), _fmt(r["du"]),
                          r["cause"]]
             lines.append("| " + " | ".join(str(c).replace("|", "\\|") for c in cells) + " |")
@@ -635,12 +702,20 @@ USAGE = """## Running the SSP in each engine, as the matrix did
   for the Plant FMU).
 - **libcosim**: `libcosimpy.CosimExecution.from_ssp_file("<variant>.ssd")` on the extracted
   SSP (`verification.libcosim_run.run_libcosim`).
+- **C host** (`make c-host native`): `python -m verification.interop export c-host --ssp
+  build/native/SpaceRobot.ssp --case C --out DIR` writes `DIR/C.plan` (the FMUs in our
+  feedthrough order, every parameter-set value as a typed start value, our Gauss-Seidel
+  exchange as get/set lines) and the FMUs beside it; then
+  `env -i build/hosts/fmi2host --system DIR/C.plan --output-file C.csv` runs them with no
+  Python anywhere (the plan's format: tests/hosts/fmi2host.c, "system mode").
 """.splitlines()
 
 
 def build(ssp, case: str, stop: float, step: float, short: float, venv: Path,
-          log=print) -> tuple[Matrix, list[str]]:
-    """Run every engine; the matrix and the notes under it (each computed here)."""
+          log=print, native_ssp: Path = DEFAULT_NATIVE_SSP,
+          host: Path = DEFAULT_HOST) -> tuple[Matrix, list[str]]:
+    """Run every engine; the matrix and the notes under it (each computed here). The c-host
+    row runs ``native_ssp`` in ``host`` and compares it with our master on ``native_ssp``."""
     m = Matrix(ssp, case, stop, step, short, venv, log)
     notes = []
 
@@ -717,15 +792,43 @@ def build(ssp, case: str, stop: float, step: float, short: float, venv: Path,
         m.add_unavailable("cofmupy", str(exc))
     finally:
         shutil.rmtree(work, ignore_errors=True)
-    host, native = c_host()
-    if host is None or not native:
-        m.add_unavailable("c-host", "not built here: " + "; ".join(
-            ([] if host else [f"no {' or '.join(C_HOSTS)} in build/, build/*/ or on PATH"])
-            + ([] if native else ["no build/native/*.fmu"])))
-    else:
-        m.add_unavailable("c-host", f"found {host} and {len(native)} native FMUs, but this "
-                                    "script has no closed-loop runner for a one-FMU host yet")
+    add_c_host(m, notes, native_ssp, host)
     return m, notes
+
+
+def add_c_host(m: Matrix, notes: list[str], native_ssp: Path, host: Path) -> None:
+    """The c-host row of ``m`` (the native FMUs in ``host``, against our master with them)
+    and its note, or the row saying what is not built."""
+    missing = c_host(host, native_ssp)
+    if missing:
+        m.add_unavailable("c-host", "not built here: " + missing)
+        return
+    case, stop, step = m.case, m.stop, m.step
+    native = Matrix(native_ssp, case, stop, step, m.short, m.venv, m.log)
+    runs: list[Run] = []
+
+    def engine(s, h):
+        runs.append(run_c_host(native_ssp, case, s, h, host))
+        return runs[-1]
+    native.add("c-host", engine)
+    row = native.rows[-1]
+    m.rows.append(row)
+    if "cause" not in row:
+        return
+    ref = native.master(stop, step)
+    row["reference_wall"] = ref.wall
+    if row["cause"].startswith("none"):
+        keys = [k for k in ref.result if k != "time"]
+        same = all(np.array_equal(runs[0].result[k], ref.result[k]) for k in keys)
+        row["cause"] = (f"none: bit for bit against our master with the native FMUs, in all "
+                        f"{len(keys)} recorded outputs at all {len(ref.result['time'])} points: "
+                        "the plan's schedule and initialization are ours" if same else
+                        row["cause"] + " (to rounding, not bit for bit)")
+    pyfmu = m.master(stop, step)
+    notes.append(f"- The native FMUs against the pythonfmu FMUs, both in our master ({stop:g} s "
+                 f"at h): Δq {_fmt(difference(ref.result, pyfmu.result, 'Plant.q.', step))}, Δu "
+                 f"{_fmt(difference(ref.result, pyfmu.result, 'Controller.u.', step))}; our master "
+                 f"with the native FMUs took {ref.wall:.1f} s.")
 
 
 def main(argv=None) -> int:
@@ -751,6 +854,22 @@ def main(argv=None) -> int:
         from verification.export_cofmupy import export
         print(export(a.ssp, a.case, a.out, a.stop))
         return 0
+    if argv[:2] == ["export", "c-host"]:
+        p = argparse.ArgumentParser(prog="python -m verification.interop export c-host",
+                                    description="write a plan of one variant for "
+                                                "`fmi2host --system` (and its FMUs beside it)")
+        p.add_argument("--ssp", type=Path, default=DEFAULT_NATIVE_SSP)
+        p.add_argument("--case", default="fsmc-nominal")
+        p.add_argument("--stop", type=float, default=20.0, help="stop time (s)")
+        p.add_argument("--step", type=float, default=1e-3, help="communication step h (s)")
+        p.add_argument("--out", type=Path, default=ROOT / "build" / "c-host")
+        a = p.parse_args(argv[2:])
+        if not a.ssp.is_file():
+            print(f"{a.ssp} not found: run `make native` first", file=sys.stderr)
+            return 2
+        from verification.export_chost import export
+        print(export(a.ssp, a.case, a.out, a.stop, a.step))
+        return 0
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--ssp", type=Path, default=DEFAULT_SSP)
     p.add_argument("--case", default="fsmc-nominal")
@@ -759,12 +878,17 @@ def main(argv=None) -> int:
     p.add_argument("--short", type=float, default=2.0,
                    help="horizon of the h vs h/2 runs that measure the order (s)")
     p.add_argument("--cofmupy-venv", type=Path, default=DEFAULT_VENV)
+    p.add_argument("--native-ssp", type=Path, default=DEFAULT_NATIVE_SSP,
+                   help="the native FMUs' SSP, for the c-host row (make native)")
+    p.add_argument("--host", type=Path, default=DEFAULT_HOST,
+                   help="fmi2host with its system mode, for the c-host row (make c-host)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     a = p.parse_args(argv)
     if not a.ssp.is_file():
         print(f"{a.ssp} not found: run `python build_fmus.py` first", file=sys.stderr)
         return 2
-    matrix, notes = build(a.ssp, a.case, a.stop, a.step, a.short, a.cofmupy_venv)
+    matrix, notes = build(a.ssp, a.case, a.stop, a.step, a.short, a.cofmupy_venv,
+                          native_ssp=a.native_ssp, host=a.host)
     text = matrix.markdown(notes)
     from cosim.recorder import atomic_write_text
     a.out.parent.mkdir(parents=True, exist_ok=True)
