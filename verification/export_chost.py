@@ -21,7 +21,6 @@ The C host has no Python: it is run with an empty environment (``env -i``).
 """
 from __future__ import annotations
 
-import shutil
 import subprocess
 import time
 from pathlib import Path
@@ -107,15 +106,10 @@ def plan(system, start: float, stop: float, step: float, fmu_paths: dict[str, st
 
 def export(ssp: Path | str, case: str, out: Path | str, stop: float, step: float,
            overrides: dict | None = None) -> Path:
-    """Write ``out/<case>.plan`` and the case's FMUs beside it; return the plan's path.
-    ``overrides``: ``{"Component.variable": value}`` applied over the case's parameter sets."""
-    from cosim import read_system_description
-    from cosim.ssd import with_parameters
-    system = with_parameters(read_system_description(ssp, case), overrides or {})
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    for comp in system.components.values():
-        shutil.copyfile(comp.source, out / comp.source.name)
+    """Write ``out/<case>.plan`` and the case's FMUs beside it; return the plan's path
+    (``overrides`` as in ``verification.export_cofmupy.stage``)."""
+    from verification.export_cofmupy import stage
+    system, out = stage(ssp, case, out, overrides), Path(out)
     text = plan(system, system.experiment.start_time, stop, step,
                 {n: c.source.name for n, c in system.components.items()})
     path = out / f"{case}.plan"

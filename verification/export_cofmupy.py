@@ -95,19 +95,26 @@ def configuration(system, stop: float) -> tuple[dict, dict]:
     return config, {"typed_parameters": typed, "sequence_order": [[n] for n in order]}
 
 
-def export(ssp: Path | str, case: str, out: Path | str, stop: float,
-           overrides: dict | None = None) -> Path:
-    """Write ``out/<case>.json``, ``out/<case>.api.json`` and the FMUs; return the JSON path.
-    ``overrides``: ``{"Component.variable": value}`` applied over the case's parameter sets."""
+def stage(ssp: Path | str, case: str, out: Path | str, overrides: dict | None = None):
+    """The case's system description, its FMUs copied into the folder ``out`` (created) for an
+    engine that wants them beside its configuration. ``overrides``:
+    ``{"Component.variable": value}`` applied over the case's parameter sets."""
     import shutil
 
     from cosim import read_system_description
     from cosim.ssd import with_parameters
     system = with_parameters(read_system_description(ssp, case), overrides or {})
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    Path(out).mkdir(parents=True, exist_ok=True)
     for comp in system.components.values():
-        shutil.copyfile(comp.source, out / comp.source.name)
+        shutil.copyfile(comp.source, Path(out) / comp.source.name)
+    return system
+
+
+def export(ssp: Path | str, case: str, out: Path | str, stop: float,
+           overrides: dict | None = None) -> Path:
+    """Write ``out/<case>.json``, ``out/<case>.api.json`` and the FMUs; return the JSON path
+    (``overrides`` as in ``stage``)."""
+    system, out = stage(ssp, case, out, overrides), Path(out)
     config, api = configuration(system, stop)
     path = out / f"{case}.json"
     path.write_text(json.dumps(config, indent=1) + "\n")

@@ -594,7 +594,8 @@ static Variable *unit_var(Unit *u, const char *plan, size_t line, const char *na
     Variable *v = find_var(&u->m, name);
     if (!v) die(1, "%s:%zu: %s is not a variable of %s", plan, line, name, u->name);
     VarType have = v->type == T_ENUM ? T_INTEGER : v->type;
-    if (have != t) die(1, "%s:%zu: %s.%s has another type than the plan says", plan, line, u->name, name);
+    if (have != t)
+        die(1, "%s:%zu: %s.%s has another type than the plan says", plan, line, u->name, name);
     return v;
 }
 
@@ -694,7 +695,8 @@ static void read_plan(const char *plan, Plan *p) {
             if (!type) die(1, "%s:%zu: %s NAME TYPE ...", plan, lineno, what);
             Transfer x = {.is_set = what[0] == 's', .unit = unit_named(p, plan, lineno, name),
                           .type = plan_type(plan, lineno, type)};
-            if (x.type == T_STRING) die(1, "%s:%zu: String connections are not supported", plan, lineno);
+            if (x.type == T_STRING)
+                die(1, "%s:%zu: String connections are not supported", plan, lineno);
             Unit *u = &p->units[x.unit];
             while ((field = next_field(&rest))) {
                 char *src = NULL, key[1024];
@@ -711,7 +713,8 @@ static void read_plan(const char *plan, Plan *p) {
                 snprintf(key, sizeof key, "%s.%s", u->name, field);
                 x.slot[x.n] = x.is_set ? slot_named(p, src, 0) : slot_named(p, key, 1);
                 if (x.slot[x.n] == SIZE_MAX)
-                    die(1, "%s:%zu: %s is no output read by a get before this line", plan, lineno, src);
+                    die(1, "%s:%zu: %s is no output read by a get before this line", plan, lineno,
+                        src);
                 x.n++;
             }
             x.reals = calloc(x.n + 1, sizeof *x.reals);
@@ -730,7 +733,8 @@ static void read_plan(const char *plan, Plan *p) {
                     c.unit = unit_named(p, plan, lineno, col);
                     c.var = find_var(&p->units[c.unit].m, dot + 1);
                     if (!c.var || c.var->type == T_STRING)
-                        die(1, "%s:%zu: record %s.%s: not a numeric variable", plan, lineno, col, dot + 1);
+                        die(1, "%s:%zu: record %s.%s: not a numeric variable", plan, lineno, col,
+                            dot + 1);
                     *dot = '.';
                 }
                 p->cols = grow(p->cols, p->ncols, sizeof *p->cols);
