@@ -76,9 +76,13 @@ mutation: $(STAMP)
 
 # Interop matrix (docs/interop.md): the SSP in every engine we can reach, 20 s at 1 ms each.
 # CoFmuPy gets its own venv (build/venv-cofmupy, from PyPI: it pins old fmpy/pythonfmu).
+# The c-host row needs the C host and the native FMUs: built here as `make test` does (or said why not).
 interop: build
 	$(PY) -m verification.interop setup-cofmupy build/venv-cofmupy || true
-	$(PY) -m verification.interop --ssp build/SpaceRobot.ssp --out docs/interop.md
+	@tests/hosts/build.sh || echo "make interop: no C host (see above); the c-host row says so"
+	@$(MAKE) --no-print-directory native || echo "make interop: no native build (see above); the c-host row says so"
+	$(PY) -m verification.interop --ssp build/SpaceRobot.ssp --native-ssp build/native/SpaceRobot.ssp \
+		--out docs/interop.md
 
 clean:
 	rm -rf build results mutants
