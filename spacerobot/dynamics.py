@@ -122,6 +122,16 @@ class RobotDynamics:
         self.lower = np.array([j.lower for j in joints] or [-np.inf] * desc.n_joints)
         self.upper = np.array([j.upper for j in joints] or [np.inf] * desc.n_joints)
 
+    @property
+    def model_order(self) -> np.ndarray:
+        """Indices that put a paper-order vector in the order of ``model``'s coordinates.
+
+        ``q[dyn.model_order]`` is the configuration pinocchio takes for ``dyn.model`` (chain
+        order: x, y, z, psi, theta, phi, then the arm's joints), for ``q`` of shape (nq,) or
+        (T, nq). The map is its own inverse. A copy: changing it changes nothing here.
+        """
+        return self._perm.copy()
+
     def limit_violations(self, q) -> list[int]:
         """Indices (paper order) of the arm joints outside their position limits."""
         arm = np.asarray(q[N_BASE:])

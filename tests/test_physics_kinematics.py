@@ -56,3 +56,29 @@ def test_generalized_force_of_base_wrench():
     checks = {c.name: c for c in v.check_generalized_force(n=100)}
     assert checks["Q[0:6] vs pinocchio rnea with base wrench"].measured <= 1e-10
     assert checks["virtual power Q.qd = f.v + tau.omega_b + tau_m.thd"].measured <= 1e-10
+
+
+def test_model_order_gives_pinocchio_its_configuration():
+    """RobotDynamics.model_order (public; the viewer maps recorded runs with it): pinocchio's
+    model at q[model_order] puts the base body at base_transform(q) (paper order, yaw-pitch-roll
+    of Eq. 1) and joint i at th_i; the map is its own inverse and a copy. Tolerance 1e-12 (4x4
+    products of metre-sized numbers, rounding only)."""
+    import numpy as np
+    import pinocchio as pin
+
+    from spacerobot import kinematics, robot
+    from spacerobot.dynamics import RobotDynamics
+
+    dyn = RobotDynamics(robot.nominal())
+    order = dyn.model_order
+    assert order.tolist() == [0, 1, 2, 5, 4, 3, 6, 7, 8]
+    np.testing.assert_array_equal(order[order], np.arange(dyn.nq))
+    order[0] = 1
+    assert dyn.model_order[0] == 0
+    q = np.array([0.3, -0.2, 0.1, 0.4, -0.3, 1.1, 0.5, -0.7, 0.2])
+    pin.forwardKinematics(dyn.model, dyn.data, q[dyn.model_order])
+    base = dyn.model.getJointId("base_roll")
+    np.testing.assert_allclose(dyn.data.oMi[base].homogeneous, kinematics.base_transform(q),
+                               atol=1e-12)
+    for i in (1, 2, 3):
+        assert q[dyn.model_order][dyn.model.idx_qs[dyn.model.getJointId(f"joint{i}")]] == q[5 + i]

@@ -121,8 +121,7 @@ class Robot:
         from spacerobot import robot as robot_mod
         from spacerobot.dynamics import RobotDynamics
         dyn = RobotDynamics(desc if desc is not None else robot_mod.nominal())
-        # RobotDynamics keeps its paper-to-chain permutation private; it is the one source.
-        return cls(Skeleton(dyn.model, end_effector="end_effector"), dyn._perm)
+        return cls(Skeleton(dyn.model, end_effector="end_effector"), dyn.model_order)
 
     def model_q(self, q) -> np.ndarray:
         """Configurations in model order, for ``q`` of shape (nq,) or (T, nq) in recorded order."""
