@@ -3,32 +3,42 @@ page in a real browser (headless Chromium, skipped when none is installed).
 
 Two robots: the paper's (base + 3 links) and a 1-link robot built here, so nothing may assume
 the paper's sizes. Runs are synthetic (a quintic reference and a decaying deviation) and go
-through a real CsvRecorder file, the format ``python -m cosim run`` writes.
+through a real CsvRecorder file, the format ``python -m cosim run`` writes. A third robot has
+the geometry of its URDF: example-robot-data's Panda on the paper's base, its runs from the
+monolithic closed loop (``spacerobot.simulation``, 1 s; no FMU is built).
 """
 from __future__ import annotations
 
 import io
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from cosim.recorder import CsvRecorder
-from spacerobot import kinematics
-from spacerobot.robot import DH, Link, RigidBody, RobotDescription, nominal
+from spacerobot import kinematics, scenarios
+from spacerobot.robot import DH, Link, RigidBody, RobotDescription, load, nominal
+from spacerobot.simulation import simulate
 from spacerobot.trajectory import quintic
 from viewer import Robot, Skeleton, animate, frame_times, load_run, run_from_columns
 from viewer.__main__ import main as viewer_main
 from viewer.browser import Browser, find_chromium
+from viewer.meshes import decimate, urdf_meshes
 from viewer.page import key_times, write_html
 from viewer.report import write_motion
 from viewer.skeleton import BOX_FACES
+from study.example import erd_robot_file, erd_robots
 
 DEG = np.pi / 180
 BASE = ("x", "y", "z", "phi", "theta", "psi")
 #: matplotlib's tab:blue and tab:orange: the colours of the first two runs (GIF and page)
 RUN_RGB = np.array([[31, 119, 180], [255, 127, 14]])
+PAPER_ARM = Path(__file__).resolve().parent.parent / "spacerobot" / "data" / "paper_arm.toml"
+ERD = erd_robots()
+needs_erd = pytest.mark.skipif(ERD is None, reason="example-robot-data is not installed "
+                               "(pip install '.[test]')")
 
 
 def one_link() -> RobotDescription:
@@ -145,6 +155,100 @@ def test_box_faces_are_the_six_faces():
         assert len(same) == 1 and len(set(face)) == 4, face
         found.add(same[0])
     assert len(found) == 6
+
+
+# -- the robot's meshes -------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def panda(tmp_path_factory):
+    """example-robot-data's Panda on the paper's base (study.example's robot file; every joint
+    from 0 to 0.5 rad in 1 s) and its viewer Robot."""
+    desc = load(erd_robot_file(tmp_path_factory.mktemp("panda"), "panda", tf=1.0))
+    return desc, Robot.from_description(desc)
+
+
+@pytest.fixture(scope="module")
+def panda_runs(panda):
+    """FSMC and SMC on the Panda, 1 s at h = 1 ms, by the monolithic closed loop."""
+    desc, _ = panda
+    coords = [c.name for c in desc.coordinates()]
+    runs = []
+    for case in ("fsmc", "smc"):
+        out = simulate(scenarios.scenario(case, desc=desc), stop=1.0, step=1e-3)
+        columns = {"time": out["time"]}
+        for prefix, key in (("Plant.q.", "q"), ("Trajectory.q_des.", "q_des")):
+            columns.update({prefix + c: out[key][:, i] for i, c in enumerate(coords)})
+        runs.append(run_from_columns(columns, case))
+    return runs
+
+
+def _links_with_a_visual_mesh(urdf_path) -> list[str]:
+    root = ET.parse(urdf_path).getroot()
+    return [link.get("name") for link in root.iter("link")
+            if link.find("visual/geometry/mesh") is not None]
+
+
+@needs_erd
+def test_panda_meshes_and_sticks_sit_in_the_urdf_link_frames(panda):
+    """Two routes to each mesh's world pose: the viewer's (the core's model: base chain, the
+    arm's joints from the URDF, fingers locked; ``Skeleton.mesh_poses``) and pinocchio's own
+    URDF model and visual geometry (``updateGeometryPlacements``, fingers at 0) on the base
+    pose of the numpy kinematics and the mount. Same for the sticks' start points (the joint
+    origins). One mesh per URDF link with a visual mesh (11). atol 1e-12 m (products of a few
+    metre-sized poses, rounding only)."""
+    desc, robot = panda
+    sk = robot.skeleton
+    links = _links_with_a_visual_mesh(desc.arm.path)
+    assert len(links) == 11 == len(sk.meshes)
+    assert sorted(m.name.rsplit("_", 1)[0] for m in sk.meshes) == sorted(links)
+    model = pin.buildModelFromUrdf(desc.arm.path)
+    geom = pin.buildGeomFromUrdf(model, desc.arm.path, pin.GeometryType.VISUAL,
+                                 package_dirs=[str(ERD.parent.parent)])
+    data, gdata = model.createData(), geom.createData()
+    arm = [c.name for c in desc.coordinates()[6:]]
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q = np.r_[rng.uniform(-1, 1, 3), rng.uniform(-1.2, 1.2, 3), rng.uniform(-2, 2, len(arm))]
+        q_urdf = pin.neutral(model)
+        for name, value in zip(arm, q[6:]):
+            q_urdf[model.idx_qs[model.getJointId(name)]] = value
+        pin.forwardKinematics(model, data, q_urdf)
+        pin.updateGeometryPlacements(model, data, geom, gdata)
+        mount = pin.SE3(kinematics.base_transform(q)) * pin.SE3(np.eye(3), np.array(desc.mount))
+        for m, pose in zip(sk.meshes, sk.mesh_poses(robot.model_q(q))):
+            np.testing.assert_allclose(
+                pose.homogeneous, (mount * gdata.oMg[geom.getGeometryId(m.name)]).homogeneous,
+                atol=1e-12, err_msg=m.name)
+        for stick, (start, _) in zip(sk.sticks, sk.stick_points(robot.model_q(q))):
+            joint = model.getJointId(sk.model.names[stick.joint])
+            np.testing.assert_allclose(start, mount.act(data.oMi[joint].translation), atol=1e-12)
+    assert sk.bare == []  # every arm joint carries a mesh: no stick is drawn
+
+
+def test_a_robot_without_meshes_keeps_its_sticks():
+    """The paper's arm as URDF has no visual: no mesh, every stick drawn (capsules)."""
+    desc = load(PAPER_ARM)
+    robot = Robot.from_description(desc)
+    assert urdf_meshes(desc, robot.skeleton.model) == () == robot.skeleton.meshes
+    assert robot.skeleton.bare == list(range(len(robot.skeleton.sticks))) == [0, 1, 2]
+    assert Robot.from_description().skeleton.meshes == ()
+
+
+def test_decimate_merges_the_vertices_of_a_cell_and_keeps_the_surface():
+    """A UV sphere of radius 1 m (7 200 triangles) in cells of 0.2 m: a fifth or less, every
+    vertex within a cell diagonal of the sphere, none degenerate, repeated or unused."""
+    lat, lon = np.linspace(0, np.pi, 31), np.linspace(0, 2 * np.pi, 120, endpoint=False)
+    v = np.array([[np.sin(a) * np.cos(b), np.sin(a) * np.sin(b), np.cos(a)]
+                  for a in lat for b in lon])
+    idx = np.arange(len(v)).reshape(len(lat), len(lon))
+    nxt = np.roll(idx, -1, axis=1)
+    f = np.vstack([np.c_[idx[:-1].ravel(), idx[1:].ravel(), nxt[1:].ravel()],
+                   np.c_[idx[:-1].ravel(), nxt[1:].ravel(), nxt[:-1].ravel()]])
+    vd, fd = decimate(v, f, 0.2)
+    assert len(f) == 7200 and 100 < len(fd) < len(f) / 5
+    assert np.all(np.abs(np.linalg.norm(vd, axis=1) - 1) < 0.2 * np.sqrt(3))
+    assert np.all((fd[:, 0] != fd[:, 1]) & (fd[:, 1] != fd[:, 2]) & (fd[:, 2] != fd[:, 0]))
+    assert len(np.unique(np.sort(fd, axis=1), axis=0)) == len(fd)
+    assert sorted(np.unique(fd)) == list(range(len(vd)))
 
 
 # -- runs and their errors ----------------------------------------------------------------

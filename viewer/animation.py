@@ -1,7 +1,9 @@
 """Animated GIF of recorded runs, side by side (matplotlib.animation + PillowWriter).
 
-Each run gets a 3D panel: the base as a box in its attitude, the links as sticks between the
-joint frames, the joints as dots, the desired end-effector path (forward kinematics of the
+Each run gets a 3D panel: the base as a box in its attitude, the links as the robot's visual
+meshes where it has them (``viewer.meshes``, decimated to at most ``MESH_TRIANGLES`` triangles
+per run, drawn as one ``Poly3DCollection`` shaded by a fixed light) and as sticks between the
+joint frames otherwise, the joints as dots, the desired end-effector path (forward kinematics of the
 recorded reference, dashed) and the actual one traced up to the current time, the current
 end-effector error, and one clock for all panels. The panels share their axis limits, so the
 same motion looks the same in each.
@@ -18,15 +20,31 @@ from pathlib import Path
 import numpy as np
 from matplotlib.animation import PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+from .meshes import within_budget
 from .runs import Robot, Run, sample_times
 from .skeleton import BOX_FACES
 
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red")
 PATH_SAMPLES = 600  # end-effector path: at most this many points per run
+#: Triangles of the robot's meshes per panel: matplotlib sorts and fills each one per frame
+MESH_TRIANGLES = 3000
+_LIGHT = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])  # world frame
+
+
+def _shade(triangles: np.ndarray, rgb) -> np.ndarray:
+    """RGBA of each triangle (..., 3, 3) lit by _LIGHT: 35 % ambient, 65 % diffuse (two-sided)."""
+    n = np.cross(triangles[..., 1, :] - triangles[..., 0, :],
+                 triangles[..., 2, :] - triangles[..., 0, :])
+    n /= np.maximum(np.linalg.norm(n, axis=-1, keepdims=True), 1e-12)
+    light = 0.35 + 0.65 * np.abs(n @ _LIGHT)
+    out = np.ones(light.shape + (4,))
+    out[..., :3] = light[..., None] * np.asarray(rgb)[:3]
+    return out
 
 
 @dataclass(frozen=True)
@@ -41,6 +59,8 @@ class AnimationInfo:
     bytes: int
     render_seconds: float  # wall time
     cpu_seconds: float     # CPU time of this process (independent of the machine's load)
+    meshes: int = 0        # mesh objects per panel (the robot's visual meshes drawn)
+    triangles: int = 0     # their triangles per panel, after decimation
 
 
 def frame_times(runs: list[Run], fps: float, speed: float) -> np.ndarray:
@@ -54,12 +74,13 @@ def frame_times(runs: list[Run], fps: float, speed: float) -> np.ndarray:
 class _Track:
     """Everything one panel shows, precomputed at the frame times (world frame, m)."""
 
-    def __init__(self, robot: Robot, run: Run, times: np.ndarray):
+    def __init__(self, robot: Robot, run: Run, times: np.ndarray, meshes=()):
         sk = robot.skeleton
         robot.check(run)
         idx = run.indices(times)
         q = robot.model_q(run.q[idx])
-        self.sticks = np.array([sk.stick_points(qk) for qk in q])      # (F, S, 2, 3)
+        self.sticks = np.array([sk.stick_points(qk)[sk.bare] for qk in q])  # (F, S, 2, 3)
+        self.triangles = np.array([_world_triangles(meshes, sk.joint_poses(qk)) for qk in q])
         self.corners = np.array([sk.base_corners(qk) for qk in q])     # (F, 8, 3)
         self.ee = sk.end_effector_path(q)                               # (F, 3)
         self.path_time, self.path, self.path_des = robot.end_effector_paths(run, PATH_SAMPLES)
@@ -68,10 +89,20 @@ class _Track:
         self.times = times
 
     def points(self) -> np.ndarray:
-        parts = [self.sticks.reshape(-1, 3), self.corners.reshape(-1, 3), self.path]
+        parts = [self.sticks.reshape(-1, 3), self.corners.reshape(-1, 3), self.path,
+                 self.triangles.reshape(-1, 3)]
         if self.path_des is not None:
             parts.append(self.path_des)
         return np.vstack(parts)
+
+
+def _world_triangles(meshes, joint_poses) -> np.ndarray:
+    """Corners (n, 3, 3) of every triangle of ``meshes`` in the world, for the joints' poses."""
+    parts = [np.zeros((0, 3, 3))]
+    for m in meshes:
+        pose = joint_poses[m.joint] * m.placement
+        parts.append((m.vertices @ pose.rotation.T + pose.translation)[m.faces])
+    return np.concatenate(parts)
 
 
 def _limits(tracks: list[_Track]) -> tuple[np.ndarray, float]:
@@ -118,7 +149,8 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
     tic, cpu = _time.perf_counter(), _time.process_time()
     out = Path(out)
     times = frame_times(runs, fps, speed)
-    tracks = [_Track(robot, run, times) for run in runs]
+    meshes, _ = within_budget(robot.skeleton.meshes, MESH_TRIANGLES, robot.skeleton.length)
+    tracks = [_Track(robot, run, times, meshes) for run in runs]
     centre, half = _limits(tracks)
     fig = Figure(figsize=(panel_size * len(runs), panel_size), dpi=dpi)  # no pyplot state
     FigureCanvasAgg(fig)
@@ -147,6 +179,9 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
         trail, = ax.plot([], [], [], color=color, lw=1.6)
         box = Poly3DCollection([], facecolor=color, edgecolor="0.2", alpha=0.25, lw=0.6)
         ax.add_collection3d(box)
+        links = Poly3DCollection([], lw=0, antialiased=False)
+        ax.add_collection3d(links)
+        rgb = to_rgba(color)
         sticks = [ax.plot([], [], [], color=color, lw=3.5, solid_capstyle="round")[0]
                   for _ in range(track.sticks.shape[1])]
         joints, = ax.plot([], [], [], "o", color="0.15", ms=3.5)
@@ -155,7 +190,7 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
                   fontsize=11, color=color, weight="bold")
         err = ax.text2D(0.5, 0.90, "", transform=ax.transAxes, ha="center", va="top",
                         fontsize=8, family="monospace")
-        artists.append((track, trail, box, sticks, joints, tip, err))
+        artists.append((track, trail, box, links, rgb, sticks, joints, tip, err))
 
     # one legend for all panels (texts are the most expensive part of a frame)
     handles = [Line2D([], [], color="0.35", ls="--", lw=1.0, label="desired EE path"),
@@ -165,8 +200,10 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
     def draw(f: int):
         t = times[f]
         clock.set_text(f"t = {t:5.1f} s")
-        for track, trail, box, sticks, joints, tip, err in artists:
+        for track, trail, box, links, rgb, sticks, joints, tip, err in artists:
             box.set_verts([track.corners[f][list(face)] for face in BOX_FACES])
+            links.set_verts(track.triangles[f])
+            links.set_facecolor(_shade(track.triangles[f], rgb))
             for line, (a, b) in zip(sticks, track.sticks[f]):
                 line.set_data_3d(*np.array([a, b]).T)
             joints.set_data_3d(*track.sticks[f][:, 0].T)  # stick starts = joint origins
@@ -190,4 +227,6 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
     finally:
         tmp.unlink(missing_ok=True)
     return AnimationInfo(out, len(times), fps, speed, len(times) / fps, out.stat().st_size,
-                         _time.perf_counter() - tic, _time.process_time() - cpu)
+                         _time.perf_counter() - tic, _time.process_time() - cpu,
+                         sum(1 for m in meshes if len(m.faces)),
+                         sum(len(m.faces) for m in meshes))

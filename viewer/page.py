@@ -9,8 +9,11 @@ to pan. On top of meshcat's page we add a legend, a clock, and a URL fragment ``
 that opens the page paused at that time (what the browser test uses).
 
 The runs stand side by side along the inertial x axis (``spacing``; 0 overlays them). Per
-run: its inertial axes (0.5 m; red x, green y, blue z), the base box, the links as capsules (a
-cylinder per stick, a sphere per joint), the end effector as a ball, the desired end-effector
+run: its inertial axes (0.5 m; red x, green y, blue z), the base box, the links as the robot's
+visual meshes where it has them (``viewer.meshes``; decimated to at most ``MESH_TRIANGLES``
+triangles, each a meshcat ``TriangularMeshGeometry`` in the run's colour) and as capsules
+otherwise (a cylinder per stick, a sphere per joint), the end effector as a ball, the desired
+end-effector
 path (grey) and the actual one (the run's colour). The animation has one keyframe every
 ``1 / key_rate`` s of simulated time; three.js interpolates between them (linearly for
 positions, spherically for attitudes).
@@ -35,6 +38,8 @@ from .runs import Robot, Run, sample_times
 COLORS = (0x1F77B4, 0xFF7F0E, 0x2CA02C, 0xD62728)  # matplotlib's tab:blue, orange, green, red
 _READY_SCRIPT = Path(__file__).with_name("page.js")
 PATH_SAMPLES = 1500  # end-effector path lines: at most this many points per run
+#: Triangles of the robot's meshes in a page, per run (the Panda's visual meshes have 134 913)
+MESH_TRIANGLES = 30_000
 
 
 @dataclass(frozen=True)
@@ -45,6 +50,8 @@ class PageInfo:
     bytes: int
     keyframes: int
     build_seconds: float
+    meshes: int = 0     # mesh objects per run (the robot's visual meshes drawn)
+    triangles: int = 0  # their triangles per run, after decimation
 
 
 class _Replies:
@@ -128,8 +135,9 @@ def _homogeneous(se3) -> np.ndarray:
 
 
 def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None,
-                key_rate: float = 10.0) -> int:
-    """Send ``runs`` as meshcat objects and one animation to ``vis``; return keyframes per run.
+                key_rate: float = 10.0) -> tuple[int, tuple]:
+    """Send ``runs`` as meshcat objects and one animation to ``vis``; return the keyframes
+    per run and the meshes drawn for each run (decimated ``LinkMesh``).
 
     ``spacing`` (m): distance between neighbouring runs along x (default: the extent of the
     motion along x plus a quarter of the robot's size, so they do not overlap; 0 overlays
@@ -138,6 +146,8 @@ def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None
     from meshcat.animation import Animation
     from meshcat import transformations as tf
 
+    from .meshes import within_budget
+
     if not 1 <= len(runs) <= len(COLORS):
         raise ValueError(f"write_html: {len(runs)} runs given, 1 to {len(COLORS)} supported")
     if len({_name(r.label) for r in runs}) != len(runs):
@@ -145,6 +155,9 @@ def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None
     sk = robot.skeleton
     times = key_times(runs, key_rate)
     radius = 0.012 * sk.length
+    meshes, _ = within_budget(sk.meshes, MESH_TRIANGLES, sk.length)
+    meshes = tuple(m for m in meshes if len(m.faces))
+    sticks = [sk.sticks[i] for i in sk.bare]
     tracks = []
     for run in runs:
         robot.check(run)
@@ -161,7 +174,7 @@ def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None
 
     vis.delete()
     anim = Animation(default_framerate=1)  # one "frame" = one simulated second
-    moving = [sk.base.joint] + sk.joints
+    moving = sorted({sk.base.joint, *sk.joints, *(m.joint for m in meshes)})
     for k, (run, tr) in enumerate(zip(runs, tracks)):
         color = COLORS[k]
         root = vis["runs"][_name(run.label)]
@@ -170,13 +183,17 @@ def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None
         base.set_object(g.Box(sk.base.size.tolist()),
                         g.MeshLambertMaterial(color=color, opacity=0.55, transparent=True))
         base.set_transform(_homogeneous(sk.base.placement))
-        for j in sk.joints:
+        for j in sorted({s.joint for s in sticks}):
             root[f"joint{j}"]["sphere"].set_object(g.Sphere(1.6 * radius),
                                                    g.MeshLambertMaterial(color=0x333333))
-        for i, s in enumerate(sk.sticks):
+        for i, s in enumerate(sticks):
             node = root[f"joint{s.joint}"][f"stick{i}"]
             node.set_object(g.Cylinder(float(np.linalg.norm(s.end - s.start)), radius), solid)
             node.set_transform(_stick_transform(s.start, s.end))
+        for i, m in enumerate(meshes):
+            node = root[f"joint{m.joint}"][f"mesh{i}"]
+            node.set_object(g.TriangularMeshGeometry(m.vertices, m.faces), solid)
+            node.set_transform(_homogeneous(m.placement))
         root["ee"].set_object(g.Sphere(1.8 * radius), g.MeshLambertMaterial(color=0x222222))
         root["inertial_axes"].set_object(g.triad(0.5))  # this run's inertial frame, 0.5 m
         root["path"].set_object(g.Line(g.PointsGeometry(tr["path"].T),
@@ -208,7 +225,7 @@ def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None
     camera.set_property("position", [eye[0], eye[2], -eye[1]])
     camera.set_property("fov", 40)
     vis.set_animation(anim, play=True, repetitions=1)
-    return len(times)
+    return len(times), meshes
 
 
 def _overlay(runs: list[Run], title: str, n_commands: int, duration: float) -> str:
@@ -237,7 +254,7 @@ def write_html(runs: list[Run], robot: Robot, out: Path | str, title: str | None
     scene is cleared first."""
     tic = _time.perf_counter()
     vis = vis if vis is not None else visualizer()
-    keys = build_scene(vis, runs, robot, spacing, key_rate)
+    keys, meshes = build_scene(vis, runs, robot, spacing, key_rate)
     page = vis.static_html()
     n_commands = page.count('fetch("data:')
     duration = max(r.time[-1] for r in runs)
@@ -249,4 +266,5 @@ def write_html(runs: list[Run], robot: Robot, out: Path | str, title: str | None
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out, head + _overlay(runs, title, n_commands, duration) + sep + tail)
-    return PageInfo(out, out.stat().st_size, keys, _time.perf_counter() - tic)
+    return PageInfo(out, out.stat().st_size, keys, _time.perf_counter() - tic, len(meshes),
+                    sum(len(m.faces) for m in meshes))

@@ -117,11 +117,16 @@ class Robot:
     @classmethod
     def from_description(cls, desc=None) -> "Robot":
         """The robot of a ``spacerobot.robot.RobotDescription`` (default: the paper's), with
-        the core's own coordinate order (paper order -> pinocchio's chain order)."""
+        the core's own coordinate order (``RobotDynamics.model_order``) and, for a URDF arm,
+        its visual meshes (``viewer.meshes.urdf_meshes``)."""
         from spacerobot import robot as robot_mod
         from spacerobot.dynamics import RobotDynamics
-        dyn = RobotDynamics(desc if desc is not None else robot_mod.nominal())
-        return cls(Skeleton(dyn.model, end_effector="end_effector"), dyn.model_order)
+
+        from .meshes import urdf_meshes
+        desc = desc if desc is not None else robot_mod.nominal()
+        dyn = RobotDynamics(desc)
+        return cls(Skeleton(dyn.model, "end_effector", urdf_meshes(desc, dyn.model)),
+                   dyn.model_order)
 
     def model_q(self, q) -> np.ndarray:
         """Configurations in model order, for ``q`` of shape (nq,) or (T, nq) in recorded order."""

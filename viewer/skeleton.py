@@ -11,6 +11,8 @@ frames, so a robot of any size (and, later, one read from a URDF) is drawn the s
   fixed to it (the end effector).
 - The **end effector** is a named frame of the model (default: its last operational frame,
   else its last frame).
+- **Meshes** (optional, ``viewer.meshes``): the robot's own geometry, each fixed to a joint;
+  the viewers draw a joint's meshes instead of its sticks and sphere.
 
 All positions are in metres, in the model's world (inertial) frame.
 """
@@ -56,6 +58,8 @@ class Skeleton:
     end_effector : str, optional
         Name of the end-effector frame; default the model's last operational frame, else its
         last frame (a URDF's last link).
+    meshes : sequence of viewer.meshes.LinkMesh, optional
+        The robot's visual meshes, each fixed to a joint of ``model`` (default none).
 
     Attributes
     ----------
@@ -67,12 +71,16 @@ class Skeleton:
         Joints drawn as spheres (every joint after the base joint that carries a stick).
     ee_frame : int
         Frame id of the end effector.
+    meshes : tuple of LinkMesh
+        The visual meshes (empty: sticks only).
+    bare : list of int
+        Indices into ``sticks`` of the sticks the viewers draw: those of joints without a mesh.
     length : float
         Characteristic size of the robot (m): base diagonal plus the length of all sticks; the
         viewers scale stick radii and camera distance with it.
     """
 
-    def __init__(self, model: pin.Model, end_effector: str | None = None):
+    def __init__(self, model: pin.Model, end_effector: str | None = None, meshes=()):
         self.model = model
         self.data = model.createData()
         self.ee_frame = _end_effector_frame(model, end_effector)
@@ -86,6 +94,9 @@ class Skeleton:
             self.sticks += [Stick(j, np.zeros(3), np.array(e)) for e in ends
                             if np.linalg.norm(e) > _TINY]
         self.joints = sorted({s.joint for s in self.sticks})
+        self.meshes = tuple(meshes)
+        dressed = {m.joint for m in self.meshes}
+        self.bare = [i for i, s in enumerate(self.sticks) if s.joint not in dressed]
         mounts = [model.jointPlacements[c].translation for c in _moving_descendants(
             model, children, base_joint)]
         self.base = _base_box(model, base_joint, mounts)
@@ -112,6 +123,11 @@ class Skeleton:
         poses = self.joint_poses(q_model)
         return np.array([[poses[s.joint].act(s.start), poses[s.joint].act(s.end)]
                          for s in self.sticks]).reshape(len(self.sticks), 2, 3)
+
+    def mesh_poses(self, q_model) -> list[pin.SE3]:
+        """World poses of the mesh frames (one per ``meshes``) for one configuration."""
+        poses = self.joint_poses(q_model)
+        return [poses[m.joint] * m.placement for m in self.meshes]
 
     def base_corners(self, q_model) -> np.ndarray:
         """World positions of the base box's 8 corners, shape (8, 3) (m), for one configuration.
