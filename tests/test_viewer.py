@@ -337,6 +337,28 @@ def test_gif_shows_each_run_in_its_panel_and_moving(which, tmp_path):
         assert moved > 0.5, f"panel {k}: only {moved:.0%} of the links' pixels moved"
 
 
+@pytest.mark.slow
+@needs_erd
+def test_panda_gif_and_page_draw_its_meshes(panda, panda_runs, tmp_path):
+    """The Panda's page and GIF draw its 11 visual meshes (decimated: at most 30 000 triangles
+    per run in the page, 3 000 per panel in the GIF) and no stick; in the GIF (21 frames: 1 s
+    at 0.5x real time) each panel's robot moves between first and last frame."""
+    desc, robot = panda
+    n = len(_links_with_a_visual_mesh(desc.arm.path))
+    page = write_html(panda_runs, robot, tmp_path / "panda.html")
+    assert page.meshes == n == 11 and 10_000 < page.triangles <= 30_000
+    assert page.bytes < 4_000_000
+    info = animate(panda_runs, robot, tmp_path / "panda.gif", speed=0.5)
+    assert info.frames == 21 and info.meshes == n and 1_000 < info.triangles <= 3_000
+    assert 10_000 < info.bytes < 3_000_000
+    frames = _gif_frames(info.path)
+    h, w, _ = frames[0].shape
+    for k in range(2):
+        panel = (slice(int(0.2 * h), int(0.88 * h)), slice(k * w // 2, (k + 1) * w // 2))
+        changed = np.abs(frames[0][panel] - frames[-1][panel]).sum(axis=-1) > 60
+        assert np.count_nonzero(changed) > 300, f"panel {k}: the Panda did not move"
+
+
 def test_animate_refuses_too_many_runs(tmp_path):
     runs = pair(nominal(), 1.0) * 3
     with pytest.raises(ValueError, match="6 runs given, 1 to 4 supported"):
@@ -492,4 +514,49 @@ def test_page_in_headless_chromium(which, tmp_path):
         browser.next_frame()
         after = _png(browser.screenshot(tmp_path / "orbited.png"))
         assert np.mean(np.abs(before - after).sum(axis=-1) > 30) > 0.05, "drag did not orbit"
+        assert browser.problems == []
+
+
+MESH_COUNT = ("(() => { let n = 0; viewer.scene_tree.find(['meshcat', 'runs']).object.traverse("
+              "o => { if (o.isMesh && o.geometry.type === 'BufferGeometry') n += 1; }); "
+              "return n; })()")
+ONLY_MESHES = ("viewer.scene_tree.find(['meshcat', 'runs']).object.traverse(o => { "
+               "if (o.isMesh) o.visible = o.geometry.type === 'BufferGeometry'; }); "
+               "viewer.set_dirty(); true")  # hides the base box and the ball (the lines stay)
+
+
+@pytest.mark.browser
+@pytest.mark.slow
+@needs_erd
+def test_panda_page_in_headless_chromium_shows_its_meshes_moving(panda, panda_runs, tmp_path):
+    """The Panda's page: no console errors or external requests; three.js holds the 11 meshes
+    per run (22); with the base box and the end-effector ball hidden, the meshes are on screen at #t=0 and
+    #t=1 (the end), and more than a fifth of their pixels changed between the two."""
+    missing = _browser_missing()
+    if missing:
+        pytest.skip(missing)
+    desc, robot = panda
+    url = write_html(panda_runs, robot, tmp_path / "panda.html").path.resolve().as_uri()
+    n = len(_links_with_a_visual_mesh(desc.arm.path))
+    with Browser(size=(1000, 640)) as browser:
+        shots = []
+        for t in (0, 1):
+            browser.open(f"{url}#t={t}", READY)
+            browser.screenshot(tmp_path / f"panda-t{t}-page.png")
+            assert browser.evaluate(MESH_COUNT) == 2 * n
+            browser.evaluate(HIDE_UI)
+            browser.evaluate(ONLY_MESHES)
+            browser.next_frame()
+            meshes = _png(browser.screenshot(tmp_path / f"panda-t{t}.png"))
+            browser.evaluate(RUNS_VISIBLE.format("false"))
+            browser.next_frame()
+            background = _png(browser.screenshot())
+            shots.append((meshes, np.abs(meshes - background).sum(axis=-1) > 30))
+        (start, mask0), (end, mask1) = shots
+        h, w, _ = start.shape
+        for mask in (mask0, mask1):
+            assert np.count_nonzero(mask) > 0.003 * h * w, "meshes hardly visible"
+        robots = mask0 | mask1
+        moved = np.count_nonzero((np.abs(start - end).sum(axis=-1) > 30) & robots)
+        assert moved > 0.2 * np.count_nonzero(robots), "the Panda did not move"
         assert browser.problems == []
