@@ -1,5 +1,6 @@
 """Bring your own robot: build the FMUs for an arm on the paper's free-flying base, run FSMC and
-SMC through the master, and write a short report with figures.
+SMC through the master, and write a short report with figures, an animated GIF of both runs and
+an interactive 3D page (``viewer``; the URDF's visual meshes where the arm has them).
 
     python -m study.example --robot panda [--stop 6] [--out results/example-panda]
     python -m study.example --robot ur5
@@ -88,11 +89,14 @@ def _figure(results: dict, coords, out: Path) -> Path:
 
 
 def run(robot_file: Path, out: Path, stop: float) -> dict:
-    """Build, run both laws, write ``out/report.md`` and ``out/joints.png``; return the facts."""
+    """Build, run both laws, write ``out/report.md``, ``out/joints.png`` and the viewers
+    ``out/motion-nominal.gif`` and ``out/viewer-nominal.html``; return the facts."""
     import cosim
     from fmus import build
     from spacerobot import robot, scenarios
     from campaigns.metrics import itae
+    from viewer import Robot
+    from viewer.report import write_motion
 
     desc = robot.load(robot_file)
     fmus = out / "fmus"
@@ -122,6 +126,9 @@ def run(robot_file: Path, out: Path, stop: float) -> dict:
         lines.append(f"| {c.name} [{c.unit}] | "
                      + " | ".join(f"{f['itae'][k]:.4g}" for f in facts.values()) + " |")
     lines += ["", f"![joint tracking]({png.name})", ""]
+    # a frame every 0.2 s of simulation: the manoeuvre lasts a few seconds
+    lines += write_motion(out, results, {"nominal": tuple(results)}, gifs=("nominal",),
+                          robot=Robot.from_description(desc), speed=2.0)
     (out / "report.md").write_text("\n".join(lines))
     return facts
 

@@ -25,6 +25,11 @@ def _mb(n: int) -> str:
     return f"{n / 1e6:.2f} MB"
 
 
+def _triangles(info) -> str:
+    """", 11 meshes, 19718 triangles per run" (a GIF's or page's info), "" without meshes."""
+    return f", {info.meshes} meshes, {info.triangles} triangles per run" if info.meshes else ""
+
+
 def write_motion(out: Path | str, runs: Mapping[str, Mapping], pairs: Mapping[str, Sequence[str]],
                  gifs: Sequence[str] = (), robot: Robot | None = None, jobs: int = 1,
                  fps: float = 10.0, speed: float = 5.0, level: int = 2) -> list[str]:
@@ -73,12 +78,14 @@ def write_motion(out: Path | str, runs: Mapping[str, Mapping], pairs: Mapping[st
         page_info = pages()
 
     h = "#" * level
+    meshes = robot.skeleton.meshes
+    links = (f"the links as the robot's {len(meshes)} visual meshes from its URDF, decimated,"
+             if meshes else "the links as sticks between the joint frames,")
     lines = [f"{h} Motion: animations and interactive 3D viewers", "",
-             "Drawn from the recorded configurations by `viewer` (docs/viewer.md): the base as "
-             "a box in its attitude, the links as sticks between the joint frames (forward "
-             "kinematics of the robot's pinocchio model), the end-effector path desired "
-             "(dashed: forward kinematics of `Trajectory.q_des`) and actual, and the "
-             "end-effector error.", ""]
+             f"Drawn from the recorded configurations by `viewer` (docs/viewer.md): the base as "
+             f"a box in its attitude, {links} placed by the forward kinematics of the robot's "
+             "pinocchio model, the end-effector path desired (dashed: forward kinematics of "
+             "`Trajectory.q_des`) and actual, and the end-effector error.", ""]
     for p, info in gif_info.items():
         names = pairs[p]
         lines += [f"![{' vs '.join(names)}]({info.path.name})", "",
@@ -86,13 +93,13 @@ def write_motion(out: Path | str, runs: Mapping[str, Mapping], pairs: Mapping[st
                   f"{info.fps:g} frames/s, {info.speed:g}x real time (one frame every "
                   f"{info.speed / info.fps:g} s of simulation), {info.duration:.1f} s long; "
                   f"{_mb(info.bytes)}, drawn in {info.render_seconds:.1f} s "
-                  f"({info.cpu_seconds:.1f} s of CPU).*", ""]
+                  f"({info.cpu_seconds:.1f} s of CPU){_triangles(info)}.*", ""]
     lines += ["Interactive viewers: one self-contained HTML page per pair (meshcat; opens "
               "offline in any browser with WebGL): play, pause, a time slider and the playback "
               "rate in the panel at the top right, drag to orbit, wheel to zoom; "
               "`#t=SECONDS` at the end of the address opens it paused at that time.", ""]
     lines += [f"- [{p}]({info.path.name}): {', '.join(pairs[p])}; {info.keyframes} keyframes "
               f"per run, {_mb(info.bytes)}, built in {info.build_seconds:.1f} s"
-              for p, info in page_info.items()]
+              f"{_triangles(info)}" for p, info in page_info.items()]
     return lines + [""]
 
