@@ -127,6 +127,10 @@ def test_bring_your_own_robot_example_writes_a_report(tmp_path):
     report = (tmp_path / "report.md").read_text()
     assert "| fsmc |" in report and "| smc |" in report and "shoulder_pan_joint" in report
     assert (tmp_path / "joints.png").stat().st_size > 10_000
+    # the viewers, with the UR5's 7 visual meshes (links with a <visual> mesh in its URDF)
+    assert "the robot's 7 visual meshes" in report and "](motion-nominal.gif)" in report
+    assert (tmp_path / "motion-nominal.gif").stat().st_size > 10_000
+    assert (tmp_path / "viewer-nominal.html").stat().st_size > 500_000
 
 
 @pytest.mark.fmu
