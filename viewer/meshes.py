@@ -46,9 +46,9 @@ def _package_dirs(urdf: Path) -> list[str]:
 
 
 def _triangles(geometry) -> tuple[np.ndarray, np.ndarray] | None:
-    """Vertices and faces of a coal triangle mesh (BVH model), None for other geometries."""
-    import coal
-    if not isinstance(geometry, coal.BVHModelBase) or geometry.num_tris == 0:
+    """Vertices and faces of a triangle mesh (coal's, or hpp-fcl's with pin 3: a BVH model),
+    None for other geometries (primitives)."""
+    if not hasattr(geometry, "tri_indices") or geometry.num_tris == 0:
         return None
     faces = np.empty((geometry.num_tris, 3), dtype=np.int64)
     for k in range(geometry.num_tris):  # as pinocchio's MeshcatVisualizer reads them
