@@ -457,12 +457,14 @@ def _png(data: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(data)).convert("RGB"), dtype=int)
 
 
-def _scene(browser: Browser, url: str, shots: Path, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """Screenshot of the page at ``url`` (overlay and panel hidden) and the mask of the robots'
-    pixels: where it differs from the same view with the runs hidden."""
+def _scene(browser: Browser, url: str, shots: Path, name: str,
+           hide: str = HIDE_UI) -> tuple[np.ndarray, np.ndarray]:
+    """Screenshot of the page at ``url`` (overlay and panel hidden, and whatever the script
+    ``hide`` hides) and the mask of the robots' pixels: where it differs from the same view with
+    the runs hidden."""
     browser.open(url, READY)
     browser.screenshot(shots / f"{name}-page.png")  # as a person sees it
-    browser.evaluate(HIDE_UI)
+    browser.evaluate(hide)
     browser.next_frame()
     scene = _png(browser.screenshot(shots / f"{name}.png"))
     browser.evaluate(RUNS_VISIBLE.format("false"))
@@ -530,8 +532,8 @@ ONLY_MESHES = ("viewer.scene_tree.find(['meshcat', 'runs']).object.traverse(o =>
 @needs_erd
 def test_panda_page_in_headless_chromium_shows_its_meshes_moving(panda, panda_runs, tmp_path):
     """The Panda's page: no console errors or external requests; three.js holds the 11 meshes
-    per run (22); with the base box and the end-effector ball hidden, the meshes are on screen at #t=0 and
-    #t=1 (the end), and more than a fifth of their pixels changed between the two."""
+    per run (22); with the base box and the end-effector ball hidden, the meshes are on screen
+    at #t=0 and #t=1 (the end), and more than a fifth of their pixels changed between the two."""
     missing = _browser_missing()
     if missing:
         pytest.skip(missing)
@@ -541,17 +543,9 @@ def test_panda_page_in_headless_chromium_shows_its_meshes_moving(panda, panda_ru
     with Browser(size=(1000, 640)) as browser:
         shots = []
         for t in (0, 1):
-            browser.open(f"{url}#t={t}", READY)
-            browser.screenshot(tmp_path / f"panda-t{t}-page.png")
+            shots.append(_scene(browser, f"{url}#t={t}", tmp_path, f"panda-t{t}",
+                                HIDE_UI + ";" + ONLY_MESHES))
             assert browser.evaluate(MESH_COUNT) == 2 * n
-            browser.evaluate(HIDE_UI)
-            browser.evaluate(ONLY_MESHES)
-            browser.next_frame()
-            meshes = _png(browser.screenshot(tmp_path / f"panda-t{t}.png"))
-            browser.evaluate(RUNS_VISIBLE.format("false"))
-            browser.next_frame()
-            background = _png(browser.screenshot())
-            shots.append((meshes, np.abs(meshes - background).sum(axis=-1) > 30))
         (start, mask0), (end, mask1) = shots
         h, w, _ = start.shape
         for mask in (mask0, mask1):
