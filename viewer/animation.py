@@ -2,9 +2,10 @@
 
 Each run gets a 3D panel: the base as a box in its attitude, the links as the robot's visual
 meshes where it has them (``viewer.meshes``, decimated to at most ``MESH_TRIANGLES`` triangles
-per run, drawn as one ``Poly3DCollection`` shaded by a fixed light) and as sticks between the
-joint frames otherwise, the joints as dots, the desired end-effector path (forward kinematics of the
-recorded reference, dashed) and the actual one traced up to the current time, the current
+per panel, drawn as one ``Poly3DCollection`` shaded by a fixed light) and as sticks between
+the joint frames otherwise, the joints as dots, the desired end-effector path (forward
+kinematics of the recorded reference, dashed) and the actual one traced up to the current
+time, the current
 end-effector error, and one clock for all panels. The panels share their axis limits, so the
 same motion looks the same in each.
 
@@ -80,7 +81,7 @@ class _Track:
         idx = run.indices(times)
         q = robot.model_q(run.q[idx])
         self.sticks = np.array([sk.stick_points(qk)[sk.bare] for qk in q])  # (F, S, 2, 3)
-        self.triangles = np.array([_world_triangles(meshes, sk.joint_poses(qk)) for qk in q])
+        self.triangles = np.array([_world_triangles(meshes, sk.mesh_poses(qk)) for qk in q])
         self.corners = np.array([sk.base_corners(qk) for qk in q])     # (F, 8, 3)
         self.ee = sk.end_effector_path(q)                               # (F, 3)
         self.path_time, self.path, self.path_des = robot.end_effector_paths(run, PATH_SAMPLES)
@@ -96,11 +97,11 @@ class _Track:
         return np.vstack(parts)
 
 
-def _world_triangles(meshes, joint_poses) -> np.ndarray:
-    """Corners (n, 3, 3) of every triangle of ``meshes`` in the world, for the joints' poses."""
+def _world_triangles(meshes, poses) -> np.ndarray:
+    """Corners (n, 3, 3) of every triangle of ``meshes`` at their world ``poses``
+    (``Skeleton.mesh_poses``: ``meshes`` are the skeleton's, decimated, in its order)."""
     parts = [np.zeros((0, 3, 3))]
-    for m in meshes:
-        pose = joint_poses[m.joint] * m.placement
+    for m, pose in zip(meshes, poses):
         parts.append((m.vertices @ pose.rotation.T + pose.translation)[m.faces])
     return np.concatenate(parts)
 

@@ -13,10 +13,9 @@ run: its inertial axes (0.5 m; red x, green y, blue z), the base box, the links 
 visual meshes where it has them (``viewer.meshes``; decimated to at most ``MESH_TRIANGLES``
 triangles, each a meshcat ``TriangularMeshGeometry`` in the run's colour) and as capsules
 otherwise (a cylinder per stick, a sphere per joint), the end effector as a ball, the desired
-end-effector
-path (grey) and the actual one (the run's colour). The animation has one keyframe every
-``1 / key_rate`` s of simulated time; three.js interpolates between them (linearly for
-positions, spherically for attitudes).
+end-effector path (grey) and the actual one (the run's colour). The animation has one
+keyframe every ``1 / key_rate`` s of simulated time; three.js interpolates between them
+(linearly for positions, spherically for attitudes).
 
 No server runs: see ``InProcessWindow``.
 """

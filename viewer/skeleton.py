@@ -1,7 +1,7 @@
 """What the viewers draw of a robot, derived from its pinocchio model alone.
 
 Nothing here knows the paper's robot: the drawing is read off the model's joints, bodies and
-frames, so a robot of any size (and, later, one read from a URDF) is drawn the same way.
+frames, so a robot of any size (or one read from a URDF) is drawn the same way.
 
 - The **base** is the first body of the kinematic tree (the first joint that carries mass): a
   box in the body's principal axes, centred on its CoM, with the proportions of the uniform box
