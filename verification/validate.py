@@ -155,7 +155,7 @@ def pinocchio_frames(dyn: RobotDynamics, q) -> dict[str, np.ndarray]:
     """Inertial 4x4 poses from pinocchio: base body, joints 1..n, DH frames 1..n, link CoMs."""
     import pinocchio as pin
     model, data = dyn.model, dyn.data
-    pin.forwardKinematics(model, data, q[dyn._perm])
+    pin.forwardKinematics(model, data, q[dyn.model_order])
     pin.updateFramePlacements(model, data)
     out = {"base": data.oMi[6].homogeneous.copy()}
     nj = dyn.desc.n_joints
@@ -233,7 +233,7 @@ def check_generalized_force(desc=None, n: int = 100) -> list[Check]:
     model, data = dyn.model, dyn.data
     rng = np.random.default_rng(5)
     e_rnea = e_power = 0.0
-    perm = dyn._perm
+    perm = dyn.model_order
     zero = np.zeros(dyn.nq)
     for q, qd in random_states(n, seed=9, desc=desc):
         u = rng.normal(scale=5.0, size=dyn.nq)
