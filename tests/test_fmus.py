@@ -46,6 +46,24 @@ def test_every_variable_has_description_unit_and_start(fmu_dir, name):
             assert list(var)[0].get("start") is not None, var.get("name")
 
 
+@pytest.mark.parametrize("name", NAMES)
+def test_real_start_values_in_the_xml_are_the_values_the_fmu_starts_with(fmu_dir, name,
+                                                                         tmp_path):
+    # pythonfmu writes a Real start with 16 significant digits, which reads back as another
+    # double when the value needs 17; a tool that takes the XML's start values (and the
+    # native twins, generated from this XML) would then start elsewhere. Exact equality.
+    f = Fmu(fmu_dir, name, tmp_path)
+    reals = [v for v in f.md.modelVariables if v.type == "Real" and v.start is not None]
+    slave = f.instance()
+    try:
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        values = slave.getReal([v.valueReference for v in reals])
+    finally:
+        slave.freeInstance()
+    assert [(v.name, v.start) for v, x in zip(reals, values) if float(v.start) != x] == []
+
+
 def test_model_structure_declares_the_real_feedthrough(fmu_dir):
     md = {n: read_model_description(fmu(fmu_dir, n)) for n in ("Plant", "Controller")}
     controller_inputs = {v.name for v in md["Controller"].modelVariables if v.causality == "input"}

@@ -509,6 +509,11 @@ class ArraySlave(Fmi2Slave):
             unit = self._units.get(vr)
             if unit:
                 element.find("Real").set("unit", unit)
+            real = element.find("Real")
+            if real is not None and real.get("start") is not None:
+                # pythonfmu writes f"{start:.16g}", which is another double when the value
+                # needs 17 digits (10 deg in rad); repr is the shortest text that reads back
+                real.set("start", repr(float(self.vars[vr].start)))
         _insert_unit_definitions(root, sorted(set(u for u in self._units.values() if u)))
         self._write_model_structure(root)
         root.set("guid", "{00000000-0000-0000-0000-000000000000}")
