@@ -21,8 +21,14 @@ build: build/SpaceRobot.ssp
 build/SpaceRobot.ssp: $(STAMP) $(SOURCES)
 	$(PY) build_fmus.py
 
+# NATIVE=1: the same study on the native FMUs (built first; needs a C++ compiler)
 run: build
+ifdef NATIVE
+	@$(MAKE) --no-print-directory native
+	$(PY) -m study --ssp build/native/SpaceRobot.ssp --out results
+else
 	$(PY) -m study --ssp build/SpaceRobot.ssp --out results
+endif
 
 test: build
 	@tests/hosts/build.sh || echo "make test: no C host (see above); tests/test_c_host.py will skip"

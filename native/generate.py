@@ -13,12 +13,14 @@ kept by hand. Written into OUT_DIR:
   variability, start value), the log categories, the GUID and the number of arm joints ``n``
   (from the names: ``link1..linkn``, ``q.th1..q.thn``, ``d.tau1..d.taun``).
 
-Start values: pythonfmu writes Real starts with 16 significant digits (``f"{v:.16g}"``), which
-does not round-trip (``link1.dh_alpha`` is written 1.570796326794897, the slave holds pi/2). So
-that the native FMU starts from the very numbers its twin starts from, the generator instantiates
-the twin with fmpy and reads every variable's value before initialization (the twin's true start
-values) and writes them as exact hexadecimal literals; ``--xml-starts`` uses the XML text instead
-(for a machine where the twin cannot run). Where the two differ, the table says so in a comment.
+Start values: pythonfmu itself writes Real starts with 16 significant digits (``f"{v:.16g}"``),
+which does not round-trip (``link1.dh_alpha`` would read 1.570796326794897, the slave holds
+pi/2); ``fmus/common/slave.py`` rewrites them with ``repr``, so the XML holds the exact starts.
+So that the native FMU starts from the very numbers its twin starts from whatever the XML says,
+the generator still instantiates the twin with fmpy, reads every variable's value before
+initialization and writes them as exact hexadecimal literals; ``--xml-starts`` uses the XML text
+instead (for a machine where the twin cannot run). Where the two differ, the table says so in a
+comment ("written ... in the XML"; the tests require that there is none).
 """
 from __future__ import annotations
 

@@ -40,9 +40,12 @@ def test_generated_table_has_every_variable_with_the_twins_start_values(fmu_dir,
     assert f"kVariableCount = {len(md.modelVariables)};" in header
     for v in md.modelVariables:
         assert f'{{"{v.name}", {v.valueReference}u, native::Type::{v.type}' in header, v.name
-    # pythonfmu writes 16 digits; the table holds the twin's exact numbers (pi/2, not 1.570796326794897)
-    assert "0x1.921fb54442d18p+0 /* 1.5707963267948966, written 1.570796326794897 in the XML */" \
+    # the table holds the twin's exact numbers (pi/2 as hex), and the XML the same ones: the
+    # generator notes "written ... in the XML" where they differ (pythonfmu's own 16 digits
+    # wrote 1.570796326794897; fmus/common/slave.py writes repr)
+    assert "0x1.921fb54442d18p+0 /* 1.5707963267948966 */" \
         in (native_dir / "gen" / "Plant" / "model_variables.hpp").read_text()
+    assert "in the XML" not in header
 
 
 def test_native_ssp_differs_only_in_the_fmu_files(fmu_dir, native_dir):  # noqa: F811
