@@ -342,13 +342,9 @@ def test_native_fmus_in_closed_loop_are_our_master_bit_for_bit(c_host, native_ss
             assert columns["Plant." + k.split(".", 1)[1]][0] == ref[k][0], k
     for name, comp in system.components.items():  # every start value held, as typed text
         for pname, value in comp.parameters.items():
-            text = read_back[f"{name}.{pname}"]
-            if isinstance(value, bool):
-                assert text == ("true" if value else "false")
-            elif isinstance(value, str):
-                assert text == value
-            else:
-                assert float(text) == value, (name, pname)
+            assert export_chost.holds(read_back[f"{name}.{pname}"], value), (name, pname)
+    assert read_back["Controller.mode"] == ("SMC" if case.startswith("smc") else "FSMC")
+    assert read_back["Disturbance.enabled"] == ("true" if "disturbance" in case else "false")
 
 
 def test_system_mode_names_what_is_wrong_with_a_plan(c_host, tmp_path):

@@ -117,6 +117,16 @@ def export(ssp: Path | str, case: str, out: Path | str, stop: float, step: float
     return path
 
 
+def holds(text: str, value) -> bool:
+    """Whether ``text``, a start value as ``run`` reads it back, is the parameter-set ``value``
+    (a Boolean as "true"/"false", a Real to the bit)."""
+    if isinstance(value, bool):
+        return text == ("true" if value else "false")
+    if isinstance(value, str):
+        return text == value
+    return float(text) == value
+
+
 def read_csv(path: Path) -> dict[str, np.ndarray]:
     """fmi2host's CSV (a quoted header, then numbers) as ``{column: array}``."""
     with open(path) as f:

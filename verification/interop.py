@@ -2,6 +2,8 @@
 
     python -m verification.interop [--ssp S] [--case C] [--stop 20] [--step 1e-3] [--short 2]
                                    [--cofmupy-venv build/venv-cofmupy] [--out docs/interop.md]
+                                   [--native-ssp build/native/SpaceRobot.ssp]
+                                   [--host build/hosts/fmi2host]
     python -m verification.interop export cofmupy [--ssp S] [--case C] [--out build/cofmupy]
     python -m verification.interop export c-host [--ssp S] [--case C] [--out build/c-host]
     python -m verification.interop setup-cofmupy [VENV]     # CoFmuPy's own venv, from PyPI
@@ -483,8 +485,7 @@ def run_c_host(native_ssp, case: str, stop: float, step: float, host: Path = DEF
     for name, comp in system.components.items():
         for pname, value in comp.parameters.items():
             text = read_back[f"{name}.{pname}"]
-            held = {bool: lambda: text == ("true" if value else "false"),
-                    str: lambda: text == value}.get(type(value), lambda: float(text) == value)()
+            held = export_chost.holds(text, value)
             if held:
                 applied.setdefault(name, {})[pname] = value
             if isinstance(value, (bool, str)):
@@ -808,7 +809,10 @@ def add_c_host(m: Matrix, notes: list[str], native_ssp: Path, host: Path) -> Non
     runs: list[Run] = []
 
     def engine(s, h):
-        runs.append(run_c_host(native_ssp, case, s, h, host))
+        try:
+            runs.append(run_c_host(native_ssp, case, s, h, host))
+        except RuntimeError as exc:  # the host's own report is the row
+            raise EngineUnavailable(str(exc)) from None
         return runs[-1]
     native.add("c-host", engine)
     row = native.rows[-1]
