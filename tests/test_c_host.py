@@ -9,6 +9,8 @@ PATH, no PYTHON* variable, nothing inherited from pytest.
 
 * Native FMUs (build/native/<Model>.fmu from `make native`, or $FMU_NATIVE_DIR): must run with
   nothing at all. Skipped, with the reason, for each one that is not built.
+* The native FMUs connected (``fmi2host --system``, the plan of verification/export_chost.py):
+  our master's run on the same FMUs, bit for bit. Skipped, with the reason, without them.
 * pythonfmu FMUs (built from the sources by the ``fmu_dir`` fixture): the recipe of
   docs/fmus.md ("C hosts") - libpython preloaded and the project's venv made the interpreter's
   environment - and the errors a user meets without it.
