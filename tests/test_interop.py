@@ -212,3 +212,4 @@ def test_the_c_host_row_is_measured_against_our_master_with_the_native_fmus(ssp)
     assert "Controller.mode = 'FSMC', Disturbance.enabled = false" in row["strings"]
     assert row["bindings"].startswith("yes")
     assert "reference_wall" in row and notes
+    assert row["wall_note"].startswith("recording 1 column instead of 100")

@@ -54,9 +54,9 @@ def _start_value(var, value) -> str:
 
 
 def plan(system, start: float, stop: float, step: float, fmu_paths: dict[str, str] | None = None,
-         probe: tuple[str, ...] = ("Plant",)) -> str:
+         probe: tuple[str, ...] = ("Plant",), record: list[str] | None = None) -> str:
     """The plan text of ``system`` (``fmu_paths``: component -> path in the plan, default the
-    FMU's own path)."""
+    FMU's own path; ``record``: the CSV's columns, default our master's and the probes)."""
     from cosim import CoSimulation
     from cosim.algorithm import GaussSeidel, feedthrough_inputs
     from cosim.fmu import NUMERIC
@@ -100,18 +100,18 @@ def plan(system, start: float, stop: float, step: float, fmu_paths: dict[str, st
         lines += writes(name, lambda port, early=through[name]: port not in early)
     probes = [f"{c.end_element}.{c.end_connector}" for c in system.connections
               if c.end_element in probe]
-    lines.append("record " + " ".join(sim.record_columns + probes))
+    lines.append("record " + " ".join(sim.record_columns + probes if record is None else record))
     return "\n".join(lines) + "\n"
 
 
 def export(ssp: Path | str, case: str, out: Path | str, stop: float, step: float,
-           overrides: dict | None = None) -> Path:
+           overrides: dict | None = None, record: list[str] | None = None) -> Path:
     """Write ``out/<case>.plan`` and the case's FMUs beside it; return the plan's path
-    (``overrides`` as in ``verification.export_cofmupy.stage``)."""
+    (``overrides`` as in ``verification.export_cofmupy.stage``, ``record`` as in ``plan``)."""
     from verification.export_cofmupy import stage
     system, out = stage(ssp, case, out, overrides), Path(out)
     text = plan(system, system.experiment.start_time, stop, step,
-                {n: c.source.name for n, c in system.components.items()})
+                {n: c.source.name for n, c in system.components.items()}, record=record)
     path = out / f"{case}.plan"
     path.write_text(text)
     return path

@@ -468,14 +468,16 @@ def display_path(path: Path) -> str:
         return str(path)
 
 
-def run_c_host(native_ssp, case: str, stop: float, step: float, host: Path = DEFAULT_HOST) -> Run:
-    """The case's plan (``verification.export_chost``) in ``fmi2host --system`` under an empty
-    environment; what it applied is what the host read back from the FMUs after the run."""
+def run_c_host(native_ssp, case: str, stop: float, step: float, host: Path = DEFAULT_HOST,
+               record: list[str] | None = None) -> Run:
+    """The case's plan (``verification.export_chost``; ``record``: its CSV columns, default
+    ours) in ``fmi2host --system`` under an empty environment; what it applied is what the host
+    read back from the FMUs after the run."""
     from verification import export_chost
     system = _system(native_ssp, case)
     work = Path(tempfile.mkdtemp(prefix="interop_chost_"))
     try:
-        plan = export_chost.export(native_ssp, case, work, stop, step)
+        plan = export_chost.export(native_ssp, case, work, stop, step, record=record)
         order = [line.split()[1] for line in plan.read_text().splitlines()
                  if line.startswith("fmu ")]
         columns, read_back, wall = export_chost.run(host, plan, work / f"{case}.csv")
@@ -674,6 +676,8 @@ class Matrix:
                 if "reference_wall" in r:
                     wall += (f"; {_ratio(r['wall'] / r['reference_wall'])}× our master with the "
                              f"native FMUs, {r['reference_wall']:.1f} s")
+                if "wall_note" in r:
+                    wall += f"; {r['wall_note']}"
                 cells = [r["engine"], r["loads"], r["bindings"], r["strings"], r["order"],
                          r["initial"], wall + ")",
                          _fmt(r["dq"]), _fmt(r["du"]),
@@ -821,6 +825,9 @@ def add_c_host(m: Matrix, notes: list[str], native_ssp: Path, host: Path) -> Non
         return
     ref = native.master(stop, step)
     row["reference_wall"] = ref.wall
+    lean = run_c_host(native_ssp, case, stop, step, host, record=["Plant.q.x"])
+    row["wall_note"] = (f"recording 1 column instead of {len(runs[0].result) - 1} "
+                        f"(%.17g text): {lean.wall:.1f} s")
     if row["cause"].startswith("none"):
         keys = [k for k in ref.result if k != "time"]
         same = all(np.array_equal(runs[0].result[k], ref.result[k]) for k in keys)
