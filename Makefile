@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate campaign browser clean native c-host mutation interop
+.PHONY: setup build run test bench validate campaign browser clean native native-win64 c-host mutation interop
 
 setup: $(STAMP)
 
@@ -46,6 +46,14 @@ build/native/SpaceRobot.ssp: build/SpaceRobot.ssp $(NATIVE_SOURCES)
 	@command -v $${CXX:-c++} >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1 || \
 		{ echo "make native: no C++ compiler found (install g++, or set CXX)" >&2; exit 1; }
 	$(PY) native/build.py --jobs 2
+
+# The same native FMUs with a win64 DLL besides the linux64 .so (opt-in, not in `make test`):
+# cross-compiled with PyPI's zig (pip install -e '.[cross]'), into build/native-win64/
+native-win64: build/native-win64/SpaceRobot.ssp
+
+build/native-win64/SpaceRobot.ssp: build/native/SpaceRobot.ssp
+	@$(PY) -c 'import ziglang' 2>/dev/null || $(PY) -m pip install --quiet -e '.[cross]'
+	$(PY) native/cross.py --jobs 1
 
 campaign: build
 	$(PY) -m campaigns run campaigns/examples/fsmc-vs-smc.toml --out results/campaign --if-changed restart

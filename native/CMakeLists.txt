@@ -37,6 +37,9 @@ endif()
 # pinocchio's own compile definitions (what its CMake config adds)
 set(PINOCCHIO_DEFINITIONS BOOST_MPL_LIMIT_LIST_SIZE=30 BOOST_MPL_LIMIT_VECTOR_SIZE=30
     BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS BOOST_FUSION_INVOKE_MAX_ARITY=12)
+if(WIN32 AND NOT MSVC)  # pinocchio takes _WIN32 for MSVC: MinGW has no __FUNCSIG__
+  list(APPEND PINOCCHIO_DEFINITIONS __FUNCSIG__=__PRETTY_FUNCTION__)
+endif()
 
 # The blocks' cores (no pinocchio) and the FMI layer (an object library: every FMU links all of
 # its objects, the exported fmi2 functions are referenced by nothing else)
@@ -60,8 +63,19 @@ if(NATIVE_PINOCCHIO STREQUAL "shared")
 endif()
 target_link_libraries(native_core PUBLIC native_dynamics)
 
-set(NATIVE_LINK_OPTIONS -static-libstdc++ -static-libgcc -Wl,--no-undefined -Wl,-Bsymbolic
-    -Wl,--version-script=${SRC}/fmi/exports.map)
+if(WIN32)
+  # MinGW-w64 (zig c++ -target x86_64-windows-gnu: native/cmake/zig-x86_64-windows-gnu.cmake, or a
+  # MinGW GCC/Clang): the fmi2 functions are the only __declspec(dllexport) symbols (FMI2_Export),
+  # so they are the DLL's only exports; -static links the C++ runtime in (no libstdc++/libc++ DLL)
+  set(NATIVE_LINK_OPTIONS -static)
+  set(NATIVE_EXE_LINK_OPTIONS -static)
+  set(NATIVE_SUFFIX ".dll")
+else()
+  set(NATIVE_LINK_OPTIONS -static-libstdc++ -static-libgcc -Wl,--no-undefined -Wl,-Bsymbolic
+      -Wl,--version-script=${SRC}/fmi/exports.map)
+  set(NATIVE_EXE_LINK_OPTIONS -static-libstdc++ -static-libgcc)
+  set(NATIVE_SUFFIX ".so")
+endif()
 
 foreach(model IN LISTS NATIVE_MODELS)
   string(TOLOWER ${model} block)
@@ -69,7 +83,7 @@ foreach(model IN LISTS NATIVE_MODELS)
   target_include_directories(${model} PRIVATE ${NATIVE_GEN_DIR}/${model})
   target_link_libraries(${model} PRIVATE native_fmi native_core)
   target_link_options(${model} PRIVATE ${NATIVE_LINK_OPTIONS})
-  set_target_properties(${model} PROPERTIES PREFIX "" OUTPUT_NAME ${model} SUFFIX ".so"
+  set_target_properties(${model} PROPERTIES PREFIX "" OUTPUT_NAME ${model} SUFFIX ${NATIVE_SUFFIX}
                         BUILD_RPATH "$ORIGIN" INSTALL_RPATH "$ORIGIN" LINK_DEPENDS ${SRC}/fmi/exports.map)
 endforeach()
 
@@ -77,6 +91,6 @@ endforeach()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/floor/floor.cpp)
   add_executable(native_floor ${CMAKE_CURRENT_SOURCE_DIR}/floor/floor.cpp)
   target_link_libraries(native_floor PRIVATE native_core)
-  target_link_options(native_floor PRIVATE -static-libstdc++ -static-libgcc)
+  target_link_options(native_floor PRIVATE ${NATIVE_EXE_LINK_OPTIONS})
   set_target_properties(native_floor PROPERTIES BUILD_RPATH "$ORIGIN")
 endif()

@@ -38,7 +38,7 @@ import generate  # noqa: E402
 
 MODELS = ("Plant", "Controller", "Trajectory", "Disturbance")
 FIXED_ZIP_TIME = (2020, 1, 1, 0, 0, 0)
-SOURCE_DIRS = ("src", "include", "floor")
+SOURCE_DIRS = ("src", "include", "floor", "cmake")
 
 
 class BuildError(RuntimeError):

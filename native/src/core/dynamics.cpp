@@ -8,6 +8,19 @@
 #include <cmath>
 #include <vector>
 
+#ifdef _WIN32
+// A DLL exports what is marked __declspec(dllexport). The header-only parts of
+// boost.serialization that pinocchio includes mark a few of their symbols so on Windows (for
+// boost's own DLL); unmarked here, the FMU DLL exports the FMI functions only (the version script
+// does the same for the Linux .so).
+#include <boost/config.hpp>
+#undef BOOST_SYMBOL_EXPORT
+#define BOOST_SYMBOL_EXPORT
+#include <boost/serialization/force_include.hpp>
+#undef BOOST_DLLEXPORT
+#define BOOST_DLLEXPORT
+#endif
+
 // pinocchio asks boost::get for joint types (mimic) that a small collection does not hold; the
 // relaxed get answers "not this type" instead of refusing to compile.
 #define BOOST_VARIANT_USE_RELAXED_GET_BY_DEFAULT
