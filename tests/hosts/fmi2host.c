@@ -33,11 +33,16 @@
  * instantiate ... free N times in turn in one process.
  *
  * Build: tests/hosts/build.sh (make c-host) -> build/hosts/fmi2host. Needs libxml2 and minizip.
+ *
+ * Windows (_WIN32; tests/test_native_win64.py cross-compiles it with `zig cc -target
+ * x86_64-windows-gnu` and runs it under wine): LoadLibrary binaries/win64/<id>.dll, a file:///C:/
+ * URI, and, as there is no libxml2 or minizip there, a small reader of modelDescription.xml
+ * (elements and attributes: all this host reads) and no unzip: pass an unzipped FMU folder.
  */
+#ifndef _WIN32
 #define _GNU_SOURCE
-#include <dlfcn.h>
+#endif
 #include <errno.h>
-#include <ftw.h>
 #include <limits.h>
 #include <math.h>
 #include <stdarg.h>
@@ -45,11 +50,193 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
+#ifdef _WIN32
+#define FMI2HOST_NO_ZIP 1
+#define FMI2HOST_MINI_XML 1
+#define WIN32_LEAN_AND_MEAN
+#include <windows.h>
+#define RTLD_NOW 0
+#define RTLD_GLOBAL 0
+#define RTLD_LOCAL 0
+#define PLATFORM_BINARIES "binaries/win64/%s.dll"
+#define strtok_r strtok_s
+#define realpath(path, resolved) _fullpath((resolved), (path), PATH_MAX)
+static char dl_message[512];
+static void *dlopen(const char *path, int flags) { (void)flags; return LoadLibraryA(path); }
+static void *dlsym(void *lib, const char *name) { return (void *)GetProcAddress((HMODULE)lib, name); }
+static int dlclose(void *lib) { return FreeLibrary((HMODULE)lib) ? 0 : -1; }
+static const char *dlerror(void) {
+    DWORD code = GetLastError();
+    int n = snprintf(dl_message, sizeof dl_message, "Windows error %lu: ", (unsigned long)code);
+    FormatMessageA(FORMAT_MESSAGE_FROM_SYSTEM | FORMAT_MESSAGE_IGNORE_INSERTS, NULL, code, 0,
+                   dl_message + n, (DWORD)(sizeof dl_message - (size_t)n), NULL);
+    return dl_message;
+}
+#else
+#include <dlfcn.h>
+#include <ftw.h>
+#include <unistd.h>
+#define PLATFORM_BINARIES "binaries/linux64/%s.so"
+#endif
+
+#ifdef FMI2HOST_MINI_XML
+/* The few libxml2 calls read_model makes, over a small DOM: elements with attributes, no text.
+ * Enough for a modelDescription.xml (UTF-8, prolog, comments); entities of attribute values are
+ * decoded (the five predefined and &#...;). */
+#define XML_ELEMENT_NODE 1
+#define XML_PARSE_NONET 0
+typedef unsigned char xmlChar;
+typedef struct xmlNode {
+    int type;
+    const xmlChar *name;
+    char **attrs; /* name, value, ..., NULL */
+    struct xmlNode *children, *next;
+} xmlNode;
+typedef struct { xmlNode *root; } xmlDoc;
+
+static char *mini_decode(const char *s, size_t n) {
+    char *out = malloc(n + 1), *o = out;
+    if (!out) return NULL;
+    for (size_t i = 0; i < n; i++) {
+        if (s[i] != '&') { *o++ = s[i]; continue; }
+        const char *semi = memchr(s + i, ';', n - i);
+        if (!semi) { *o++ = s[i]; continue; }
+        size_t len = (size_t)(semi - (s + i)) + 1;
+        static const char *names[] = {"&lt;", "&gt;", "&amp;", "&quot;", "&apos;"};
+        static const char chars[] = "<>&\"'";
+        int done = 0;
+        for (int k = 0; k < 5 && !done; k++)
+            if (len == strlen(names[k]) && !strncmp(s + i, names[k], len)) { *o++ = chars[k]; done = 1; }
+        if (!done && s[i + 1] == '#') {
+            unsigned long c = s[i + 2] == 'x' ? strtoul(s + i + 3, NULL, 16) : strtoul(s + i + 2, NULL, 10);
+            if (c < 0x80) *o++ = (char)c;  /* UTF-8 encode */
+            else if (c < 0x800) { *o++ = (char)(0xC0 | c >> 6); *o++ = (char)(0x80 | (c & 63)); }
+            else if (c < 0x10000) { *o++ = (char)(0xE0 | c >> 12); *o++ = (char)(0x80 | (c >> 6 & 63));
+                                    *o++ = (char)(0x80 | (c & 63)); }
+            else { *o++ = (char)(0xF0 | c >> 18); *o++ = (char)(0x80 | (c >> 12 & 63));
+                   *o++ = (char)(0x80 | (c >> 6 & 63)); *o++ = (char)(0x80 | (c & 63)); }
+            done = 1;
+        }
+        if (!done) { *o++ = s[i]; continue; }
+        i += len - 1;
+    }
+    *o = '\0';
+    return out;
+}
+
+/* parse the elements from *p up to the parent's end tag; NULL-terminated sibling list */
+static xmlNode *mini_parse(const char **p, const char *end, int *error) {
+    xmlNode *first = NULL, **link = &first;
+    while (*p < end && !*error) {
+        const char *lt = memchr(*p, '<', (size_t)(end - *p));
+        if (!lt) { *p = end; break; }
+        *p = lt;
+        if (!strncmp(lt, "<!--", 4)) {
+            const char *c = strstr(lt + 4, "-->");
+            if (!c) { *error = 1; break; }
+            *p = c + 3;
+            continue;
+        }
+        if (lt[1] == '?' || lt[1] == '!') {
+            const char *c = memchr(lt, '>', (size_t)(end - lt));
+            if (!c) { *error = 1; break; }
+            *p = c + 1;
+            continue;
+        }
+        if (lt[1] == '/') { /* the parent's end tag */
+            const char *c = memchr(lt, '>', (size_t)(end - lt));
+            if (!c) *error = 1;
+            *p = c ? c + 1 : end;
+            break;
+        }
+        const char *q = lt + 1;
+        while (q < end && !strchr(" \t\r\n/>", *q)) q++;
+        xmlNode *node = calloc(1, sizeof *node);
+        if (!node) { *error = 1; break; }
+        node->type = XML_ELEMENT_NODE;
+        node->name = (const xmlChar *)mini_decode(lt + 1, (size_t)(q - lt - 1));
+        size_t nattrs = 0;
+        node->attrs = calloc(1, sizeof(char *));
+        int empty = 0;
+        for (;;) {
+            while (q < end && strchr(" \t\r\n", *q)) q++;
+            if (q >= end) { *error = 1; break; }
+            if (*q == '/' && q + 1 < end && q[1] == '>') { empty = 1; q += 2; break; }
+            if (*q == '>') { q++; break; }
+            const char *an = q;
+            while (q < end && !strchr(" \t\r\n=", *q)) q++;
+            const char *an_end = q;
+            while (q < end && strchr(" \t\r\n", *q)) q++;
+            if (q >= end || *q != '=') { *error = 1; break; }
+            q++;
+            while (q < end && strchr(" \t\r\n", *q)) q++;
+            if (q >= end || (*q != '"' && *q != '\'')) { *error = 1; break; }
+            char quote = *q++;
+            const char *av = q;
+            while (q < end && *q != quote) q++;
+            if (q >= end) { *error = 1; break; }
+            node->attrs = realloc(node->attrs, (2 * nattrs + 3) * sizeof(char *));
+            node->attrs[2 * nattrs] = mini_decode(an, (size_t)(an_end - an));
+            node->attrs[2 * nattrs + 1] = mini_decode(av, (size_t)(q - av));
+            node->attrs[2 * ++nattrs] = NULL;
+            q++;
+        }
+        *p = q;
+        if (!empty && !*error) node->children = mini_parse(p, end, error);
+        *link = node;
+        link = &node->next;
+    }
+    return first;
+}
+
+static void mini_free(xmlNode *n) {
+    while (n) {
+        xmlNode *next = n->next;
+        mini_free(n->children);
+        for (char **a = n->attrs; a && *a; a++) free(*a);
+        free(n->attrs);
+        free((void *)n->name);
+        free(n);
+        n = next;
+    }
+}
+
+static xmlDoc *xmlReadFile(const char *path, const char *encoding, int options) {
+    (void)encoding; (void)options;
+    FILE *f = fopen(path, "rb");
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    long size = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    char *text = malloc((size_t)size + 1);
+    if (!text || fread(text, 1, (size_t)size, f) != (size_t)size) { fclose(f); free(text); return NULL; }
+    fclose(f);
+    text[size] = '\0';
+    const char *p = text;
+    int error = 0;
+    xmlNode *root = mini_parse(&p, text + size, &error);
+    free(text);
+    if (error || !root) { mini_free(root); return NULL; }
+    xmlDoc *doc = calloc(1, sizeof *doc);
+    doc->root = root;
+    return doc;
+}
+static xmlNode *xmlDocGetRootElement(xmlDoc *doc) { return doc->root; }
+static xmlChar *xmlGetProp(xmlNode *n, const xmlChar *name) {
+    for (char **a = n->attrs; a && *a; a += 2)
+        if (!strcmp(a[0], (const char *)name)) return (xmlChar *)a[1];
+    return NULL;
+}
+static void xmlFree(void *p) { (void)p; } /* values belong to the node */
+static void xmlFreeDoc(xmlDoc *doc) { mini_free(doc->root); free(doc); }
+#else
 #include <libxml/parser.h>
 #include <libxml/tree.h>
+#endif
+#ifndef FMI2HOST_NO_ZIP
 #include <unzip.h>
+#endif
 
 /* ---- the FMI 2.0 C API, as far as this host uses it (types as the standard defines them) */
 typedef void *fmi2Component;
@@ -215,6 +402,9 @@ static Variable *find_var(Model *m, const char *name) {
 }
 
 /* ---- unzip -------------------------------------------------------------------------- */
+#ifdef FMI2HOST_NO_ZIP
+static void remove_extracted(void) { extracted_dir[0] = '\0'; }
+#else
 static void mkdirs(char *path) { /* mkdir -p of the folders in path (up to the last '/') */
     for (char *p = path + 1; *p; p++) {
         if (*p != '/') continue;
@@ -258,6 +448,7 @@ static void remove_extracted(void) {
     if (extracted_dir[0]) nftw(extracted_dir, remove_entry, 16, FTW_DEPTH | FTW_PHYS);
     extracted_dir[0] = '\0';
 }
+#endif
 
 /* ---- CSV input ---------------------------------------------------------------------- */
 typedef struct {
@@ -511,12 +702,18 @@ int main(int argc, char **argv) {
     if (stat(fmu, &st) != 0) die(1, "%s: %s", fmu, strerror(errno));
     char dir[PATH_MAX], tmpl[PATH_MAX];
     if (!S_ISDIR(st.st_mode)) {
+#ifdef FMI2HOST_NO_ZIP
+        (void)tmpl;
+        die(1, "%s: this build of fmi2host cannot unzip (no minizip): pass the unzipped FMU folder",
+            fmu);
+#else
         const char *tmp = getenv("TMPDIR");
         snprintf(tmpl, sizeof tmpl, "%s/fmi2host.XXXXXX", tmp && *tmp ? tmp : "/tmp");
         if (!mkdtemp(tmpl)) die(1, "mkdtemp %s: %s", tmpl, strerror(errno));
         snprintf(extracted_dir, sizeof extracted_dir, "%s", tmpl);
         unzip_fmu(fmu, tmpl);
         if (!realpath(tmpl, dir)) die(1, "%s: %s", tmpl, strerror(errno));
+#endif
     } else if (!realpath(fmu, dir)) {
         die(1, "%s: %s", fmu, strerror(errno));
     }
@@ -544,7 +741,9 @@ int main(int argc, char **argv) {
 
     /* load */
     char lib_path[PATH_MAX + 64];
-    snprintf(lib_path, sizeof lib_path, "%s/binaries/linux64/%s.so", dir, m.identifier);
+    snprintf(lib_path, sizeof lib_path, "%s/", dir);
+    snprintf(lib_path + strlen(lib_path), sizeof lib_path - strlen(lib_path), PLATFORM_BINARIES,
+             m.identifier);
     void *lib = dlopen(lib_path, RTLD_NOW | (global ? RTLD_GLOBAL : RTLD_LOCAL));
     if (!lib) die(2, "cannot load %s: %s", lib_path, dlerror());
     api.Instantiate = sym(lib, "fmi2Instantiate", 1);
@@ -566,9 +765,17 @@ int main(int argc, char **argv) {
 
     /* instantiate: file:// URI of the resources folder (percent-encoded) */
     char uri[3 * PATH_MAX + 32], *u = uri;
+#ifdef _WIN32 /* C:\\a\\b -> file:///C:/a/b */
+    for (char *p = dir; *p; p++)
+        if (*p == '\\') *p = '/';
+    u += sprintf(u, dir[0] && dir[1] == ':' ? "file:///" : "file://");
+    const char *keep = "-._~/:";
+#else
     u += sprintf(u, "file://");
+    const char *keep = "-._~/";
+#endif
     for (const unsigned char *p = (const unsigned char *)dir; *p; p++)
-        u += (strchr("-._~/", *p) || (*p >= '0' && *p <= '9') || ((*p | 32) >= 'a' && (*p | 32) <= 'z'))
+        u += (strchr(keep, *p) || (*p >= '0' && *p <= '9') || ((*p | 32) >= 'a' && (*p | 32) <= 'z'))
                  ? sprintf(u, "%c", *p) : sprintf(u, "%%%02X", *p);
     sprintf(u, "/resources");
     int code = 0;
@@ -596,7 +803,7 @@ int main(int argc, char **argv) {
 
     FILE *out = NULL;
     if (output_file) {
-        out = fopen(output_file, "w");
+        out = fopen(output_file, "wb"); /* "\n" line ends on Windows too */
         if (!out) die(1, "%s: %s", output_file, strerror(errno));
         fprintf(out, "\"time\"");
         for (size_t i = 0; i < nout; i++) fprintf(out, ",\"%s\"", outs[i]->name);
