@@ -89,12 +89,13 @@ def experiment(model: str) -> dict:
 
 
 def run_host(host: Path, fmu: Path, model: str, env: dict, tmp_path: Path, *extra: str,
-             output: bool = True) -> tuple[subprocess.CompletedProcess, Path]:
-    """Run the C host on the model's cross-check experiment with exactly ``env``."""
+             output: bool = True, launcher: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, Path]:
+    """Run the C host on the model's cross-check experiment with exactly ``env`` (``launcher``:
+    the command the host runs under, e.g. wine for tests/test_native_win64.py)."""
     exp = experiment(model)
     opt = exp["opt"]
     out = tmp_path / f"{model}_out.csv"
-    cmd = [str(host), "--start-time", repr(opt["StartTime"]), "--stop-time", repr(opt["StopTime"]),
+    cmd = [*launcher, str(host), "--start-time", repr(opt["StartTime"]), "--stop-time", repr(opt["StopTime"]),
            "--output-interval", repr(opt["StepSize"]), "--tolerance", repr(opt["RelTol"])]
     if exp["input"] is not None:
         cmd += ["--input-file", str(exp["input"])]
