@@ -163,6 +163,10 @@ from `pip install pin cmeel-eigen`, which puts them under `<site-packages>/cmeel
           -DNATIVE_GEN_DIR=$PWD/sources/gen -DNATIVE_MODELS={model}
     cmake --build build --target {model}
 
+For `binaries/win64/{model}.dll`, cross-compiled on Linux with zig (`pip install ziglang`), add
+`-DCMAKE_TOOLCHAIN_FILE=sources/cmake/zig-x86_64-windows-gnu.cmake -DZIG=<site-packages>/ziglang/zig`
+to the first command (or use a MinGW-w64 toolchain on Windows).
+
 `gen/{model}/model_variables.hpp` is the variable table generated from the pythonfmu twin's
 modelDescription.xml (native/generate.py in the space-robot-fmi repository).
 """

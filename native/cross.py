@@ -9,7 +9,8 @@ downloaded at build time).
 
 1. every Linux FMU of ``build/native/`` (``make native``) is rebuilt from its own ``sources/``
    folder, unpacked into ``out/sources`` (the shared files must be equal in all four; each brings
-   its ``gen/<Model>/model_variables.hpp``, so the DLL has the GUID of the FMU it goes into);
+   its ``gen/<Model>/model_variables.hpp``, so the DLL has the GUID of the FMU it goes into;
+   files that did not change keep their time, so a second run compiles nothing);
 2. CMake with ``sources/cmake/zig-x86_64-windows-gnu.cmake`` builds ``<Model>.dll``
    (x86_64-windows-gnu: MinGW-w64 + UCRT, libc++ linked in, -O2, the same sources and flags);
 3. each DLL is read back (native/pe.py): its exports must be the FMI 2.0 functions, nothing
@@ -113,8 +114,6 @@ def check_dll(path: Path) -> list[str]:
 def unpack_sources(native: Path, out: Path, models) -> Path:
     """The FMUs' sources/ in out/sources (shared files checked equal across the FMUs)."""
     sources = out / "sources"
-    if sources.exists():
-        shutil.rmtree(sources)
     seen: dict[str, bytes] = {}
     for model in models:
         fmu = native / f"{model}.fmu"
@@ -126,21 +125,21 @@ def unpack_sources(native: Path, out: Path, models) -> Path:
                     continue
                 rel = name[len("sources/"):]
                 data = z.read(name)
-                if rel.startswith("gen/") or rel == "README.md":
-                    if rel.startswith("gen/"):
-                        target = sources / rel
-                        target.parent.mkdir(parents=True, exist_ok=True)
-                        target.write_bytes(data)
+                if rel == "README.md":  # names its own model
                     continue
                 if rel in seen and seen[rel] != data:
                     raise CrossError(f"sources/{rel} differs between the FMUs: rebuild with make native")
                 seen[rel] = data
     if TOOLCHAIN not in seen:
         raise CrossError(f"the FMUs' sources/ have no {TOOLCHAIN}: rebuild them with make native")
-    for rel, data in seen.items():
+    for rel, data in seen.items():  # unchanged files keep their time: CMake rebuilds what changed
         target = sources / rel
-        target.parent.mkdir(parents=True, exist_ok=True)
-        target.write_bytes(data)
+        if not target.is_file() or target.read_bytes() != data:
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(data)
+    for path in sorted(sources.rglob("*"), reverse=True):
+        if path.is_file() and path.relative_to(sources).as_posix() not in seen:
+            path.unlink()
     return sources
 
 

@@ -54,11 +54,15 @@ def native_dir(fmu_dir) -> Path:
     if stale or os.environ.get("NATIVE_REBUILD"):
         if not have_compiler():
             pytest.skip("no C++ compiler found: the native FMUs cannot be built here")
-        proc = subprocess.run([sys.executable, str(ROOT / "native" / "build.py"),
-                               "--python-fmus", str(fmu_dir), "--out", str(NATIVE)],
-                              cwd=ROOT, capture_output=True, text=True)
-        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        run_native_script("build.py", "--python-fmus", str(fmu_dir), "--out", str(NATIVE))
     return NATIVE
+
+
+def run_native_script(script: str, *args: str) -> None:
+    """Run native/<script> from the repository root; fail with the tail of its output."""
+    proc = subprocess.run([sys.executable, str(ROOT / "native" / script), *args], cwd=ROOT,
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
 
 
 @pytest.fixture(scope="session", params=["python", "native"])

@@ -35,7 +35,7 @@ from fmpy import supported_platforms  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from native_helpers import MODELS, native_dir  # noqa: E402,F401
+from native_helpers import MODELS, native_dir, run_native_script  # noqa: E402,F401
 from test_c_host import (TOL, assert_matches_reference, c_host, experiment, failure,  # noqa: E402,F401
                          max_relative_difference, run_host)
 
@@ -67,10 +67,7 @@ def win64_dir(native_dir) -> Path:  # noqa: F811
     if stale:
         if shutil.which("cmake") is None:
             pytest.skip("cmake not found: the win64 FMUs cannot be built")
-        proc = subprocess.run([sys.executable, str(ROOT / "native" / "cross.py"),
-                               "--native", str(native_dir), "--out", str(WIN64)],
-                              cwd=ROOT, capture_output=True, text=True)
-        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+        run_native_script("cross.py", "--native", str(native_dir), "--out", str(WIN64))
     return WIN64
 
 
