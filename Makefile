@@ -51,7 +51,7 @@ build/native/SpaceRobot.ssp: build/SpaceRobot.ssp $(NATIVE_SOURCES)
 # cross-compiled with PyPI's zig (pip install -e '.[cross]'), into build/native-win64/
 native-win64: build/native-win64/SpaceRobot.ssp
 
-build/native-win64/SpaceRobot.ssp: build/native/SpaceRobot.ssp
+build/native-win64/SpaceRobot.ssp: build/native/SpaceRobot.ssp $(NATIVE_SOURCES)
 	@$(PY) -c 'import ziglang' 2>/dev/null || $(PY) -m pip install --quiet -e '.[cross]'
 	$(PY) native/cross.py --jobs 1
 

@@ -66,8 +66,9 @@ target_link_libraries(native_core PUBLIC native_dynamics)
 if(WIN32)
   # MinGW-w64 (zig c++ -target x86_64-windows-gnu: native/cmake/zig-x86_64-windows-gnu.cmake, or a
   # MinGW GCC/Clang): the fmi2 functions are the only __declspec(dllexport) symbols (FMI2_Export),
-  # so they are the DLL's only exports; -static links the C++ runtime in (no libstdc++/libc++ DLL)
-  set(NATIVE_LINK_OPTIONS -static)
+  # so they are the DLL's only exports; -static links the C++ runtime in (no libstdc++/libc++ DLL);
+  # --strip-all: no COFF symbol table (what strip does to the Linux .so in native/build.py)
+  set(NATIVE_LINK_OPTIONS -static -Wl,--strip-all)
   set(NATIVE_EXE_LINK_OPTIONS -static)
   set(NATIVE_SUFFIX ".dll")
 else()

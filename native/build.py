@@ -164,7 +164,7 @@ from `pip install pin cmeel-eigen`, which puts them under `<site-packages>/cmeel
     cmake --build build --target {model}
 
 For `binaries/win64/{model}.dll`, cross-compiled on Linux with zig (`pip install ziglang`), add
-`-DCMAKE_TOOLCHAIN_FILE=sources/cmake/zig-x86_64-windows-gnu.cmake -DZIG=<site-packages>/ziglang/zig`
+`-DCMAKE_TOOLCHAIN_FILE=$PWD/sources/cmake/zig-x86_64-windows-gnu.cmake -DZIG=<site-packages>/ziglang/zig`
 to the first command (or use a MinGW-w64 toolchain on Windows).
 
 `gen/{model}/model_variables.hpp` is the variable table generated from the pythonfmu twin's

@@ -153,8 +153,6 @@ def cmake_build(sources: Path, out: Path, models, jobs: int) -> tuple[Path, floa
         "CMAKE_TOOLCHAIN_FILE": str(sources / TOOLCHAIN), "ZIG": str(zig()),
         "CMAKE_BUILD_TYPE": "Release", "NATIVE_PREFIX": str(build.prefix()),
         "NATIVE_GEN_DIR": str(sources / "gen"), "NATIVE_MODELS": ";".join(models),
-        # no debug information in the DLL (zig writes a separate .pdb otherwise)
-        "CMAKE_SHARED_LINKER_FLAGS": "-Wl,--strip-all",
     }
     start = time.perf_counter()
     subprocess.run([cmake, "-S", str(sources), "-B", str(work), "-G", "Unix Makefiles"]

@@ -118,6 +118,19 @@ def test_dll_carries_the_guid_of_its_fmu(win64_dir, model, tmp_path):
     assert guid.encode() in _dll(win64_dir, model, tmp_path).read_bytes()
 
 
+def test_pe_reader_agrees_with_llvm_objdump(win64_dir, tmp_path):
+    tool = shutil.which("llvm-objdump")
+    if tool is None:
+        pytest.skip("llvm-objdump not installed (Debian: apt-get install llvm): no second reader")
+    dll = _dll(win64_dir, "Plant", tmp_path)
+    text = subprocess.run([tool, "-p", str(dll)], capture_output=True, text=True, check=True).stdout
+    imports = [line.split(":", 1)[1].strip() for line in text.splitlines() if "DLL Name:" in line]
+    table = text.split("Export Table:", 1)[1].split("\n\n", 1)[0].splitlines()
+    exports = sorted(line.split()[-1] for line in table if line.strip()[:1].isdigit())
+    image = pe.read(dll)
+    assert (list(image.imports), list(image.exports)) == (imports, exports)
+
+
 def test_pe_reader_refuses_what_is_not_a_pe_image(tmp_path):
     elf = tmp_path / "x.so"
     elf.write_bytes(b"\x7fELF" + bytes(60))

@@ -2,7 +2,7 @@
 # headers and UCRT, LLVM libc++ linked statically) with zig's bundled clang, as on PyPI's
 # `ziglang` wheel (pip install 'space-robot-fmi[cross]'). native/cross.py (make native-win64) uses it:
 #
-#   cmake -S sources -B build-win64 -DCMAKE_TOOLCHAIN_FILE=sources/cmake/zig-x86_64-windows-gnu.cmake \
+#   cmake -S sources -B build-win64 -DCMAKE_TOOLCHAIN_FILE=$PWD/sources/cmake/zig-x86_64-windows-gnu.cmake \
 #         -DZIG=<site-packages>/ziglang/zig -DNATIVE_PREFIX=<site-packages>/cmeel.prefix ...
 #
 # ZIG is the zig executable (else $ENV{ZIG}, else zig on PATH). CMake wants one executable for the
