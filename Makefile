@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test bench validate campaign browser clean native native-win64 c-host mutation interop
+.PHONY: setup build run test test-win64 bench validate campaign browser clean native native-win64 c-host mutation interop
 
 setup: $(STAMP)
 
@@ -61,6 +61,14 @@ native-win64: build/native-win64/SpaceRobot.ssp
 build/native-win64/SpaceRobot.ssp: build/native/SpaceRobot.ssp $(NATIVE_SOURCES)
 	@$(PY) -c 'import ziglang' 2>/dev/null || $(PY) -m pip install --quiet -e '.[cross]'
 	$(PY) native/cross.py --jobs 1
+
+# The win64 tier (on demand, not in `make test`/CI: a cold zig build takes ~10 min on 2 cores):
+# the cross build, wine (Debian's wine64, installed as root), tests/test_native_win64.py
+test-win64: native-win64
+	@command -v wine >/dev/null 2>&1 || { [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null && \
+		apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+		--no-install-recommends wine64 >/dev/null; } || echo "wine missing: the wine tests will skip"
+	$(PY) -m pytest --win64 tests/test_native_win64.py
 
 campaign: build
 	$(PY) -m campaigns run campaigns/examples/fsmc-vs-smc.toml --out results/campaign --if-changed restart

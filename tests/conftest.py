@@ -7,6 +7,22 @@ import pytest
 
 from fmus import build as build_fmus
 
+#: Tiers run on demand only, not by `make test` / CI (README, "Tests"): option -> test files.
+ON_DEMAND = {"--win64": {"test_native_win64.py"}}
+
+
+def pytest_addoption(parser):
+    parser.addoption("--win64", action="store_true",
+                     help="also run the win64 tier (make test-win64: cross-compiles the native "
+                          "FMUs with PyPI's zig, minutes on 2 cores, and runs them under wine)")
+
+
+def pytest_ignore_collect(collection_path, config):
+    """Leave out the on-demand tiers from a run of the suite unless their option is given (not
+    skipped: not collected; a test file named on the command line is always collected)."""
+    return any(collection_path.name in files and not config.getoption(option)
+               for option, files in ON_DEMAND.items()) or None
+
 
 @pytest.fixture(scope="session")
 def fmu_dir(tmp_path_factory) -> Path:
