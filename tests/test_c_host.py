@@ -9,6 +9,8 @@ PATH, no PYTHON* variable, nothing inherited from pytest.
 
 * Native FMUs (build/native/<Model>.fmu from `make native`, or $FMU_NATIVE_DIR): must run with
   nothing at all. Skipped, with the reason, for each one that is not built.
+* The native FMUs connected (``fmi2host --system``, the plan of verification/export_chost.py):
+  our master's run on the same FMUs, bit for bit. Skipped, with the reason, without them.
 * pythonfmu FMUs (built from the sources by the ``fmu_dir`` fixture): the recipe of
   docs/fmus.md ("C hosts") - libpython preloaded and the project's venv made the interpreter's
   environment - and the errors a user meets without it.
@@ -88,12 +90,13 @@ def experiment(model: str) -> dict:
 
 
 def run_host(host: Path, fmu: Path, model: str, env: dict, tmp_path: Path, *extra: str,
-             output: bool = True) -> tuple[subprocess.CompletedProcess, Path]:
-    """Run the C host on the model's cross-check experiment with exactly ``env``."""
+             output: bool = True, launcher: tuple[str, ...] = ()) -> tuple[subprocess.CompletedProcess, Path]:
+    """Run the C host on the model's cross-check experiment with exactly ``env`` (``launcher``:
+    the command the host runs under, e.g. wine for tests/test_native_win64.py)."""
     exp = experiment(model)
     opt = exp["opt"]
     out = tmp_path / f"{model}_out.csv"
-    cmd = [str(host), "--start-time", repr(opt["StartTime"]), "--stop-time", repr(opt["StopTime"]),
+    cmd = [*launcher, str(host), "--start-time", repr(opt["StartTime"]), "--stop-time", repr(opt["StopTime"]),
            "--output-interval", repr(opt["StepSize"]), "--tolerance", repr(opt["RelTol"])]
     if exp["input"] is not None:
         cmd += ["--input-file", str(exp["input"])]
@@ -284,3 +287,56 @@ def test_without_the_guard_the_host_side_workaround_also_exits_cleanly(c_host, l
         proc, _ = run_host(c_host, fmu, "Trajectory", recipe(libpy), tmp_path, "--finalize-python",
                            output=False)
         assert proc.returncode == 0, f"run {run}: " + failure(proc)
+
+
+# -- system mode: the native FMUs in closed loop ---------------------------------------------------
+@pytest.fixture(scope="module")
+def native_ssp() -> Path:
+    ssp = NATIVE_DIR / "SpaceRobot.ssp"
+    if not ssp.is_file():
+        pytest.skip(f"no native SSP: {ssp} is not built (`make native` builds build/native/; "
+                    "FMU_NATIVE_DIR points elsewhere)")
+    return ssp
+
+
+@pytest.mark.parametrize("case", ["fsmc-nominal", "smc-disturbance"])
+def test_native_fmus_in_closed_loop_are_our_master_bit_for_bit(c_host, native_ssp, case,
+                                                              tmp_path):
+    # The plan is our master's schedule (verification/export_chost.py), so the C host must make
+    # the same FMI calls with the same arguments: every recorded output equal to the bit.
+    # smc-disturbance sets the String mode = "SMC" and the Boolean enabled = true.
+    from cosim import CoSimulation, MemoryRecorder, read_system_description
+    from verification import export_chost
+    stop, step = 1.0, 1e-3
+    plan = export_chost.export(native_ssp, case, tmp_path / "plan", stop, step)
+    columns, read_back, _ = export_chost.run(c_host, plan, tmp_path / "out.csv")  # env -i
+    system = read_system_description(native_ssp, case)
+    ref = CoSimulation(system).run(stop=stop, step=step, start=0.0,
+                                   recorder=MemoryRecorder()).result()
+    assert len(columns["time"]) == len(ref["time"]) == 1001
+    differing = {k: float(np.max(np.abs(columns[k] - ref[k]))) for k in ref
+                 if not np.array_equal(columns[k], ref[k])}
+    assert not differing, differing
+    # what the Plant was given in its first step: our u(t0), read back from the FMU
+    for k in ref:
+        if k.startswith("Controller.u."):
+            assert columns["Plant." + k.split(".", 1)[1]][0] == ref[k][0], k
+    for name, comp in system.components.items():  # every start value held, as typed text
+        for pname, value in comp.parameters.items():
+            assert export_chost.holds(read_back[f"{name}.{pname}"], value), (name, pname)
+    assert read_back["Controller.mode"] == ("SMC" if case.startswith("smc") else "FSMC")
+    assert read_back["Disturbance.enabled"] == ("true" if "disturbance" in case else "false")
+
+
+def test_system_mode_names_what_is_wrong_with_a_plan(c_host, tmp_path):
+    def run(text):
+        (tmp_path / "p.plan").write_text(text)
+        return subprocess.run([str(c_host), "--system", str(tmp_path / "p.plan"), "--output-file",
+                               str(tmp_path / "o.csv")], env={}, capture_output=True, text=True,
+                              timeout=TIMEOUT)
+    proc = run("experiment 0 1 0.1\n")
+    assert proc.returncode == 1 and "the first directive must be `fmi2host-plan 1`" in proc.stderr
+    proc = run("fmi2host-plan 1\nexperiment 0 1 0.1\nget Plant Real q.x\n")
+    assert proc.returncode == 1 and "p.plan:3: no fmu Plant before this line" in proc.stderr
+    proc = run("fmi2host-plan 2\n")
+    assert proc.returncode == 1 and "plan version 2, this host reads 1" in proc.stderr

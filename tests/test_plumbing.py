@@ -624,7 +624,7 @@ def test_the_model_description_has_units_and_their_si_definitions():
     assert units[2].find("BaseUnit").attrib == {"m": "1", "s": "-1"}
     start = {v.get("name"): v.find("Real").get("start") for v in variables
              if v.find("Real") is not None}
-    assert (start["k"], start["b"], start["offset"]) == ("2", "1", "0.5")
+    assert (start["k"], start["b"], start["offset"]) == ("2.0", "1.0", "0.5")  # repr: reads back
     kinds = {v.get("name"): (v.get("variability"), v.get("initial")) for v in variables}
     assert (kinds["k"], kinds["a.x"], kinds["w"]) == (("fixed", "exact"), ("continuous", None),
                                                       ("continuous", "calculated"))
