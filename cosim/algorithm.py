@@ -114,9 +114,12 @@ class NanosecondClock:
 
 
 def whole_ns(seconds: float, what: str) -> int:
-    """``seconds`` as whole nanoseconds; ValueError if it is not one (to 1e-6 ns relative)."""
+    """``seconds`` as whole nanoseconds; ValueError if it is not one. Allowed: the rounding of
+    ``seconds * 1e9`` in double (1e-12 of the count, some 5000 ulps: 0.1 + 0.2 s passes) or
+    1e-6 ns, whichever is larger; 0.1000000004 s (0.4 ns off) is refused, where a tolerance
+    relative to the count alone would let it through and drop 0.4 ns every step."""
     ns = round(seconds * NS)
-    if abs(ns - seconds * NS) > 1e-6 * max(1, abs(ns)):
+    if abs(ns - seconds * NS) > max(1e-6, 1e-12 * abs(ns)):
         raise ValueError(f"{what} = {seconds!r} s is not a whole number of nanoseconds, the "
                          "time unit of the jacobi algorithm (as libcosim)")
     return ns

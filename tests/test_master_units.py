@@ -145,13 +145,19 @@ def test_whole_nanoseconds_are_checked_to_a_millionth_of_a_nanosecond():
     assert whole_ns(2.0, "t") == 2_000_000_000 and type(whole_ns(2.0, "t")) is int
     assert whole_ns(-3e-9, "t") == -3
     assert whole_ns(0.1 + 0.2, "t") == 300_000_000  # 0.30000000000000004 s: 6e-8 ns off
-    assert whole_ns(1e-9 + 0.5e-15, "t") == 1  # 5e-7 ns off: within 1e-6 x max(1, 1 ns)
+    assert whole_ns(1e-9 + 0.5e-15, "t") == 1  # 5e-7 ns off: within the 1e-6 ns floor
     with pytest.raises(ValueError, match=r"^start = 1\.5e-10 s is not a whole number of "
                                          r"nanoseconds, the time unit of the jacobi algorithm "
                                          r"\(as libcosim\)$"):
         whole_ns(1.5e-10, "start")
     with pytest.raises(ValueError, match="^step = "):
         whole_ns(1e-9 + 1.5e-15, "step")  # 1.5e-6 ns off one nanosecond
+    # large counts: only the double's rounding passes (1e-12 of the count), not 0.4 ns off at
+    # 0.1 s or at 20 s, which a tolerance of 1e-6 of the count let through
+    assert whole_ns(20.0 + 1e-15, "t") == 20_000_000_000
+    for seconds in (0.1000000004, 20.0000000004):
+        with pytest.raises(ValueError, match="is not a whole number of nanoseconds"):
+            whole_ns(seconds, "step")
 
 
 def test_the_execution_names_are_still_importable_from_the_algorithm_module():
