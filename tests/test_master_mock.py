@@ -200,6 +200,25 @@ class RowByRow:
         self.status = status
 
 
+class FailsOnClose(RowByRow):
+    """A recorder whose close fails (a full disk at the last write, say)."""
+
+    def close(self, status):
+        self.status = status
+        raise OSError(28, "No space left on device")
+
+
+def test_a_recorder_failing_on_close_is_a_recording_error_at_the_last_row(mocks, tmp_path):
+    ssd = write_ssd(tmp_path, {"Ramp": mocks["Ramp"]}, [], stop=0.1, step=H)
+    recorder = FailsOnClose()
+    with pytest.raises(cosim.RecordingError) as error:
+        cosim.CoSimulation(cosim.read_system_description(ssd)).run(recorder=recorder)
+    # every row was handed over before close; the error names the last communication point
+    assert len(recorder.times) == 11 and recorder.status["complete"] is True
+    assert error.value.time == recorder.times[-1] == pytest.approx(0.1, abs=1e-15)
+    assert "No space left on device" in str(error.value)
+
+
 def test_a_recorder_without_record_block_gets_every_row_in_order(mocks, tmp_path):
     # 0.6 s at 1 ms: 601 rows, more than two of the master's blocks of 256
     ssd = write_ssd(tmp_path, {"Int": mocks["Integrator"], "Gain": mocks["Gain"],
