@@ -388,11 +388,6 @@ class CoSimulation:
         for _, _, call in self.calls:
             call()
 
-    def do_step(self, t: float, h: float) -> None:
-        """Advance every FMU from t over h (s)."""
-        for _, step in self.steppers:
-            step(t, h)
-
     def run(self, stop: float | None = None, step: float | None = None,
             start: float | None = None, recorder=None,
             progress: Callable[[int, int], None] | None = None,

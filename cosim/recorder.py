@@ -7,9 +7,9 @@ points in a preallocated block and hands them over together (``times`` and the 2
 fresh arrays the recorder may keep), which costs a fraction of one call per row; a recorder
 without it gets ``record`` once per row. Either way every row reaches the recorder before its
 ``close``, also when a run fails. A recorder that fails raises OSError, with an attribute
-``time`` (s) if it knows the row whose write failed (the master's RecordingError names it). ``MemoryRecorder`` keeps numpy arrays, for
-tests and the library API. ``CsvRecorder`` streams to disk (memory stays flat in the run
-length) and is
+``time`` (s) if it knows the row whose write failed (the master's RecordingError names it).
+``MemoryRecorder`` keeps numpy arrays, for tests and the library API. ``CsvRecorder`` streams
+to disk (memory stays flat in the run length) and is
 
 * *cheap*: rows are copied into a preallocated block and each full block is formatted with one
   ``%`` operation (``%.17g``: 17 significant digits, which read back as the same double) and
