@@ -88,7 +88,8 @@ foreach(model IN LISTS NATIVE_MODELS)
                         BUILD_RPATH "$ORIGIN" INSTALL_RPATH "$ORIGIN" LINK_DEPENDS ${SRC}/fmi/exports.map)
 endforeach()
 
-# The compiled floor: the fsmc-nominal closed loop with the same cores, no FMI (native/bench.py)
+# The compiled floor: the fsmc-nominal closed loop with the same cores, no FMI (timed by
+# verification/native_bench.py)
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/floor/floor.cpp)
   add_executable(native_floor ${CMAKE_CURRENT_SOURCE_DIR}/floor/floor.cpp)
   target_link_libraries(native_floor PRIVATE native_core)
