@@ -11,9 +11,10 @@ without it gets ``record`` once per row. Either way every row reaches the record
 ``MemoryRecorder`` keeps numpy arrays, for tests and the library API. ``CsvRecorder`` streams
 to disk (memory stays flat in the run length) and is
 
-* *cheap*: rows are copied into a preallocated block and each full block is formatted with one
-  ``%`` operation (``%.17g``: 17 significant digits, which read back as the same double) and
-  written with one system call, instead of one text join per row;
+* *cheap*: rows are copied into a preallocated block, column by column, and each full block is
+  formatted by Arrow's C++ CSV writer (``pyarrow.csv``: each double as the shortest text that
+  reads back as the same double, like Python's ``repr``, about 0.2 us a number against 1 us
+  for ``%.17g``) and written with one system call, instead of one text join per row;
 * *atomic*: rows go to ``<name>.partial``, renamed to the final name when the run ends, with a
   sidecar ``<name>.json`` that says whether the run completed, and if not what happened (which
   FMU failed when and why, an interruption, a full disk) and how many rows the file holds;
@@ -112,9 +113,10 @@ class CsvRecorder:
             os.ftruncate(self._fd, 0)
             self.path.unlink(missing_ok=True)
             self.sidecar.unlink(missing_ok=True)
-            self._row_format = ",".join(["%.17g"] * (len(columns) + 1)) + "\n"
-            self._block_format = self._row_format * self.block_rows
-            self._block = np.empty((self.block_rows, len(columns) + 1))
+            self._names = [str(i) for i in range(len(columns) + 1)]
+            # one row per column (time first): each column of a block is contiguous, so Arrow
+            # reads it without a copy
+            self._block = np.empty((len(columns) + 1, self.block_rows))
             self._pending = 0  # rows in the block, not yet written
             self._rows, self._size, self._last_time = 0, 0, None
             self._failed: OSError | None = None
@@ -171,8 +173,8 @@ class CsvRecorder:
 
     def record(self, t: float, row: np.ndarray) -> None:
         i = self._pending
-        self._block[i, 0] = t
-        self._block[i, 1:] = row
+        self._block[0, i] = t
+        self._block[1:, i] = row
         self._pending = i + 1
         if self._pending == self.block_rows:
             self._flush()
@@ -182,8 +184,8 @@ class CsvRecorder:
         while done < len(times):
             i = self._pending
             take = min(self.block_rows - i, len(times) - done)
-            self._block[i:i + take, 0] = times[done:done + take]
-            self._block[i:i + take, 1:] = rows[done:done + take]
+            self._block[0, i:i + take] = times[done:done + take]
+            self._block[1:, i:i + take] = rows[done:done + take].T
             self._pending, done = i + take, done + take
             if self._pending == self.block_rows:
                 self._flush()
@@ -192,14 +194,13 @@ class CsvRecorder:
         n, self._pending = self._pending, 0
         if n == 0:
             return
-        fmt = self._block_format if n == self.block_rows else self._row_format * n
         try:
-            self._write((fmt % tuple(self._block[:n].ravel().tolist())).encode())
+            self._write(csv_text(self._block[:, :n], self._names))
         except OSError as exc:
-            exc.time = float(self._block[n - 1, 0])  # the master names this row's time
+            exc.time = float(self._block[0, n - 1])  # the master names this row's time
             raise
         self._rows += n
-        self._last_time = float(self._block[n - 1, 0])
+        self._last_time = float(self._block[0, n - 1])
 
     def close(self, status: dict) -> None:
         """Write the last rows and the sidecar, then rename the CSV to its final name.
@@ -235,10 +236,35 @@ class CsvRecorder:
             raise error
 
 
+def csv_text(columns: np.ndarray, names: list[str]) -> bytes:
+    """CSV rows (no header) of ``columns`` (2-D, one row of the array per CSV column): every
+    double as its shortest round-trip text (``0``, ``0.1``, ``-1e-300``, ``nan``, ``inf``), by
+    Arrow's CSV writer. ``names`` are as many distinct names (not written)."""
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
+    table = pa.Table.from_arrays([pa.array(c) for c in columns], names=names)
+    sink = pa.BufferOutputStream()
+    pa_csv.write_csv(table, sink, pa_csv.WriteOptions(include_header=False))
+    return sink.getvalue().to_pybytes()
+
+
 def read_csv(path: Path | str) -> dict[str, np.ndarray]:
-    """Read a CsvRecorder file back as ``{column name without unit: array}``."""
+    """Read a CsvRecorder file back as ``{column name without unit: array}`` (float64).
+
+    Parsed by Arrow's multithreaded CSV reader; every field must be a number (``nan`` and
+    ``inf`` included): an empty field, text or a short row raises ValueError naming the file."""
+    import pyarrow as pa
+    import pyarrow.csv as pa_csv
     with open(path) as f:
         header = f.readline().rstrip("\n").split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
     names = [h.split(" [")[0] for h in header]
-    return {n: data[:, i] for i, n in enumerate(names)}
+    keys = [str(i) for i in range(len(names))]  # names may repeat; Arrow's columns may not
+    try:
+        table = pa_csv.read_csv(
+            path, read_options=pa_csv.ReadOptions(skip_rows=1, column_names=keys),
+            convert_options=pa_csv.ConvertOptions(
+                column_types={k: pa.float64() for k in keys}, null_values=[],
+                strings_can_be_null=False, quoted_strings_can_be_null=False))
+    except pa.ArrowInvalid as exc:
+        raise ValueError(f"{path}: {exc}") from None
+    return {n: table.column(k).to_numpy() for n, k in zip(names, keys)}

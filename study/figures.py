@@ -63,6 +63,13 @@ def envelope(x: np.ndarray, y: np.ndarray, bins: int = 1500) -> tuple[np.ndarray
     return x[idx], y[idx]
 
 
+def _plot(ax, t: np.ndarray, y: np.ndarray, *args, semilogy: bool = False, **kw):
+    """``ax.plot`` (or ``ax.semilogy``) of a whole time series through its ``envelope``: every
+    pixel column shows the same extremes, and matplotlib's line drawing, ``loc="best"`` legends
+    and layout then handle ~3000 vertices instead of the run's 30 001."""
+    return (ax.semilogy if semilogy else ax.plot)(*envelope(t, y), *args, **kw)
+
+
 def _finish(ax, ylabel: str, xlabel: str = "time t [s]", legend: bool = True):
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -108,7 +115,7 @@ def fig6_desired(data: dict, out: Path) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     for ax, (group, names), unit in zip(axes, GROUPS.items(), ("m", "rad", "rad")):
         for n, c in zip(names, COLORS):
-            ax.plot(t, data[f"Trajectory.q_des.{n}"], color=c, label=f"{SYMBOL[n]} desired")
+            _plot(ax, t, data[f"Trajectory.q_des.{n}"], color=c, label=f"{SYMBOL[n]} desired")
         ax.axvline(20.0, color="grey", lw=0.8, ls=":")
         _finish(ax, f"desired {group} [{unit}]")
     axes[0].set_title("(a) desired base position")
@@ -138,16 +145,17 @@ def fig7_tracking(data: dict, out: Path, case: str) -> Path:
     for i, (group, title, unit) in enumerate(panels):
         ax = fig.add_subplot(2, 2, i + 1)
         for n, c in zip(GROUPS[group], COLORS):
-            ax.plot(t, data[f"Trajectory.q_des.{n}"], color=c, ls="--", lw=1,
+            _plot(ax, t, data[f"Trajectory.q_des.{n}"], color=c, ls="--", lw=1,
                     label=f"{SYMBOL[n]} desired")
-            ax.plot(t, data[f"Plant.q.{n}"], color=c, lw=1.6, label=f"{SYMBOL[n]} actual")
+            _plot(ax, t, data[f"Plant.q.{n}"], color=c, lw=1.6, label=f"{SYMBOL[n]} actual")
         ax.set_title(title)
         _finish(ax, f"{group} [{unit}]")
         ax.legend(fontsize=7, ncol=3, loc="best")
     ax = fig.add_subplot(2, 2, 4, projection="3d")
     ee_des, stride = desired_end_effector(data)
     ax.plot(*ee_des.T, "k--", lw=1, label="desired (FK of q_des)")
-    ax.plot(data["Plant.ee.x"], data["Plant.ee.y"], data["Plant.ee.z"], "tab:red", lw=1.5,
+    ax.plot(data["Plant.ee.x"][::stride], data["Plant.ee.y"][::stride],
+            data["Plant.ee.z"][::stride], "tab:red", lw=1.5,
             label="actual")
     ax.scatter(*ee_des[0], color="k", s=15)
     ax.text(*ee_des[0], " start", fontsize=8)
@@ -182,7 +190,7 @@ def fig8_actuation(data: dict, out: Path, case: str) -> Path:
         for row in range(2):
             ax = axes[row, col]
             for ch, c in zip(channels, COLORS):
-                ax.plot(t, data[f"Controller.u.{ch}"], color=c, lw=1.1, label=CHANNEL_LABEL[ch])
+                _plot(ax, t, data[f"Controller.u.{ch}"], color=c, lw=1.1, label=CHANNEL_LABEL[ch])
             for sgn in (1, -1):
                 ax.axhline(sgn * bound, color="k", ls="--", lw=0.8,
                            label=f"paper bound +-{bound:g} {unit}" if sgn > 0 else None)
@@ -209,8 +217,8 @@ def fig9_sliding(data: dict, out: Path, case: str) -> Path:
     for col, (names, title) in enumerate(groups):
         for n, c in zip(names, colors):
             s = data[f"Controller.s.{n}"]
-            axes[0, col].plot(t, s, color=c, lw=1.2, label=f"$s$ of {SYMBOL[n]}")
-            axes[1, col].semilogy(t, np.maximum(np.abs(s), 1e-12), color=c, lw=1.0,
+            _plot(axes[0, col], t, s, color=c, lw=1.2, label=f"$s$ of {SYMBOL[n]}")
+            _plot(axes[1, col], t, np.maximum(np.abs(s), 1e-12), color=c, lw=1.0, semilogy=True,
                                   label=f"$|s|$ of {SYMBOL[n]}")
         axes[0, col].set_title(f"{title}: s = de/dt + Kp e + Ki int e")
         _finish(axes[0, col], "s [m/s or rad/s]", xlabel="")
@@ -232,10 +240,10 @@ def fig10_disturbance(data: dict, out: Path, case: str, other: dict | None = Non
     for ax, (names, title, unit) in zip(axes[0], panels):
         for n, c in zip(names, COLORS):
             e = data[f"Trajectory.q_des.{n}"] - data[f"Plant.q.{n}"]
-            ax.plot(t, e, color=c, lw=1.3, label=f"$e$ {SYMBOL[n]} {case.split('-')[0].upper()}")
+            _plot(ax, t, e, color=c, lw=1.3, label=f"$e$ {SYMBOL[n]} {case.split('-')[0].upper()}")
             if other is not None:
                 e2 = other[f"Trajectory.q_des.{n}"] - other[f"Plant.q.{n}"]
-                ax.plot(t, e2, color=c, lw=0.9, ls="--",
+                _plot(ax, t, e2, color=c, lw=0.9, ls="--",
                         label=f"$e$ {SYMBOL[n]} {other_case.split('-')[0].upper()}")
         ax.set_title(title)
         _finish(ax, f"error e = q_des - q [{unit}]", xlabel="")
@@ -246,7 +254,7 @@ def fig10_disturbance(data: dict, out: Path, case: str, other: dict | None = Non
     for ax, (channels, title, unit) in zip(axes[1], panels):
         bound = _bound_of(channels[0])
         for ch, c in zip(channels, COLORS):
-            ax.plot(t, data[f"Controller.u.{ch}"], color=c, lw=1.1, label=CHANNEL_LABEL[ch])
+            _plot(ax, t, data[f"Controller.u.{ch}"], color=c, lw=1.1, label=CHANNEL_LABEL[ch])
         ax.axhline(bound, color="k", ls="--", lw=0.8, label=f"paper bound +-{bound:g}")
         ax.axhline(-bound, color="k", ls="--", lw=0.8)
         ax.set_ylim(-2.0 * bound, 2.0 * bound)
@@ -274,7 +282,8 @@ def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
         style = dict(drawstyle="steps-post", marker=".", ms=3) if zoom else {}
         xs, ys = (x[keep], us[keep]) if zoom else envelope(x[keep], us[keep])
         ax.plot(xs, ys, color="tab:red", lw=0.5, alpha=0.7, label="SMC (sgn)", **style)
-        ax.plot(x[keep], uf[keep], color="tab:blue", lw=1.6, label="FSMC (fuzzy)",
+        xf, yf = (x[keep], uf[keep]) if zoom else envelope(x[keep], uf[keep])
+        ax.plot(xf, yf, color="tab:blue", lw=1.6, label="FSMC (fuzzy)",
                 **({"drawstyle": "steps-post"} if zoom else {}))
         lim = 1.15 * max(np.max(np.abs(us[settled & keep])), np.max(np.abs(uf[settled & keep])))
         ax.set_ylim(-lim, lim)

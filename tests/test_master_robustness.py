@@ -564,7 +564,9 @@ def test_a_recorder_failing_with_enospc_mid_run(mocks, tmp_path, fail_at, rows, 
 
 # -- 6. two runs, one output ------------------------------------------------------------------
 def test_two_runs_into_one_file_are_exclusive(mocks, tmp_path):
-    long = base_system(tmp_path / "long", mocks, stop=1000.0, step=1e-3)
+    # long enough never to end by itself before the SIGINT, however slow a loaded machine
+    # (or mutmut's trampolines) makes it: 1000 s took 102 s there and finished first
+    long = base_system(tmp_path / "long", mocks, stop=50000.0, step=1e-3)
     short = base_system(tmp_path / "short", mocks)
     out = tmp_path / "out"
     first = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(long), "--out", str(out)],
@@ -588,7 +590,7 @@ def test_two_runs_into_one_file_are_exclusive(mocks, tmp_path):
     assert first.returncode == 130
     side = json.loads((out / "SystemStructure.json").read_text())
     assert side["rows"] == len(read_csv(out / "SystemStructure.csv")["time"]) > 1
-    assert side["interrupted"] is True and side["stop"] == 1000.0  # the first run's own
+    assert side["interrupted"] is True and side["stop"] == 50000.0  # the first run's own
     # afterwards, a run into the same name replaces both files (never one of each)
     assert cli(["run", str(short), "--out", str(out)]) == 0
     side = json.loads((out / "SystemStructure.json").read_text())

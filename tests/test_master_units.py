@@ -196,11 +196,48 @@ def test_the_csv_recorder_writes_rows_given_one_by_one_in_blocks(tmp_path):
     r.record(1.0, np.array([1 / 3, 3.0]))
     r.close({"complete": True})
     assert (tmp_path / "out" / "deeper" / "run.csv").read_text() == (
-        "time [s],q [rad],n\n0,0.10000000000000001,1\n0.5,0.20000000000000001,2\n"
-        "1,0.33333333333333331,3\n")
+        "time [s],q [rad],n\n0,0.1,1\n0.5,0.2,2\n1,0.3333333333333333,3\n")
     assert json.loads(r.sidecar.read_text()) == {"complete": True, "rows": 3, "last_time": 1.0,
                                                  "csv": "run.csv"}
     assert r._fd is None and not r.partial.exists()
+
+
+def _digits(text: str) -> int:
+    """Significant digits of a number's text: ``"-0.00150"`` -> 2, ``"1e-05"`` -> 1."""
+    mantissa = text.lower().split("e")[0].lstrip("-").replace(".", "")
+    return max(1, len(mantissa.strip("0")))
+
+
+def test_csv_text_is_the_shortest_text_that_reads_back_as_the_same_double():
+    """Each number as Python's repr writes it (the shortest round-trip text), so the CSV holds
+    every double exactly: subnormals, signed zero, the largest double, nan and the infinities."""
+    values = np.array([[0.0, -0.0, 0.1, 1 / 3, 5e-324, 2.2250738585072014e-308, -1.7976931348623157e308,
+                        123456789.0, 1e22, 1.5e-7],
+                       [np.nan, np.inf, -np.inf, 1.0, -2.5, 0.30000000000000004, 1e16, 1e-5,
+                        9007199254740993.0, 100.0]])
+    text = recorder.csv_text(values, ["a", "b"]).decode()
+    rows = [line.split(",") for line in text.splitlines()]
+    assert len(rows) == values.shape[1] and all(len(r) == 2 for r in rows)
+    for (a, b), x, y in zip(rows, values[0], values[1]):
+        for field, v in ((a, x), (b, y)):
+            back = float(field)
+            assert back == v or (np.isnan(v) and np.isnan(back))
+            assert np.signbit(back) == np.signbit(v)
+            if np.isfinite(v):  # as few significant digits as repr needs
+                assert _digits(field) == _digits(repr(float(v))), (field, repr(float(v)))
+
+
+def test_read_csv_refuses_a_field_that_is_not_a_number_naming_the_file(tmp_path):
+    (tmp_path / "ok.csv").write_text("time [s],x [m],x [m]\n0,nan,-inf\n1,2,3\n")
+    data = recorder.read_csv(tmp_path / "ok.csv")
+    assert list(data) == ["time", "x"] and data["time"].dtype == np.float64
+    empty = tmp_path / "empty.csv"
+    empty.write_text("time [s],x [m]\n")
+    assert [v.shape for v in recorder.read_csv(empty).values()] == [(0,), (0,)]
+    for bad in ("0,\n", "0,abc\n", "0\n", "0,1,2\n"):
+        (tmp_path / "bad.csv").write_text("time [s],x [m]\n" + bad)
+        with pytest.raises(ValueError, match="bad.csv"):
+            recorder.read_csv(tmp_path / "bad.csv")
 
 
 def test_an_atomic_write_leaves_nothing_behind_when_it_fails(tmp_path):
