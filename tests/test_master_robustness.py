@@ -563,6 +563,13 @@ def test_a_recorder_failing_with_enospc_mid_run(mocks, tmp_path, fail_at, rows, 
 
 
 # -- 6. two runs, one output ------------------------------------------------------------------
+def _default_sigint():
+    """Give a child the default SIGINT: started from a background job (``make mutation &``, a
+    CI step), the test process ignores SIGINT and its children would inherit that, and the
+    master rightly leaves an ignored SIGINT alone (cosim.execution._Signals)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_two_runs_into_one_file_are_exclusive(mocks, tmp_path):
     # long enough never to end by itself before the SIGINT, however slow a loaded machine
     # (or mutmut's trampolines) makes it: 1000 s took 102 s there and finished first
@@ -570,7 +577,8 @@ def test_two_runs_into_one_file_are_exclusive(mocks, tmp_path):
     short = base_system(tmp_path / "short", mocks)
     out = tmp_path / "out"
     first = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(long), "--out", str(out)],
-                             cwd=ROOT, stderr=subprocess.PIPE, text=True)
+                             cwd=ROOT, stderr=subprocess.PIPE, text=True,
+                             preexec_fn=_default_sigint)
     try:
         partial = out / "SystemStructure.csv.partial"
         for _ in range(1200):
@@ -619,7 +627,7 @@ def test_an_interrupted_run_keeps_its_rows_and_says_so(ssp, tmp_path, signals, s
     tmp.mkdir()
     proc = subprocess.Popen([sys.executable, "-m", "cosim", "run", str(ssp), "--stop", "30",
                              "--out", str(out)], cwd=ROOT, stderr=subprocess.PIPE, text=True,
-                            env=dict(os.environ, TMPDIR=str(tmp)))
+                            env=dict(os.environ, TMPDIR=str(tmp)), preexec_fn=_default_sigint)
     partial = out / "SystemStructure.csv.partial"
     for _ in range(2400):
         if partial.exists() and partial.stat().st_size > 50_000:
