@@ -1,4 +1,4 @@
-"""Animated GIF of recorded runs, side by side (matplotlib.animation + PillowWriter).
+"""Animated GIF of recorded runs, side by side (matplotlib's Agg canvas, blitted, and Pillow).
 
 Each run gets a 3D panel: the base as a box in its attitude, the links as the robot's visual
 meshes where it has them (``viewer.meshes``, decimated to at most ``MESH_TRIANGLES`` triangles
@@ -19,7 +19,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from matplotlib.animation import PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
@@ -104,6 +103,48 @@ def _world_triangles(meshes, poses) -> np.ndarray:
     for m, pose in zip(meshes, poses):
         parts.append((m.vertices @ pose.rotation.T + pose.translation)[m.faces])
     return np.concatenate(parts)
+
+
+def write_gif(frames: list[np.ndarray], out: Path, fps: float) -> Path:
+    """Write RGB ``frames`` (each (h, w, 3) uint8) as a looping GIF at ``fps`` frames per second,
+    atomically (temporary file + rename).
+
+    One 256-colour palette for the whole GIF (median cut over four frames spread over it) and
+    no dithering; each colour the frames use is mapped to its nearest palette entry once, so a
+    frame costs one table lookup per pixel (Pillow's own per-frame quantisation cost 35 ms a
+    frame, and its mapping onto a given palette is approximate: white came out as 250)."""
+    from PIL import Image
+    packed = [(f[..., 0].astype(np.uint32) << 16) | (f[..., 1].astype(np.uint32) << 8) | f[..., 2]
+              for f in frames]
+    used = np.zeros(1 << 24, dtype=bool)
+    for p in packed:
+        used[p] = True
+    colours = np.flatnonzero(used)
+    rgb = np.column_stack((colours >> 16, (colours >> 8) & 255, colours & 255)).astype(float)
+    picks = np.unique(np.linspace(0, len(frames) - 1, 4).round().astype(int))
+    strip = Image.fromarray(np.concatenate([frames[i] for i in picks], axis=0))
+    palette = np.array(strip.quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+                       .getpalette()[:768], dtype=float).reshape(-1, 3)
+    nearest = np.empty(len(colours), dtype=np.uint8)
+    for i in range(0, len(colours), 4096):  # (colours x palette) distances, in slices
+        d = ((rgb[i:i + 4096, None, :] - palette[None]) ** 2).sum(axis=-1)
+        nearest[i:i + 4096] = d.argmin(axis=1)
+    lookup = np.zeros(1 << 24, dtype=np.uint8)
+    lookup[colours] = nearest
+    flat = palette.astype(np.uint8).ravel().tolist()
+    images = []
+    for p in packed:
+        image = Image.fromarray(lookup[p], mode="P")
+        image.putpalette(flat)
+        images.append(image)
+    tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
+    try:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:],
+                       duration=int(1000 / fps), loop=0)
+        tmp.replace(out)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return out
 
 
 def _limits(tracks: list[_Track]) -> tuple[np.ndarray, float]:
@@ -198,7 +239,7 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
                Line2D([], [], color="0.3", lw=1.6, label="actual EE path (run colour)")]
     fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
 
-    def draw(f: int):
+    def update(f: int):
         t = times[f]
         clock.set_text(f"t = {t:5.1f} s")
         for track, trail, box, links, rgb, sticks, joints, tip, err in artists:
@@ -215,18 +256,26 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
                 error = 1e3 * np.linalg.norm(track.ee[f] - track.ee_des[f])
                 err.set_text(f"EE error {error:6.1f} mm")
 
+    # Blitting: everything that does not move (titles, legend, triads, desired paths) is drawn
+    # once, the moving artists are drawn over a copy of it per frame; a full redraw of a frame
+    # spent most of its time laying out and rasterising the same texts again.
+    canvas = fig.canvas
+    canvas.draw()  # the moving artists are empty yet: this is the background
+    background = canvas.copy_from_bbox(fig.bbox)
+    frames = []
+    for f in range(len(times)):
+        update(f)
+        canvas.restore_region(background)
+        for track, trail, box, links, rgb, sticks, joints, tip, err in artists:
+            ax = trail.axes
+            for artist in (trail, box, links, *sticks, joints, tip, err):
+                if isinstance(artist, Poly3DCollection):
+                    artist.do_3d_projection()  # depth-sorts its faces in the fixed view
+                ax.draw_artist(artist)
+        fig.draw_artist(clock)
+        frames.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")
-    # the writer's own loop, not FuncAnimation.save: that draws every frame twice with Agg
-    writer = PillowWriter(fps=fps)
-    try:
-        with writer.saving(fig, tmp, dpi):
-            for f in range(len(times)):
-                draw(f)
-                writer.grab_frame()
-        tmp.replace(out)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_gif(frames, out, fps)
     return AnimationInfo(out, len(times), fps, speed, len(times) / fps, out.stat().st_size,
                          _time.perf_counter() - tic, _time.process_time() - cpu,
                          sum(1 for m in meshes if len(m.faces)),
