@@ -89,7 +89,7 @@ class CsvRecorder:
     """Streams rows to a CSV whose header is ``name [unit]``, in blocks of ``block_rows``
     rows, with full float precision (see the module docstring)."""
 
-    def __init__(self, path: Path | str, block_rows: int = 1000):
+    def __init__(self, path: Path | str, block_rows: int = 4096):
         self.path = Path(path)
         self.block_rows = block_rows
         self._fd: int | None = None

@@ -185,7 +185,7 @@ def test_the_memory_recorder_keeps_rows_given_one_by_one_or_in_blocks():
 
 
 def test_the_csv_recorder_writes_rows_given_one_by_one_in_blocks(tmp_path):
-    assert recorder.CsvRecorder(tmp_path / "x.csv").block_rows == 1000
+    assert recorder.CsvRecorder(tmp_path / "x.csv").block_rows == 4096
     r = recorder.CsvRecorder(tmp_path / "out" / "deeper" / "run.csv", block_rows=2)
     assert r._fd is None
     r.open(["q", "n"], ["rad", ""])
