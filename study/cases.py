@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from cosim.algorithm import CoSimulation
-from cosim.recorder import CsvRecorder
+from cosim.recorder import CsvRecorder, MemoryRecorder
 from cosim.ssd import read_system_description, with_parameters
 from spacerobot.config import CHANNELS, COORDINATES, Q_START
 from spacerobot.scenarios import CASES
@@ -31,16 +31,44 @@ def deviation_overrides(deviation) -> dict:
     return {f"Plant.q0.{c}": float(q) for c, q in zip(COORDINATES, Q_START + np.asarray(deviation))}
 
 
+class _CsvAndMemory:
+    """A recorder that hands every row to a CsvRecorder and a MemoryRecorder: the study
+    analyses its runs from memory instead of parsing the CSVs it has just written."""
+
+    def __init__(self, csv: CsvRecorder):
+        self.csv, self.memory = csv, MemoryRecorder()
+        self.sidecar = csv.sidecar
+
+    def open(self, columns, units):
+        self.csv.open(columns, units)
+        self.memory.open(columns, units)
+
+    def record(self, t, row):
+        self.csv.record(t, row)
+        self.memory.record(t, row)
+
+    def record_block(self, times, rows):
+        self.csv.record_block(times, rows)
+        self.memory.record_block(times, rows)
+
+    def close(self, status):
+        self.memory.close(status)
+        self.csv.close(status)
+
+
 def run_case(ssp: str, case: str, out: str, stop: float, step: float, position: int = 0,
-             bar: bool = True, deviation=None) -> dict:
+             bar: bool = True, deviation=None, keep: bool = False) -> dict:
     """Run one case through the master into ``out/<case>.csv``; return its status and wall time
-    (s). ``deviation`` (9 values, m and rad) overrides the case's initial deviation."""
+    (s). ``deviation`` (9 values, m and rad) overrides the case's initial deviation. ``keep``:
+    the status also holds the recorded columns under ``"columns"`` (``{name: array}``, the
+    same numbers as ``read_csv`` of the CSV gives)."""
     from tqdm import tqdm
     system = read_system_description(ssp, case)
     if deviation is not None:
         system = with_parameters(system, deviation_overrides(deviation))
     sim = CoSimulation(system, record=RECORD)
-    recorder = CsvRecorder(Path(out) / f"{case}.csv")
+    csv = CsvRecorder(Path(out) / f"{case}.csv")
+    recorder = _CsvAndMemory(csv) if keep else csv
     n_steps = int(round(stop / step))
     progress_bar = tqdm(total=n_steps, desc=f"{case:17s}", position=position, leave=True,
                         unit="step", mininterval=0.5, disable=not bar, dynamic_ncols=True)
@@ -56,16 +84,18 @@ def run_case(ssp: str, case: str, out: str, stop: float, step: float, position: 
     finally:
         progress_bar.close()
     wall = time.perf_counter() - tic
-    status = json.loads(recorder.sidecar.read_text())
-    return {"case": case, "csv": str(recorder.path), "wall": wall, **status}
+    status = json.loads(csv.sidecar.read_text())
+    kept = {"columns": recorder.memory.result()} if keep else {}
+    return {"case": case, "csv": str(csv.path), "wall": wall, **status, **kept}
 
 
 def run_all(ssp: Path, out: Path, stop: float, step: float, jobs: int, bar: bool = True,
-            deviation=None) -> dict:
-    """Run every case in a process pool of ``jobs`` workers; ``{case: status}``."""
+            deviation=None, keep: bool = False) -> dict:
+    """Run every case in a process pool of ``jobs`` workers; ``{case: status}`` (with the
+    recorded ``"columns"`` if ``keep``, see ``run_case``)."""
     out.mkdir(parents=True, exist_ok=True)
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = {case: pool.submit(run_case, str(ssp), case, str(out), stop, step, i, bar,
-                                     deviation)
+                                     deviation, keep)
                    for i, case in enumerate(CASES)}
         return {case: f.result() for case, f in futures.items()}

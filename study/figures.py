@@ -70,6 +70,13 @@ def _plot(ax, t: np.ndarray, y: np.ndarray, *args, semilogy: bool = False, **kw)
     return (ax.semilogy if semilogy else ax.plot)(*envelope(t, y), *args, **kw)
 
 
+def _layout(fig, **margins) -> None:
+    """Fixed subplot margins (fractions of the figure) instead of ``fig.tight_layout()``: the
+    values it computes for these figures, plus slack for wider tick labels. tight_layout lays
+    out every text an extra time and was 40 % of the drawing time."""
+    fig.subplots_adjust(**margins)
+
+
 def _finish(ax, ylabel: str, xlabel: str = "time t [s]", legend: bool = True):
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -101,7 +108,7 @@ def fig3c_fuzzy_map(out: Path) -> Path:
     _finish(axes[2], r"$\Delta u$ [-]", "sliding surface s")
     fig.suptitle("Fig. 3 - fuzzy logic controller of the FSMC (7 triangular sets, width 5/3, "
                  "singletons, weighted average)")
-    fig.tight_layout()
+    _layout(fig, left=0.050, right=0.989, bottom=0.139, top=0.837, wspace=0.20, hspace=0.20)
     return _save(fig, out)
 
 
@@ -123,7 +130,7 @@ def fig6_desired(data: dict, out: Path) -> Path:
     axes[2].set_title("(b) desired joint angles")
     fig.suptitle("Fig. 6 - desired trajectories: fifth-order polynomials, t0 = 0, tf = 20 s "
                  "(dotted), then hold")
-    fig.tight_layout()
+    _layout(fig, left=0.055, right=0.990, bottom=0.139, top=0.837, wspace=0.22, hspace=0.20)
     return _save(fig, out)
 
 
@@ -167,7 +174,7 @@ def fig7_tracking(data: dict, out: Path, case: str) -> Path:
     ax.set_title("(d) end-effector path, inertial frame")
     ax.legend(fontsize=8)
     fig.suptitle(f"Fig. 7 - trajectory tracking with the fitted initial deviation ({case})")
-    fig.tight_layout()
+    _layout(fig, left=0.060, right=0.989, bottom=0.059, top=0.932, wspace=0.16, hspace=0.20)
     return _save(fig, out)
 
 
@@ -203,7 +210,7 @@ def fig8_actuation(data: dict, out: Path, case: str) -> Path:
                 _finish(ax, f"[{unit}]", xlabel="")
     fig.suptitle(f"Fig. 8 - actuation ({case}): large at first because of the initial "
                  "deviation, then within the paper's bounds")
-    fig.tight_layout()
+    _layout(fig, left=0.056, right=0.990, bottom=0.078, top=0.909, wspace=0.22, hspace=0.16)
     return _save(fig, out)
 
 
@@ -225,7 +232,7 @@ def fig9_sliding(data: dict, out: Path, case: str) -> Path:
         axes[1, col].set_title(f"{title}: |s|, log scale")
         _finish(axes[1, col], "|s| [m/s or rad/s]")
     fig.suptitle(f"Fig. 9 - sliding surfaces ({case}): converge to the origin and stay there")
-    fig.tight_layout()
+    _layout(fig, left=0.071, right=0.988, bottom=0.078, top=0.909, wspace=0.19, hspace=0.16)
     return _save(fig, out)
 
 
@@ -262,7 +269,7 @@ def fig10_disturbance(data: dict, out: Path, case: str, other: dict | None = Non
         _finish(ax, f"[{unit}]")
     fig.suptitle(f"Fig. 10 - tracking errors and actuation with the external disturbance ({case}"
                  + (f"; dashed: {other_case}" if other is not None else "") + ")")
-    fig.tight_layout()
+    _layout(fig, left=0.062, right=0.990, bottom=0.073, top=0.915, wspace=0.27, hspace=0.16)
     return _save(fig, out)
 
 
@@ -294,7 +301,7 @@ def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
     span = f", t in [{zoom[0]:g}, {zoom[1]:g}] s" if zoom else ""
     fig.suptitle(f"Fig. 11 - control signals, FSMC against SMC ({condition}{span}); y range "
                  f"fitted to t >= {t[settled][0]:g} s, so the initial transient is clipped")
-    fig.tight_layout()
+    _layout(fig, left=0.054, right=0.990, bottom=0.062, top=0.928, wspace=0.21, hspace=0.18)
     return _save(fig, out)
 
 

@@ -4,16 +4,15 @@
                           [--jobs N] [--window 10] [--deviation D1 ... D9]
 
 Runs the six cases (spacerobot.scenarios.CASES) through the co-simulation master, each in its own
-process (one tqdm bar per run, ``study.cases``), then from the recorded CSVs writes, under
-``--out``:
+process (one tqdm bar per run, ``study.cases``), each writing its CSV and handing its columns
+back (the same doubles: the analysis does not parse the CSVs again, ``--analyse-only`` does),
+then writes, under ``--out``:
 
 - ``<case>.csv`` (+ ``<case>.json`` status sidecar): time, q, qd, q_des, u, s, end effector;
 - ``itae.csv`` (case,x,...,th3) and ``itae.md`` (ours against Table 4, ratios, FSMC < SMC);
 - ``steady_state.md`` (max |u| over the last ``--window`` s against the paper's bounds);
 - ``chattering.md`` (total variation per second, share of power above 10 Hz, SMC vs FSMC);
 - ``fig3c_fuzzy_map.png``, ``fig6_desired.png``, ... ``fig11_fsmc_vs_smc.png``;
-- ``motion-nominal.gif``, ``motion-disturbance.gif`` (FSMC beside SMC) and
-  ``viewer-<condition>.html`` (interactive 3D, self-contained), by ``viewer.report``;
 - ``motion-nominal.gif``, ``motion-disturbance.gif`` (FSMC beside SMC) and
   ``viewer-<condition>.html`` (interactive 3D, self-contained), by ``viewer.report``;
 - ``report.md``, which embeds all of the above and says where we agree with the paper.
@@ -44,9 +43,13 @@ from .facts import study_facts
 
 
 def write_outputs(out: Path, statuses: dict | None, wall_runs: float, args, tic: float) -> dict:
-    """Analyse the CSVs in ``out`` and write the tables, the figures and report.md; return the
-    facts. ``statuses`` = ``{case: status}`` of the runs, None when they were not repeated."""
-    runs = {case: read_csv(out / f"{case}.csv") for case in CASES}
+    """Analyse the runs and write the tables, the figures and report.md; return the facts.
+    ``statuses`` = ``{case: status}`` of the runs, with their recorded ``"columns"``; None when
+    they were not repeated: then the CSVs in ``out`` are read."""
+    if statuses is None:
+        runs = {case: read_csv(out / f"{case}.csv") for case in CASES}
+    else:
+        runs = {case: statuses[case].pop("columns") for case in CASES}
     res = analyse({case: signals_from_columns(data) for case, data in runs.items()},
                   args.window)
     scenarios = {case: scenario(case, res["deviation"][case]) for case in CASES}
@@ -110,7 +113,7 @@ def main(argv=None) -> int:
     statuses = None
     if not args.analyse_only:
         statuses = run_all(args.ssp, args.out, args.stop, args.step, args.jobs,
-                           bar=not args.no_progress, deviation=args.deviation)
+                           bar=not args.no_progress, deviation=args.deviation, keep=True)
         failed = [c for c, s in statuses.items() if not s.get("complete")]
         if failed:
             print(f"error: runs did not complete: {', '.join(failed)}", file=sys.stderr)

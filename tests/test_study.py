@@ -13,6 +13,7 @@ import copy
 import dataclasses
 import json
 import re
+import shutil
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -339,3 +340,28 @@ def test_deviation_is_a_parameter_of_the_study(ssp, tmp_path):
     start = np.array([data[f"Plant.q.{c}"][0] - data[f"Trajectory.q_des.{c}"][0]
                       for c in COORDINATES])
     np.testing.assert_allclose(start, deviation, atol=1e-15)
+
+
+def test_a_kept_run_holds_the_numbers_of_its_csv_bit_for_bit(ssp, tmp_path):
+    """The study analyses the runs from memory (``keep``); ``--analyse-only`` reads the CSVs:
+    both must see the same doubles, or the two paths would report different ITAEs."""
+    status = cases.run_case(str(ssp), "smc-disturbance", str(tmp_path), 0.2, 1e-3, bar=False,
+                            keep=True)
+    kept, written = status["columns"], read_csv(tmp_path / "smc-disturbance.csv")
+    assert list(kept) == list(written) == ["time", *cases.RECORD]
+    assert all(np.array_equal(kept[k], written[k]) for k in kept) and len(kept["time"]) == 201
+    assert status["complete"] and status["rows"] == 201
+    plain = cases.run_case(str(ssp), "smc-disturbance", str(tmp_path / "plain"), 0.2, 1e-3,
+                           bar=False)
+    assert "columns" not in plain
+    assert (tmp_path / "plain" / "smc-disturbance.csv").read_bytes() == \
+        (tmp_path / "smc-disturbance.csv").read_bytes()
+
+
+def test_the_study_from_memory_equals_its_analysis_of_the_csvs(short_study, tmp_path):
+    out, _ = short_study
+    again = tmp_path / "again"
+    shutil.copytree(out, again)
+    assert study.main(["--out", str(again), "--analyse-only", "--window", "1", "--jobs", "2"]) == 0
+    for name in ("itae.csv", "itae.md", "steady_state.md", "chattering.md"):
+        assert (again / name).read_text() == (out / name).read_text(), name
