@@ -315,3 +315,136 @@ def test_run_arguments_are_refused_naming_the_argument(start, stop, step, messag
     with pytest.raises(ValueError) as info:
         execution.check_run_arguments(start, stop, step)
     assert str(info.value) == message
+
+
+# -- parameter values against their variables' types (the gaps of the master's mutation run) --
+_ITEMS = SimpleNamespace(items=[SimpleNamespace(name="low", value="1"),
+                                SimpleNamespace(name="high", value="3")])
+
+
+@pytest.mark.parametrize("kind, good, bad", [
+    ("Real", [1.5, 2, -0.0], [True, "1.5", None]),
+    ("Integer", [3, -7, 3.0], [3.5, True, "3"]),
+    ("Boolean", [True, False, np.bool_(True)], [1, 0.0, "true"]),
+    ("String", ["abc", ""], [1, 2.5, False]),
+    ("Enumeration", ["high", 3, 1], [True, 2.5, None]),
+    ("Binary", [], [b"\x00", 1, "x"]),  # a kind the master does not know: nothing fits
+])
+def test_a_value_given_without_an_ssv_type_must_fit_its_variable(kind, good, bad):
+    var = SimpleNamespace(name="p", type=kind, declaredType=_ITEMS)
+    for value in good:
+        assert execution._value_problem(var, value, None) is None, value
+    for value in bad:
+        assert execution._value_problem(var, value, None) == (
+            f"{value!r} ({type(value).__name__}) is not a value for {kind} variable p")
+
+
+def test_an_ssv_element_type_must_be_the_variables_and_an_enumeration_item_must_exist():
+    source = SimpleNamespace
+    enum = SimpleNamespace(name="mode", type="Enumeration", declaredType=_ITEMS)
+    assert execution._value_problem(enum, "high", source(type="Enumeration")) is None
+    assert execution._value_problem(enum, 3, source(type="Integer")) is None  # by number
+    assert execution._value_problem(enum, "mid", source(type="Enumeration")) == (
+        "mode: 'mid' is not an item of its enumeration (low, high)")
+    assert execution._value_problem(enum, True, source(type="Boolean")) == (
+        "ssv:Boolean given for Enumeration variable mode")
+    for kind, wrong in (("Real", "Integer"), ("Integer", "Real"), ("Boolean", "Integer"),
+                        ("String", "Real"), ("Binary", "Real")):
+        var = SimpleNamespace(name="v", type=kind)
+        assert execution._value_problem(var, 1, source(type=wrong)) == (
+            f"ssv:{wrong} given for {kind} variable v")
+    real = SimpleNamespace(name="v", type="Real")
+    assert execution._value_problem(real, True, source(type=None)) == (
+        "True (bool) is not a value for Real variable v")  # no SSV type: checked by value
+
+
+def test_inputs_gathered_from_three_separate_runs_of_outputs_land_in_order():
+    outputs = np.arange(10.0)
+    runs = [(0, 2), (4, 5), (7, 10)]
+    buffer = np.full(6, np.nan)
+    sent = []
+    push = execution._gather(outputs, runs, buffer, lambda: sent.append(buffer.copy()))
+    push()
+    assert sent[0].tolist() == [0.0, 1.0, 4.0, 7.0, 8.0, 9.0]
+    outputs += 100.0  # the copies read the outputs at each call, not when prepared
+    push()
+    assert sent[1].tolist() == [100.0, 101.0, 104.0, 107.0, 108.0, 109.0]
+
+
+@pytest.mark.parametrize("version, kinds, says", [
+    ("1.0", "", "FMI 1.0 without co-simulation"),
+    ("2.0", '<ModelExchange modelIdentifier="m"/>', "FMI 2.0 without co-simulation"),
+])
+def test_an_fmu_that_is_not_fmi2_co_simulation_is_refused_naming_the_file(tmp_path, version,
+                                                                         kinds, says):
+    import zipfile
+    if version == "1.0":
+        xml = ('<?xml version="1.0"?><fmiModelDescription fmiVersion="1.0" modelName="m" '
+               'modelIdentifier="m" guid="{0}" numberOfContinuousStates="0" '
+               'numberOfEventIndicators="0"><ModelVariables/></fmiModelDescription>')
+    else:
+        xml = ('<?xml version="1.0"?><fmiModelDescription fmiVersion="2.0" modelName="m" '
+               f'guid="{{0}}">{kinds}<ModelVariables/><ModelStructure/></fmiModelDescription>')
+    path = tmp_path / "m.fmu"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("modelDescription.xml", xml)
+    with pytest.raises(ValueError) as info:
+        fmu.FmuInstance("M", path)
+    assert str(info.value) == (f"{path}: {says}; the master runs FMI 2.0 co-simulation FMUs")
+
+
+def test_read_csv_keeps_every_character_of_the_last_column_name(tmp_path):
+    (tmp_path / "x.csv").write_text("time [s],boxX,lastX\n0,1,2\n")
+    assert list(recorder.read_csv(tmp_path / "x.csv")) == ["time", "boxX", "lastX"]
+
+
+def test_integer_feeds_enumeration_and_only_a_tunable_parameter_may_end_a_connection():
+    from cosim.ssd import Connection
+
+    def var(name, kind, causality, variability="continuous"):
+        return SimpleNamespace(name=name, type=kind, causality=causality,
+                               variability=variability, unit=None, declaredType=None)
+
+    fmus = {"A": SimpleNamespace(units={}, variables={
+                "n": var("n", "Integer", "output", "discrete"), "x": var("x", "Real", "output")}),
+            "B": SimpleNamespace(units={}, variables={
+                "e": var("e", "Enumeration", "input", "discrete"),
+                "p": var("p", "Real", "parameter", "tunable"),
+                "f": var("f", "Real", "parameter", "fixed"), "r": var("r", "Real", "input")})}
+    connections = [Connection("A", "n", "B", "e"), Connection("A", "x", "B", "p"),
+                   Connection("A", "x", "B", "f"), Connection("A", "n", "B", "r")]
+    system = SimpleNamespace(components={}, connections=connections, units={})
+    assert execution.check_against_models(system, fmus) == [
+        "connection A.x -> B.f: B.f is a fixed parameter, which cannot change while the FMUs "
+        "run; connect an input, or give the value in a parameter set",
+        "connection A.n -> B.r: connects Integer to Real"]
+
+
+def test_element_names_in_messages_carry_their_ssp_prefix():
+    from cosim import ssd
+    for ns, prefix in ((ssd.SSD, "ssd:"), (ssd.SSC, "ssc:"), (ssd.SSV, "ssv:"), (ssd.SSM, "ssm:")):
+        assert ssd._qname(f"{ns}ParameterMapping") == f"{prefix}ParameterMapping"
+    assert ssd._qname("{urn:other}Thing") == "{urn:other}Thing"
+
+
+def test_an_ssp_rewritten_in_place_is_extracted_again(tmp_path):
+    import zipfile
+    from cosim import ssd
+    path = tmp_path / "s.ssp"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("a.txt", "first")
+    first = ssd._extract(path)
+    assert (first / "a.txt").read_text() == "first" and ssd._extract(path) == first
+    mtime = os.stat(path).st_mtime_ns
+    with zipfile.ZipFile(path, "w") as z:  # a new archive under the same name and mtime
+        z.writestr("a.txt", "second, longer")
+    os.utime(path, ns=(mtime, mtime))
+    again = ssd._extract(path)
+    assert again != first and (again / "a.txt").read_text() == "second, longer"
+    same_size = tmp_path / "t.ssp"
+    for text, shift in (("one", 0), ("two", 10**9)):  # then the same size, a later mtime
+        with zipfile.ZipFile(same_size, "w") as z:
+            z.writestr("a.txt", text)
+        stat = os.stat(same_size)
+        os.utime(same_size, ns=(stat.st_atime_ns, stat.st_mtime_ns + shift))
+        assert (ssd._extract(same_size) / "a.txt").read_text() == text
