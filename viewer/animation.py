@@ -106,23 +106,24 @@ def _world_triangles(meshes, poses) -> np.ndarray:
 
 
 def write_gif(frames: list[np.ndarray], out: Path, fps: float) -> Path:
-    """Write RGB ``frames`` (each (h, w, 3) uint8) as a looping GIF at ``fps`` frames per second,
-    atomically (temporary file + rename).
+    """Write RGBA ``frames`` (each (h, w, 4) uint8, C-contiguous, as Agg's ``buffer_rgba``; the
+    alpha is ignored) as a looping GIF at ``fps`` frames per second, atomically (temporary file
+    + rename).
 
     One 256-colour palette for the whole GIF (median cut over four frames spread over it) and
     no dithering; each colour the frames use is mapped to its nearest palette entry once, so a
     frame costs one table lookup per pixel (Pillow's own per-frame quantisation cost 35 ms a
     frame, and its mapping onto a given palette is approximate: white came out as 250)."""
     from PIL import Image
-    packed = [(f[..., 0].astype(np.uint32) << 16) | (f[..., 1].astype(np.uint32) << 8) | f[..., 2]
-              for f in frames]
+    # each pixel as one 24-bit number R + G << 8 + B << 16 (little-endian bytes R, G, B, A)
+    packed = [f.view("<u4")[..., 0] & 0xFFFFFF for f in frames]
     used = np.zeros(1 << 24, dtype=bool)
     for p in packed:
         used[p] = True
     colours = np.flatnonzero(used)
-    rgb = np.column_stack((colours >> 16, (colours >> 8) & 255, colours & 255)).astype(float)
+    rgb = np.column_stack((colours & 255, (colours >> 8) & 255, colours >> 16)).astype(float)
     picks = np.unique(np.linspace(0, len(frames) - 1, 4).round().astype(int))
-    strip = Image.fromarray(np.concatenate([frames[i] for i in picks], axis=0))
+    strip = Image.fromarray(np.concatenate([frames[i][..., :3] for i in picks], axis=0))
     palette = np.array(strip.quantize(colors=256, method=Image.Quantize.MEDIANCUT)
                        .getpalette()[:768], dtype=float).reshape(-1, 3)
     nearest = np.empty(len(colours), dtype=np.uint8)
@@ -273,7 +274,7 @@ def animate(runs: list[Run], robot: Robot, out: Path | str, fps: float = 10.0,
                     artist.do_3d_projection()  # depth-sorts its faces in the fixed view
                 ax.draw_artist(artist)
         fig.draw_artist(clock)
-        frames.append(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+        frames.append(np.array(canvas.buffer_rgba()))
     out.parent.mkdir(parents=True, exist_ok=True)
     write_gif(frames, out, fps)
     return AnimationInfo(out, len(times), fps, speed, len(times) / fps, out.stat().st_size,
