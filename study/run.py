@@ -1,7 +1,7 @@
 """The paper's study end to end: six co-simulations, Table 4, bounds, chattering, figures, report.
 
     python -m study --ssp build/SpaceRobot.ssp --out results [--stop 30] [--step 1e-3]
-                          [--jobs N] [--window 10] [--deviation D1 ... D9]
+                          [--jobs N] [--window 10] [--deviation D1 ... D9] [--no-figures]
 
 Runs the six cases (spacerobot.scenarios.CASES) through the co-simulation master, each in its own
 process (one tqdm bar per run, ``study.cases``), each writing its CSV and handing its columns
@@ -16,6 +16,9 @@ then writes, under ``--out``:
 - ``motion-nominal.gif``, ``motion-disturbance.gif`` (FSMC beside SMC) and
   ``viewer-<condition>.html`` (interactive 3D, self-contained), by ``viewer.report``;
 - ``report.md``, which embeds all of the above and says where we agree with the paper.
+
+``--no-figures`` leaves out the figures, GIFs and pages (the report says so); a later
+``--analyse-only`` on the same folder draws them from the CSVs.
 
 The pipeline: runs (``study.cases``) -> per-case numbers (``study.analysis``) -> facts
 (``study.facts``) -> tables (``study.tables``) and the report (``study.report``, a Jinja2
@@ -61,12 +64,17 @@ def write_outputs(out: Path, statuses: dict | None, wall_runs: float, args, tic:
     atomic_write_text(out / "itae.md", tables.itae_markdown(res, facts))
     atomic_write_text(out / "steady_state.md", tables.steady_markdown(res, facts))
     atomic_write_text(out / "chattering.md", tables.chattering_markdown(res, facts))
-    paths = figures.make_figures(runs, out, args.jobs)
     sections = {"itae": tables.itae_markdown(res, facts, 3),
                 "steady": tables.steady_markdown(res, facts, 3),
                 "chattering": tables.chattering_markdown(res, facts, 3)}
-    motion = write_motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
-                          gifs=("nominal", "disturbance"), jobs=args.jobs)
+    paths, motion = {}, []
+    if args.no_figures:  # no pictures of an earlier run beside this run's report
+        for stale in [*out.glob("fig*.png"), *out.glob("motion-*.gif"), *out.glob("viewer-*.html")]:
+            stale.unlink()
+    else:
+        paths = figures.make_figures(runs, out, args.jobs)
+        motion = write_motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
+                              gifs=("nominal", "disturbance"), jobs=args.jobs)
     facts["run"]["wall_total"] = time.perf_counter() - tic
     atomic_write_text(out / "report.md", report.render(facts, sections,
                                                        {k: p.name for k, p in paths.items()})
@@ -89,6 +97,9 @@ def main(argv=None) -> int:
                         help="initial deviation q(0) - q_des(0), paper order x y z phi theta "
                              "psi th1 th2 th3 [m, rad] (default: the fitted one of the SSP)")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bars")
+    parser.add_argument("--no-figures", action="store_true",
+                        help="the runs, tables and report only: no figures, GIFs or 3D pages "
+                             "(about half the time; --analyse-only draws them later)")
     parser.add_argument("--analyse-only", action="store_true",
                         help="skip the runs, re-analyse the CSVs already in --out")
     args = parser.parse_args(argv)

@@ -365,3 +365,16 @@ def test_the_study_from_memory_equals_its_analysis_of_the_csvs(short_study, tmp_
     assert study.main(["--out", str(again), "--analyse-only", "--window", "1", "--jobs", "2"]) == 0
     for name in ("itae.csv", "itae.md", "steady_state.md", "chattering.md"):
         assert (again / name).read_text() == (out / name).read_text(), name
+
+
+def test_no_figures_writes_the_tables_and_a_report_without_pictures(short_study, tmp_path):
+    out, _ = short_study
+    again = tmp_path / "again"
+    shutil.copytree(out, again)
+    assert list(again.glob("fig*.png")) and list(again.glob("motion-*.gif"))
+    assert study.main(["--out", str(again), "--analyse-only", "--no-figures", "--window", "1"]) == 0
+    assert not [*again.glob("fig*.png"), *again.glob("motion-*.gif"), *again.glob("viewer-*.html")]
+    report_text = (again / "report.md").read_text()
+    assert "![" not in report_text and "Not drawn in this run (`--no-figures`)" in report_text
+    for name in ("itae.csv", "itae.md", "steady_state.md", "chattering.md"):
+        assert (again / name).read_text() == (out / name).read_text(), name
