@@ -566,8 +566,24 @@ def test_a_recorder_failing_with_enospc_mid_run(mocks, tmp_path, fail_at, rows, 
 def _default_sigint():
     """Give a child the default SIGINT: started from a background job (``make mutation &``, a
     CI step), the test process ignores SIGINT and its children would inherit that, and the
-    master rightly leaves an ignored SIGINT alone (cosim.execution._Signals)."""
+    master rightly leaves an ignored SIGINT alone (cosim.execution._Signals). On Linux the
+    child also dies with the test process (PR_SET_PDEATHSIG): a test killed by a timeout, as
+    mutmut kills one, leaves no long run behind."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        import ctypes
+        ctypes.CDLL(None).prctl(1, signal.SIGKILL)  # 1 = PR_SET_PDEATHSIG
+
+
+def _stop(proc: subprocess.Popen, timeout: float = 120):
+    """SIGINT ``proc`` and wait for it; kill it if it does not end within ``timeout`` s."""
+    proc.send_signal(signal.SIGINT)
+    try:
+        return proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.communicate()
+        raise
 
 
 def test_two_runs_into_one_file_are_exclusive(mocks, tmp_path):
@@ -593,8 +609,7 @@ def test_two_runs_into_one_file_are_exclusive(mocks, tmp_path):
                                  "that run or choose another output folder or name\n")
         assert files_left(out) == ["SystemStructure.csv.partial"]
     finally:
-        first.send_signal(signal.SIGINT)
-        first.communicate(timeout=120)
+        _stop(first)
     assert first.returncode == 130
     side = json.loads((out / "SystemStructure.json").read_text())
     assert side["rows"] == len(read_csv(out / "SystemStructure.csv")["time"]) > 1
