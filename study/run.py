@@ -37,9 +37,7 @@ from cosim.algorithm import check_run_arguments
 from cosim.recorder import atomic_write_text, read_csv
 from spacerobot.scenarios import CASES, scenario
 
-from viewer.report import write_motion
-
-from . import figures, paper, report, tables
+from . import paper, report, tables
 from .analysis import analyse, signals_from_columns
 from .cases import run_all
 from .facts import study_facts
@@ -72,6 +70,10 @@ def write_outputs(out: Path, statuses: dict | None, wall_runs: float, args, tic:
         for stale in [*out.glob("fig*.png"), *out.glob("motion-*.gif"), *out.glob("viewer-*.html")]:
             stale.unlink()
     else:
+        # imported here: matplotlib and the viewer are half of the start-up of a --no-figures run
+        from viewer.report import write_motion
+
+        from . import figures
         paths = figures.make_figures(runs, out, args.jobs)
         motion = write_motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
                               gifs=("nominal", "disturbance"), jobs=args.jobs)
