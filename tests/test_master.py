@@ -187,12 +187,13 @@ def test_parameter_overrides_reach_the_fmus(ssp):
         with_parameters(base, {"Nope.x": 1.0})
 
 
-def test_runs_leave_no_extraction_folders(ssp):
+def test_runs_leave_no_extraction_folders(ssp, tmp_path, monkeypatch):
+    # a temporary folder of its own: other jobs on the machine extract FMUs into /tmp too
     import tempfile
-    before = set(Path(tempfile.gettempdir()).glob("fmu_*"))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     for _ in range(2):
         CoSimulation(read_system_description(ssp)).run(stop=0.01)
-    assert set(Path(tempfile.gettempdir()).glob("fmu_*")) == before
+        assert list(tmp_path.glob("fmu_*")) == []  # (the .ssp stays extracted until exit)
 
 
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
