@@ -171,11 +171,12 @@ def child(command: list[str]) -> tuple[float, float]:
     return wall, after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
 
 
-def study(ssp: Path) -> tuple[float, float]:
-    """(wall, CPU) seconds of ``python -m study`` (six cases, default horizon, all cores)."""
+def study(ssp: Path, *options: str) -> tuple[float, float]:
+    """(wall, CPU) seconds of ``python -m study`` (six cases, default horizon, all cores), with
+    ``options`` (e.g. ``--no-figures``)."""
     with tempfile.TemporaryDirectory() as out:
         return child([sys.executable, "-m", "study", "--ssp", str(ssp), "--out", out,
-                      "--no-progress"])
+                      "--no-progress", *options])
 
 
 def cli_run(ssp: Path, stop: float) -> tuple[float, float]:
@@ -187,8 +188,10 @@ def cli_run(ssp: Path, stop: float) -> tuple[float, float]:
 
 
 def users(builds: dict[str, Path], stop: float) -> dict:
-    """``{build: {"cli": (wall, CPU), "study": (wall, CPU)}}`` for each SSP of ``builds``."""
-    return {name: {"cli": cli_run(ssp, stop), "study": study(ssp)}
+    """``{build: {"cli": (wall, CPU), "study": (wall, CPU), "numbers": (wall, CPU)}}`` for each
+    SSP of ``builds`` ("numbers": the study with ``--no-figures``)."""
+    return {name: {"cli": cli_run(ssp, stop), "study": study(ssp),
+                   "numbers": study(ssp, "--no-figures")}
             for name, ssp in builds.items()}
 
 
@@ -308,6 +311,9 @@ def main(argv=None) -> int:
                  f"{u['cli'][0]:.2f}", f"{u['cli'][1]:.2f}"] for name, u in res["users"].items()]
         rows += [[f"{name}: python -m study (six cases, end to end)", f"{u['study'][0]:.2f}",
                   f"{u['study'][1]:.2f}"] for name, u in res["users"].items()]
+        rows += [[f"{name}: python -m study --no-figures (runs, tables, report)",
+                  f"{u['numbers'][0]:.2f}", f"{u['numbers'][1]:.2f}"]
+                 for name, u in res["users"].items()]
         print("\nwhat users run (a child process each; CPU: user + system of it and its pool)\n")
         print(_table(rows, ["run", "wall [s]", "CPU [s]"]))
         res["memory_mib"] = memory(args.ssp)
