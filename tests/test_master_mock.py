@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 
 import numpy as np
@@ -381,3 +382,176 @@ def test_a_recording_error_keeps_the_time_of_the_row_that_failed(mocks, tmp_path
         sim.run(stop=3.0, recorder=r)
     assert info.value.time == 0.0 and r.status["time"] == 0.0
     assert str(info.value).startswith("record at t = 0 s: writing the results failed: [Errno 28]")
+
+
+# -- instantiation failures (gaps of the master's mutation run) -------------------------------
+def test_an_fmu_is_extracted_into_its_own_folder_named_after_it_and_removed_at_close(
+        mocks, tmp_path, monkeypatch):
+    import tempfile
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    inst = cosim.fmu.FmuInstance("Gain", mocks["Gain"])
+    inst.instantiate()
+    try:
+        folders = list(tmp_path.iterdir())
+        assert folders == [inst._scratch] and inst._scratch.name.startswith("fmu_Gain_")
+        assert (inst._scratch / "modelDescription.xml").is_file()
+        assert inst.slave.instanceName == "Gain"
+    finally:
+        inst.close()
+    assert list(tmp_path.iterdir()) == [] and inst.slave is None and inst._scratch is None
+    assert id(inst) not in cosim.fmu._LOGS  # its log sink is dropped with it
+
+
+@pytest.mark.parametrize("fatal", [False, True])
+def test_close_terminates_and_frees_once_unless_the_fmu_was_fatal(mocks, fatal):
+    inst = cosim.fmu.FmuInstance("Gain", mocks["Gain"])
+    inst.instantiate()
+    component, slave, calls = inst.component, inst.slave, []
+    terminate, free = inst._fn["fmi2Terminate"], slave.fmi2FreeInstance
+    inst._fn = {**inst._fn, "fmi2Terminate": lambda c: calls.append(("terminate", c))
+                or terminate(c)}
+    slave.fmi2FreeInstance = lambda c: calls.append(("free", c)) or free(c)
+    inst.fatal = fatal
+    inst.close()
+    # after fmi2Fatal the standard allows no call, not even fmi2FreeInstance
+    assert calls == ([] if fatal else [("terminate", component), ("free", component)])
+    assert inst.slave is None
+    inst.close()  # a second close does nothing
+    assert len(calls) == (0 if fatal else 2)
+
+
+def test_an_archive_that_cannot_be_extracted_is_a_fatal_instantiate_naming_the_file(
+        mocks, tmp_path, monkeypatch):
+    import tempfile
+    import zipfile
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+
+    def damaged(path, unzipdir=None):
+        raise zipfile.BadZipFile("Bad CRC-32 for file 'binaries/linux64/Gain.so'")
+    monkeypatch.setattr(cosim.fmu, "extract", damaged)
+    inst = cosim.fmu.FmuInstance("Gain", mocks["Gain"])
+    with pytest.raises(cosim.fmu.FmiError) as info:
+        inst.instantiate()
+    e = info.value
+    assert (e.component, e.function, e.status, e.time) == ("Gain", "fmi2Instantiate", 4, None)
+    assert e.messages == [f"cannot extract {mocks['Gain']}: BadZipFile: Bad CRC-32 for file "
+                          "'binaries/linux64/Gain.so'"]
+    assert e.__cause__ is None and e.__suppress_context__  # `from None`: one clear line
+    inst.close()
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_refused_fmi2instantiate_is_fatal_with_the_fmus_log(mocks, tmp_path, monkeypatch):
+    import tempfile
+
+    from fmpy.fmi2 import FMU2Slave
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+
+    def refuse(self, *args, **kwargs):
+        inst.log.append("[fmi2Error] Gain: no licence for this model")  # as the logger files it
+        raise Exception("Failed to instantiate FMU")
+    monkeypatch.setattr(FMU2Slave, "instantiate", refuse)
+    inst = cosim.fmu.FmuInstance("Gain", mocks["Gain"])
+    with pytest.raises(cosim.fmu.FmiError) as info:
+        inst.instantiate()
+    e = info.value
+    assert (e.component, e.function, e.status, e.time) == ("Gain", "fmi2Instantiate", 4, None)
+    assert e.messages == ["[fmi2Error] Gain: no licence for this model"]
+    assert str(e.__cause__) == "Failed to instantiate FMU" and inst.slave is None
+    inst.close()  # nothing to free, the folder removed
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_start_values_go_through_the_setter_of_their_type_enumerations_by_item(mocks):
+    from types import SimpleNamespace as NS
+    items = NS(items=[NS(name="low", value="1"), NS(name="high", value="3")])
+    inst = cosim.fmu.FmuInstance("Gain", mocks["Gain"])
+    inst.variables = {"mode": NS(name="mode", type="Enumeration", valueReference=7,
+                                 declaredType=items),
+                      "k": NS(name="k", type="Real", valueReference=1),
+                      "n": NS(name="n", type="Integer", valueReference=2),
+                      "on": NS(name="on", type="Boolean", valueReference=3),
+                      "tag": NS(name="tag", type="String", valueReference=4)}
+    calls = []
+    inst.call = lambda function, vrs, n, values: calls.append(
+        (function, list(vrs), n, list(values)))  # the C arrays as lists: n entries each
+    inst.set_start_values({"mode": "high", "k": 2.5, "n": 3.0, "on": True, "tag": "a b"})
+    inst.set_start_values({"mode": 1})
+    assert calls == [("fmi2SetInteger", [7], 1, [3]), ("fmi2SetReal", [1], 1, [2.5]),
+                     ("fmi2SetInteger", [2], 1, [3]), ("fmi2SetBoolean", [3], 1, [1]),
+                     ("fmi2SetString", [4], 1, [b"a b"]), ("fmi2SetInteger", [7], 1, [1])]
+
+
+# -- the command line, in process (mutmut sees no call made in a child process) --------------
+def _chain_cli(mocks, tmp_path):
+    return chain(mocks, tmp_path / "system")
+
+
+def test_the_command_line_passes_start_stop_step_and_both_signals_on(mocks, tmp_path,
+                                                                     monkeypatch, capsys):
+    seen = {}
+
+    def run(self, stop=None, step=None, start=None, recorder=None, progress=None, signals=()):
+        seen.update(stop=stop, step=step, start=start, signals=signals)
+        return recorder
+    monkeypatch.setattr(cosim.CoSimulation, "run", run)
+    out = tmp_path / "a" / "b"  # created with its parents
+    assert cli(["run", str(_chain_cli(mocks, tmp_path)), "--start", "0.02", "--stop", "0.07",
+                "--step", "0.01", "--out", str(out)]) == 0
+    assert seen == {"stop": 0.07, "step": 0.01, "start": 0.02,
+                    "signals": (signal.SIGINT, signal.SIGTERM)}
+    line = capsys.readouterr().out
+    assert re.fullmatch(rf"SystemStructure: 0\.05 s simulated in \d+\.\d\d s wall -> "
+                        rf"{re.escape(str(out / 'SystemStructure.csv'))}\n", line), line
+    assert out.is_dir()
+
+
+@pytest.mark.parametrize("missing, message", [
+    ("stop_time", "error: stop time: the SSD gives none; pass --stop\n"),
+    ("step_size", "error: step: the SSD gives none; pass --step\n"),
+])
+def test_a_stop_or_step_that_neither_the_ssd_nor_the_command_gives_is_asked_for(
+        mocks, tmp_path, monkeypatch, capsys, missing, message):
+    import dataclasses
+
+    import cosim.__main__ as main_module
+    real = main_module.read_system_description
+
+    def without(path, variant=None):
+        system = real(path, variant)
+        return dataclasses.replace(system, experiment=dataclasses.replace(
+            system.experiment, **{missing: None}))
+    monkeypatch.setattr(main_module, "read_system_description", without)
+    assert cli(["run", str(_chain_cli(mocks, tmp_path)), "--out", str(tmp_path / "o")]) == 2
+    assert capsys.readouterr().err == message
+
+
+@pytest.mark.parametrize("raised, status, message", [
+    (cosim.Interrupted(0.05, signal.SIGTERM), 143,
+     "{exc}; the rows so far are kept, the sidecar says interrupted\n"),
+    (cosim.Interrupted(0.03, signal.SIGINT), 130,
+     "{exc}; the rows so far are kept, the sidecar says interrupted\n"),
+    (KeyboardInterrupt(), 130, "interrupted by the user (before the run started)\n"),
+])
+def test_an_interruption_is_its_signals_exit_status_and_one_line(mocks, tmp_path, monkeypatch,
+                                                                  capsys, raised, status,
+                                                                  message):
+    def run(self, *args, **kwargs):
+        raise raised
+    monkeypatch.setattr(cosim.CoSimulation, "run", run)
+    assert cli(["run", str(_chain_cli(mocks, tmp_path)), "--out", str(tmp_path / "o")]) == status
+    assert capsys.readouterr().err == message.format(exc=raised)
+
+
+def test_a_run_without_a_recorder_tells_every_fmu_its_start_and_stop(mocks, tmp_path,
+                                                                     monkeypatch):
+    told = []
+    real = cosim.fmu.FmuInstance.setup
+
+    def setup(self, start, stop):
+        told.append((self.name, start, stop))
+        return real(self, start, stop)
+    monkeypatch.setattr(cosim.fmu.FmuInstance, "setup", setup)
+    sim = cosim.CoSimulation(cosim.read_system_description(chain(mocks, tmp_path)))
+    assert sim.run(stop=0.1, start=0.02) is None  # no recorder: nothing kept, nothing fails
+    assert sorted(told) == [("Gain", 0.02, 0.1), ("Int", 0.02, 0.1), ("Ramp", 0.02, 0.1)]

@@ -448,3 +448,135 @@ def test_an_ssp_rewritten_in_place_is_extracted_again(tmp_path):
         stat = os.stat(same_size)
         os.utime(same_size, ns=(stat.st_atime_ns, stat.st_mtime_ns + shift))
         assert (ssd._extract(same_size) / "a.txt").read_text() == text
+
+
+def test_a_block_that_cannot_be_written_at_close_is_raised_and_the_sidecar_says_so(
+        tmp_path, monkeypatch):
+    r = recorder.CsvRecorder(tmp_path / "run.csv", block_rows=4)
+    r.open(["x"], ["m"])
+    r.record(0.0, np.array([1.0]))
+    real_write = os.write
+
+    def full(fd, data):
+        if fd == r._fd:
+            raise OSError(28, "No space left on device")
+        return real_write(fd, data)
+    monkeypatch.setattr(recorder.os, "write", full)
+    with pytest.raises(OSError, match="No space left on device"):
+        r.close({"complete": True})  # the last, partial block is written here
+    side = json.loads(r.sidecar.read_text())
+    assert side == {"complete": False, "rows": 0, "last_time": None, "csv": "run.csv",
+                    "recorder_error": "[Errno 28] No space left on device",
+                    "reason": "recorder"}
+    assert r.sidecar.read_text() == json.dumps(side, indent=2) + "\n"  # one key a line
+    assert (tmp_path / "run.csv").read_text() == "time [s],x [m]\n"  # whole rows only
+
+
+def test_an_unwritable_sidecar_keeps_the_rows_in_the_partial_file_and_says_so(tmp_path):
+    r = recorder.CsvRecorder(tmp_path / "run.csv")
+    r.open(["x"], [""])
+    r.record(0.0, np.array([1.0]))
+    r.sidecar.mkdir()  # a folder where the sidecar should go
+    with pytest.raises(OSError) as info:
+        r.close({"complete": True})
+    assert info.value.errno is not None and str(info.value).startswith(f"[Errno {info.value.errno}] ")
+    assert info.value.strerror == (
+        f"the status sidecar {r.sidecar} could not be written ({os.strerror(info.value.errno)}); "
+        f"the 1 rows so far stay in {r.partial}")
+    assert r.partial.read_text() == "time [s],x\n0,1\n" and not r.path.exists()
+
+
+def test_the_csv_is_created_with_mode_0644_under_the_usual_umask(tmp_path):
+    old = os.umask(0o022)
+    try:
+        r = recorder.CsvRecorder(tmp_path / "run.csv")
+        r.open(["x"], [""])
+        r.close({"complete": True})
+    finally:
+        os.umask(old)
+    assert (tmp_path / "run.csv").stat().st_mode & 0o777 == 0o644
+
+
+# -- the prepared FMI calls, on a fake C library (statuses an FMU rarely returns) ----------------
+class _FakeLibrary:
+    """``FmuInstance.raw`` stand-in: each fmi2 function returns ``status`` and records its
+    arguments (the component first)."""
+
+    def __init__(self, status: int):
+        self.status, self.calls = status, []
+
+    def __call__(self, name):
+        def function(*args):
+            self.calls.append((name, args))
+            return self.status
+        return function
+
+
+def _fake_instance(status: int):
+    inst = fmu.FmuInstance.__new__(fmu.FmuInstance)  # no file: only what the calls use
+    inst.name, inst.component, inst.time, inst.fatal = "F", 1234, 0.5, False
+    inst.log = collections.deque(["[fmi2Error] F: something"], maxlen=5)
+    inst.variables = {n: SimpleNamespace(name=n, valueReference=vr)
+                      for n, vr in (("a", 7), ("b", 9))}
+    inst.raw = _FakeLibrary(status)
+    return inst
+
+
+def _prepared(inst, which):
+    values = np.zeros(2)
+    return {"get strings": lambda: inst.string_getter(["a", "b"], [None, None], [0, 1]),
+            "set strings": lambda: inst.string_setter(["a", "b"], [b"x", b"y"], [0, 1]),
+            "get reals": lambda: inst.getter("Real", ["a", "b"], values),
+            "set reals": lambda: inst.setter("Real", ["a", "b"], values),
+            "set integers": lambda: inst.setter("Integer", ["a", "b"], values),
+            "step": lambda: (lambda step: lambda: step(1.0, 0.25))(inst.stepper())}[which]()
+
+
+CALLS = {"get strings": "fmi2GetString", "set strings": "fmi2SetString",
+         "get reals": "fmi2GetReal", "set reals": "fmi2SetReal", "set integers": "fmi2SetInteger",
+         "step": "fmi2DoStep"}
+
+
+@pytest.mark.parametrize("which", list(CALLS))
+@pytest.mark.parametrize("status", [0, 1])
+def test_ok_and_warning_pass_every_prepared_call(which, status):
+    inst = _fake_instance(status)
+    _prepared(inst, which)()
+    (name, args), = inst.raw.calls
+    assert name == CALLS[which] and args[0].value == 1234 and not inst.fatal
+
+
+@pytest.mark.parametrize("which", list(CALLS))
+@pytest.mark.parametrize("status", [2, 3, 4])
+def test_discard_error_and_fatal_stop_every_prepared_call_naming_it(which, status):
+    inst = _fake_instance(status)
+    call = _prepared(inst, which)
+    with pytest.raises(FmiError) as info:
+        call()
+    e = info.value
+    time = 1.0 if which == "step" else 0.5  # a step failed at its own start time
+    assert (e.component, e.function, e.status, e.time) == ("F", CALLS[which], status, time)
+    assert e.messages == ["[fmi2Error] F: something"] and inst.fatal == (status == 4)
+
+
+def test_a_step_asks_for_no_state_rollback_and_strings_come_back_as_bytes():
+    inst = _fake_instance(0)
+    _prepared(inst, "step")()
+    (_, (component, t, h, no_rollback)), = inst.raw.calls
+    assert (t.value, h.value, no_rollback) == (1.0, 0.25, 1)  # fmi2True: no earlier state kept
+    store = [None, None]
+    inst.string_getter(["a", "b"], store, [1, 0])()  # NULL strings come back as b""
+    assert store == [b"", b""]
+
+
+def test_setup_experiment_states_the_stop_time_only_when_there_is_one():
+    inst = _fake_instance(0)
+    calls = []
+    inst.call = lambda function, *args: calls.append((function, *args))
+    inst.setup(0.5, None)
+    assert inst.time == 0.5
+    inst.setup(0.0, 3.0)
+    assert calls == [("fmi2SetupExperiment", 0, 0.0, 0.5, False, 0.0),
+                     ("fmi2EnterInitializationMode",),
+                     ("fmi2SetupExperiment", 0, 0.0, 0.0, True, 3.0),
+                     ("fmi2EnterInitializationMode",)]
