@@ -113,7 +113,6 @@ class CsvRecorder:
             os.ftruncate(self._fd, 0)
             self.path.unlink(missing_ok=True)
             self.sidecar.unlink(missing_ok=True)
-            self._names = [str(i) for i in range(len(columns) + 1)]
             # one row per column (time first): each column of a block is contiguous, so Arrow
             # reads it without a copy
             self._block = np.empty((len(columns) + 1, self.block_rows))
@@ -195,7 +194,7 @@ class CsvRecorder:
         if n == 0:
             return
         try:
-            self._write(csv_text(self._block[:, :n], self._names))
+            self._write(csv_text(self._block[:, :n]))
         except OSError as exc:
             exc.time = float(self._block[0, n - 1])  # the master names this row's time
             raise
@@ -236,13 +235,14 @@ class CsvRecorder:
             raise error
 
 
-def csv_text(columns: np.ndarray, names: list[str]) -> bytes:
+def csv_text(columns: np.ndarray) -> bytes:
     """CSV rows (no header) of ``columns`` (2-D, one row of the array per CSV column): every
     double as its shortest round-trip text (``0``, ``0.1``, ``-1e-300``, ``nan``, ``inf``), by
-    Arrow's CSV writer. ``names`` are as many distinct names (not written)."""
+    Arrow's CSV writer."""
     import pyarrow as pa
     import pyarrow.csv as pa_csv
-    table = pa.Table.from_arrays([pa.array(c) for c in columns], names=names)
+    table = pa.Table.from_arrays([pa.array(c) for c in columns],
+                                 names=[str(i) for i in range(len(columns))])  # not written
     sink = pa.BufferOutputStream()
     pa_csv.write_csv(table, sink, pa_csv.WriteOptions(include_header=False))
     return sink.getvalue().to_pybytes()

@@ -37,7 +37,6 @@ class _CsvAndMemory:
 
     def __init__(self, csv: CsvRecorder):
         self.csv, self.memory = csv, MemoryRecorder()
-        self.sidecar = csv.sidecar
 
     def open(self, columns, units):
         self.csv.open(columns, units)

@@ -215,7 +215,7 @@ def test_csv_text_is_the_shortest_text_that_reads_back_as_the_same_double():
                         123456789.0, 1e22, 1.5e-7],
                        [np.nan, np.inf, -np.inf, 1.0, -2.5, 0.30000000000000004, 1e16, 1e-5,
                         9007199254740993.0, 100.0]])
-    text = recorder.csv_text(values, ["a", "b"]).decode()
+    text = recorder.csv_text(values).decode()
     rows = [line.split(",") for line in text.splitlines()]
     assert len(rows) == values.shape[1] and all(len(r) == 2 for r in rows)
     for (a, b), x, y in zip(rows, values[0], values[1]):
