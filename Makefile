@@ -5,11 +5,11 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml' \) -not -path '*__pycache__*') build_fmus.py
 
-.PHONY: setup build run test test-win64 bench validate campaign browser clean native native-win64 c-host mutation interop
+.PHONY: setup build run test toolchain kernel test-win64 bench validate campaign browser clean native native-win64 c-host mutation interop
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml cosim/_kernel.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
@@ -22,7 +22,7 @@ build/SpaceRobot.ssp: $(STAMP) $(SOURCES)
 	$(PY) build_fmus.py
 
 # NATIVE=1: the same study on the native FMUs (built first; needs a C++ compiler)
-run: build
+run: build kernel
 ifdef NATIVE
 	@$(MAKE) --no-print-directory native
 	$(PY) -m study --ssp build/native/SpaceRobot.ssp --out results
@@ -30,17 +30,28 @@ else
 	$(PY) -m study --ssp build/SpaceRobot.ssp --out results
 endif
 
-test: build
-	@tests/hosts/build.sh || echo "make test: no C host (see above); tests/test_c_host.py will skip"
+# The C host first: as root with apt-get (CI) it installs the C compiler, which the set-up then
+# finds for the master's compiled loop (cosim/_kernel.c) and `make native` for the native FMUs.
+test: toolchain build kernel
 	@$(MAKE) --no-print-directory native || echo "make test: no native build (see above); the native tests will skip"
 	$(PY) -m pytest
+
+toolchain:
+	@tests/hosts/build.sh || echo "make test: no C host (see above); tests/test_c_host.py will skip"
+
+# The master's compiled loop, cosim/_kernel.c (docs/master.md): pip builds it with the package if a
+# C compiler is there; this builds it if one was installed after the environment was made.
+kernel: $(STAMP)
+	@$(PY) -c "import cosim.kernel as k; raise SystemExit(not k.AVAILABLE)" 2>/dev/null \
+		|| { command -v $${CC:-cc} >/dev/null 2>&1 && $(PY) -m pip install --quiet --no-deps -e . ; } \
+		|| echo "make: no C compiler: the master runs its Python loop (cosim/kernel.py)"
 
 # The C FMI host of tests/test_c_host.py (tests/hosts/fmi2host.c -> build/hosts/fmi2host). As root
 # with apt-get (CI) it installs its build dependencies itself; otherwise it names what is missing.
 c-host:
 	tests/hosts/build.sh
 
-bench: build
+bench: build kernel
 	@$(MAKE) --no-print-directory native || echo "make bench: no native build (see above); no native rows"
 	$(PY) -m verification.bench --ssp build/SpaceRobot.ssp --native build/native --out results/bench.json
 

@@ -31,12 +31,15 @@ from typing import Callable
 
 import numpy as np
 
+from . import kernel
 from .algorithm import Algorithm, algorithm_named
 from .fmu import NUMERIC, FmuInstance, SimulationError, enumeration_value, unit_of
 from .ssd import SystemDescription, SystemDescriptionError, display
 
 #: More communication steps than this in one run are refused up front (bounded work).
 MAX_STEPS = 10**9
+#: The loops that can run the communication steps (``CoSimulation.run``).
+LOOPS = ("auto", "compiled", "python")
 #: SSP value types (from an .ssv) each FMI type accepts.
 _SSV_TYPES = {"Real": {"Real"}, "Integer": {"Integer"}, "Boolean": {"Boolean"},
               "String": {"String"}, "Enumeration": {"Enumeration", "Integer"}}
@@ -251,6 +254,9 @@ class CoSimulation:
         ``"gauss-seidel"`` (default) or ``"jacobi"``, see ``cosim.algorithm``.
     """
 
+    #: The loop ``run`` uses by default (``LOOPS``).
+    loop = "auto"
+
     def __init__(self, system: SystemDescription, record: list[str] | None = None,
                  algorithm: str | Algorithm = "gauss-seidel"):
         self.system = system
@@ -391,15 +397,23 @@ class CoSimulation:
     def run(self, stop: float | None = None, step: float | None = None,
             start: float | None = None, recorder=None,
             progress: Callable[[int, int], None] | None = None,
-            signals: tuple = (signal.SIGINT,)):
+            signals: tuple = (signal.SIGINT,), loop: str | None = None):
         """Initialize, run from start to stop with a fixed step, record, free the FMUs.
 
         Defaults come from the SSD's DefaultExperiment. On a failure (SimulationError) or one
         of ``signals`` (Interrupted; the command line adds SIGTERM, a library caller in a pool
         may prefer the default of its SIGTERM) the recorder is closed with ``complete = False``
-        and what happened, who failed and when, then the exception is raised. Returns the
+        and what happened, who failed and when, then the exception is raised. ``progress(n,
+        n_steps)`` is called after communication step n, at least once per block of
+        ``_RowBlock.BLOCK_ROWS`` steps and at the end. ``loop`` (``LOOPS``, default the
+        attribute ``loop``, ``"auto"``): ``"compiled"`` runs the steps in C (``cosim.kernel``;
+        ValueError if it cannot), ``"python"`` in Python, ``"auto"`` compiled when it can; both
+        make the same calls with the same numbers, and the status says which ran. Returns the
         recorder.
         """
+        loop = self.loop if loop is None else loop
+        if loop not in LOOPS:
+            raise ValueError(f"loop = {loop!r}: must be one of {', '.join(LOOPS)}")
         exp = self.system.experiment
         start = exp.start_time if start is None else start
         stop = exp.stop_time if stop is None else stop
@@ -411,7 +425,7 @@ class CoSimulation:
             recorder.open(self.record_columns, self.record_units)
         status = {"complete": False, "algorithm": self.algorithm.name, "start": start,
                   "stop": stop, "step": step}
-        t = last = clock.time(0)
+        at = _Position(clock.time(0))
         rows = None if recorder is None else _RowBlock(recorder, self.outputs,
                                                        None if self._record_all
                                                        else self._record_index)
@@ -420,36 +434,22 @@ class CoSimulation:
             try:
                 self.initialize(start, stop)
                 self.exchange()
-                keep = None if rows is None else rows.keep
-                calls = [call for _, _, call in self.calls]
-                steps = [step for _, step in self.steppers]
-                time_at, step_size = clock.time, clock.step_size
-                for n in range(n_steps + 1):
-                    if keep is not None:
-                        keep(t)
-                    last = t
-                    if progress is not None:
-                        progress(n, n_steps)
-                    if n == n_steps:
-                        break
-                    if signals.received:
-                        raise Interrupted(t, signals.received)
-                    h = step_size(n)
-                    for step in steps:
-                        step(t, h)
-                    t = time_at(n + 1)
-                    for call in calls:
-                        call()
+                program = self._program(loop)
+                status["loop"] = "python" if program is None else "compiled"
+                if program is None:
+                    self._python_steps(at, n_steps, clock, rows, progress, signals)
+                else:
+                    self._compiled_steps(program, at, n_steps, clock, rows, progress, signals)
                 status["complete"] = True
             except (SimulationError, KeyboardInterrupt) as exc:
                 # a second Ctrl-C raises inside an FMU call, which then fails: still the user's
                 interrupted = signals.received or isinstance(exc, KeyboardInterrupt)
                 failure = exc if isinstance(exc, Interrupted) or not interrupted \
-                    else Interrupted(last, signals.received or signal.SIGINT)
+                    else Interrupted(at.last, signals.received or signal.SIGINT)
                 if isinstance(failure, SimulationError) and (
                         failure.time is None or failure.function not in ("fmi2DoStep",
                                                                          "record")):
-                    failure.time = t  # the communication point at which the call failed
+                    failure.time = at.t  # the communication point at which the call failed
                 status.update(reason=failure.reason, failed_component=failure.component,
                               function=failure.function, time=failure.time,
                               message=str(failure), interrupted=isinstance(failure, Interrupted))
@@ -459,9 +459,81 @@ class CoSimulation:
                     raise failure from exc
                 raise
             finally:
-                status["last_time"] = last
+                status["last_time"] = at.last
                 self._finish(recorder, rows, status, failure)
         return recorder
+
+    def _program(self, loop: str) -> kernel.Program | None:
+        """The compiled loop's program of the bound calls, or None for the Python loop."""
+        if loop == "python":
+            return None
+        program = kernel.program([step for _, step in self.steppers],
+                                 [call for _, _, call in self.calls])
+        if program is None and loop == "compiled":
+            raise ValueError("loop = 'compiled': " + (
+                "the extension cosim._kernel was not built (pip builds it when a C compiler "
+                "and Python's headers are installed)" if not kernel.AVAILABLE else
+                "a transfer of this system has no compiled form (String variables)"))
+        return program
+
+    def _python_steps(self, at: _Position, n_steps: int, clock, rows, progress, signals) -> None:
+        """The communication steps in Python: per step every fmi2DoStep, then the exchange."""
+        keep = None if rows is None else rows.keep
+        calls = [call for _, _, call in self.calls]
+        steps = [step for _, step in self.steppers]
+        time_at, step_size = clock.time, clock.step_size
+        t = at.t
+        for n in range(n_steps + 1):
+            if keep is not None:
+                keep(t)
+            at.last = t
+            if progress is not None:
+                progress(n, n_steps)
+            if n == n_steps:
+                break
+            if signals.received:
+                raise Interrupted(t, signals.received)
+            h = step_size(n)
+            for step in steps:
+                step(t, h)
+            t = at.t = time_at(n + 1)
+            for call in calls:
+                call()
+
+    def _compiled_steps(self, program: kernel.Program, at: _Position, n_steps: int, clock, rows,
+                        progress, signals) -> None:
+        """The same steps in C, a block of rows at a time (``cosim.kernel``); the times, the
+        rows, progress and signals are handled here between blocks."""
+        size = _RowBlock.BLOCK_ROWS
+        times, sizes = np.empty(size + 1), np.empty(size)
+        time_at, step_size = clock.time, clock.step_size
+        if rows is not None:
+            rows.keep(at.t)
+        at.last = at.t
+        if progress is not None:
+            progress(0, n_steps)
+        n = 0
+        while n < n_steps:
+            if signals.received:
+                raise Interrupted(at.t, signals.received)
+            m = min(n_steps - n, size if rows is None else rows.free())
+            times[:m + 1] = [time_at(n + k) for k in range(m + 1)]
+            sizes[:m] = [step_size(n + k) for k in range(m)]
+            done = program.run(times, sizes, m, self.outputs,
+                               None if rows is None else rows.next_row())
+            n += done
+            at.t = at.last = float(times[done])
+            if rows is not None:
+                rows.took(times[1:done + 1])
+            if progress is not None:
+                progress(n, n_steps)
+            if done < m:
+                part, status, stepper = program.failure()
+                if not stepper:  # the FMUs had stepped: the exchange of t_n+1 failed
+                    at.t = float(times[done + 1])
+                part.fail(status, float(times[done]))
+                raise SimulationError(None, "run", at.t, what=f"the compiled loop stopped "
+                                      f"with status {status} and no error")  # pragma: no cover
 
     def _finish(self, recorder, rows, status: dict, failure) -> None:
         """Free the FMUs, then hand the last rows to the recorder and close it; a recorder
@@ -490,6 +562,16 @@ class CoSimulation:
             fmu.close()
 
 
+class _Position:
+    """Where a run is: ``t``, the communication point reached (s); ``last``, the time of the
+    last row kept (s)."""
+
+    __slots__ = ("t", "last")
+
+    def __init__(self, t: float):
+        self.t = self.last = t
+
+
 class _RowBlock:
     """The rows of the last communication points, kept in a preallocated block of
     ``BLOCK_ROWS`` rows and handed to the recorder together (``record_block``, or ``record``
@@ -513,6 +595,22 @@ class _RowBlock:
         np.copyto(self.views[i], self.outputs)
         self.pending = i + 1
         if i + 1 == self.BLOCK_ROWS:
+            self.flush()
+
+    def free(self) -> int:
+        """Rows left in the block."""
+        return self.BLOCK_ROWS - self.pending
+
+    def next_row(self) -> int:
+        """The address of the next free row (the compiled loop writes rows there)."""
+        return self.block.ctypes.data + self.pending * self.block.strides[0]
+
+    def took(self, times: np.ndarray) -> None:
+        """The compiled loop wrote ``len(times)`` rows at ``next_row``, of these times (s)."""
+        i, n = self.pending, len(times)
+        self.times[i:i + n] = times
+        self.pending = i + n
+        if self.pending == self.BLOCK_ROWS:
             self.flush()
 
     def flush(self) -> None:
@@ -555,4 +653,7 @@ def _gather(outputs: np.ndarray, runs: list[tuple[int, int]], buffer: np.ndarray
         for target, source in copies:
             copyto(target, source)
         transfer()
+    push.compiled = kernel.around(getattr(transfer, "compiled", None), before=[
+        kernel.op(kernel.COPY, len(target), target.ctypes.data, source.ctypes.data)
+        for target, source in copies], keep=(copies,))
     return push

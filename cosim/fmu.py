@@ -7,7 +7,9 @@ messages. After fmi2Fatal nothing else is called on the instance (the standard f
 Transfers are prepared once per run (value references, ctypes buffers and C pointers) and
 called several times per communication step: ``getter``/``setter`` move numbers (Real,
 Integer, Enumeration, Boolean) between the FMU and float64 numpy buffers, ``string_getter``/
-``string_setter`` move String values through a Python list.
+``string_setter`` move String values through a Python list. Each prepared number transfer and
+``stepper`` also carries ``compiled`` (``cosim.kernel.Compiled``): the same work for the
+master's compiled loop.
 """
 from __future__ import annotations
 
@@ -23,6 +25,9 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import calloc, free
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2ValueReference)
+
+from . import kernel
+from .kernel import Compiled
 
 STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
 FATAL = 4
@@ -232,6 +237,11 @@ class FmuInstance:
             status = c_function(component, vrs, n, pointer)
             if status > 1:
                 check(function, status)
+        at = kernel.address(c_function)
+        transfer.compiled = None if at is None else Compiled(
+            [kernel.op(kernel.CALL, len(names), pointer.value, function=at,
+                       component=component.value, vr=ctypes.addressof(vrs))],
+            lambda status, t: check(function, status), (array, vrs, c_function))
         return transfer
 
     def getter(self, kind: str, names, out: np.ndarray, check_finite: bool = True):
@@ -248,12 +258,21 @@ class FmuInstance:
             # temporary array (np.isfinite(out).all() costs three times as much)
             dot, zeros, names = out.dot, np.zeros(len(names)), list(names)
 
+            def not_finite():
+                i = int(np.flatnonzero(~np.isfinite(out))[0])
+                raise NonFiniteOutput(self.name, names[i], float(out[i]), list(self.log))
+
             def get_real():
                 transfer()
                 check = dot(zeros)
                 if check != check:
-                    i = int(np.flatnonzero(~np.isfinite(out))[0])
-                    raise NonFiniteOutput(self.name, names[i], float(out[i]), list(self.log))
+                    not_finite()
+
+            def fail(status, t):
+                not_finite() if status == kernel.NON_FINITE else transfer.compiled.fail(status, t)
+            get_real.compiled = kernel.around(
+                transfer.compiled, after=[kernel.op(kernel.FINITE, len(names), out.ctypes.data)],
+                fail=fail, keep=(out,))
             return get_real
         scratch = np.zeros(len(names), dtype=dtype)
         transfer, copyto = self._batched(f"fmi2Get{part}", names, scratch), np.copyto
@@ -261,6 +280,9 @@ class FmuInstance:
         def get_numbers():
             transfer()
             copyto(out, scratch)
+        get_numbers.compiled = kernel.around(transfer.compiled, after=[
+            kernel.op(kernel.TO_DOUBLE, len(names), out.ctypes.data, scratch.ctypes.data)],
+            keep=(out, scratch))
         return get_numbers
 
     def setter(self, kind: str, names, values: np.ndarray):
@@ -276,6 +298,9 @@ class FmuInstance:
         def set_numbers():
             copyto(scratch, values, casting="unsafe")
             transfer()
+        set_numbers.compiled = kernel.around(transfer.compiled, before=[
+            kernel.op(kernel.TO_INT, len(names), scratch.ctypes.data, values.ctypes.data)],
+            keep=(values, scratch))
         return set_numbers
 
     def string_getter(self, names, store: list, index: list[int]):
@@ -315,8 +340,14 @@ class FmuInstance:
         def step(t: float, h: float) -> None:
             status = c_function(component, c_double(t), c_double(h), true)
             if status > 1:
-                self.time = t
-                self._check("fmi2DoStep", status)
+                fail(status, t)
+
+        def fail(status: int, t: float) -> None:
+            self.time = t
+            self._check("fmi2DoStep", status)
+        at = kernel.address(c_function)
+        step.compiled = None if at is None else Compiled(
+            [kernel.op(kernel.STEP, function=at, component=component.value)], fail, (c_function,))
         return step
 
     def close(self) -> None:

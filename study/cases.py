@@ -73,8 +73,8 @@ def run_case(ssp: str, case: str, out: str, stop: float, step: float, position: 
                         unit="step", mininterval=0.5, disable=not bar, dynamic_ncols=True)
     every = max(1, n_steps // 200)
 
-    def progress(n: int, total: int) -> None:
-        if n % every == 0 or n == total:
+    def progress(n: int, total: int) -> None:  # per step or per block of steps (the loops)
+        if n - progress_bar.n >= every or n == total:
             progress_bar.update(n - progress_bar.n)
 
     tic = time.perf_counter()

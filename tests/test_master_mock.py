@@ -17,12 +17,26 @@ import numpy as np
 import pytest
 
 import cosim
+from cosim import execution, kernel
 from cosim.__main__ import main as cli
 from cosim.recorder import read_csv
 from master_mocks import build_mocks, write_ssd
 
 pytestmark = pytest.mark.fmu
 H = 0.01  # the mocks' step (s), a whole number of ns for Jacobi
+
+
+@pytest.fixture(autouse=True, params=["compiled", "python"])
+def master_loop(request, monkeypatch) -> str:
+    """Every test twice: the master's compiled loop (``cosim.kernel``) in blocks of 3 steps, so
+    the mocks' 20 steps make several blocks and a partial last one, and its Python loop."""
+    if request.param == "compiled":
+        if not kernel.AVAILABLE:
+            pytest.skip("cosim._kernel was not built (no C compiler when the package was installed)")
+        monkeypatch.setattr(execution._RowBlock, "BLOCK_ROWS", 3)
+    monkeypatch.setattr(cosim.CoSimulation, "loop", "auto" if request.param == "compiled"
+                        else "python")
+    return request.param
 
 
 @pytest.fixture(scope="session")
@@ -330,40 +344,47 @@ def test_simulate_runs_the_variant_asked_for(mocks, tmp_path):
 
 @pytest.mark.skipif(signal.getsignal(signal.SIGTERM) is not signal.SIG_DFL,
                     reason="SIGTERM has a handler here: the master would not install its own")
-def test_a_signal_stops_the_run_at_the_next_communication_point(mocks, tmp_path):
-    seen = []
+def test_a_signal_stops_the_run_at_the_next_communication_point(mocks, tmp_path, master_loop):
+    """The Python loop reports progress after every step, the compiled one after each block (of
+    3 rows here, the first of which holds t0): both stop at the communication point reached
+    when the signal arrived, with the rows up to it."""
+    seen, sent = [], []
 
     def progress(n, n_steps):
         seen.append((n, n_steps))
-        if n == 3:
+        if n >= 3 and not sent:
+            sent.append(n)
             os.kill(os.getpid(), signal.SIGTERM)  # arrives during this call
 
     sim = cosim.CoSimulation(cosim.read_system_description(chain(mocks, tmp_path)))
     r = cosim.MemoryRecorder()
     with pytest.raises(cosim.Interrupted) as info:
         sim.run(recorder=r, progress=progress, signals=(signal.SIGTERM,))
-    assert seen == [(n, 20) for n in range(4)]
-    assert info.value.signal == signal.SIGTERM and info.value.time == pytest.approx(3 * H)
-    assert str(info.value) == "stopped by SIGTERM at t = 0.03 s"
+    stop, = sent
+    assert stop == (3 if master_loop == "python" else 5)
+    assert seen == [(n, 20) for n in (range(4) if master_loop == "python" else (0, 2, 5))]
+    assert info.value.signal == signal.SIGTERM and info.value.time == pytest.approx(stop * H)
+    assert str(info.value) == f"stopped by SIGTERM at t = {stop * H:g} s"
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # put back
-    assert r.result()["time"].tolist() == pytest.approx([0.0, H, 2 * H, 3 * H])
+    assert r.result()["time"].tolist() == pytest.approx([n * H for n in range(stop + 1)])
     assert (r.status["complete"], r.status["reason"], r.status["interrupted"]) == (
         False, "interrupted", True)
     assert (r.status["algorithm"], r.status["start"], r.status["stop"], r.status["step"]) == (
         "gauss-seidel", 0.0, 0.2, H)
-    assert r.status["message"] == "stopped by SIGTERM at t = 0.03 s"
+    assert r.status["message"] == f"stopped by SIGTERM at t = {stop * H:g} s"
+    assert r.status["loop"] == master_loop
 
 
 def test_a_keyboard_interrupt_inside_the_loop_is_the_users_interruption(mocks, tmp_path):
     def progress(n, n_steps):
-        if n == 2:
+        if n == 5:
             raise KeyboardInterrupt  # as a second Ctrl-C inside a call
 
     sim = cosim.CoSimulation(cosim.read_system_description(chain(mocks, tmp_path)))
     with pytest.raises(cosim.Interrupted) as info:
         sim.run(recorder=cosim.MemoryRecorder(), progress=progress)
-    assert info.value.signal == signal.SIGINT and info.value.time == pytest.approx(2 * H)
-    assert str(info.value) == "interrupted by the user at t = 0.02 s"
+    assert info.value.signal == signal.SIGINT and info.value.time == pytest.approx(5 * H)
+    assert str(info.value) == "interrupted by the user at t = 0.05 s"
 
 
 class FailingOnTheFirstRow(cosim.MemoryRecorder):
