@@ -116,6 +116,7 @@ class CsvRecorder:
             # one row per column (time first): each column of a block is contiguous, so Arrow
             # reads it without a copy
             self._block = np.empty((len(columns) + 1, self.block_rows))
+            self._text = CsvText(len(columns) + 1, self.block_rows)
             self._pending = 0  # rows in the block, not yet written
             self._rows, self._size, self._last_time = 0, 0, None
             self._failed: OSError | None = None
@@ -155,7 +156,7 @@ class CsvRecorder:
             os.close(self._fd)
             self._fd = None
 
-    def _write(self, data: bytes) -> None:
+    def _write(self, data: bytes | memoryview) -> None:
         view = memoryview(data)
         try:
             while view:
@@ -194,7 +195,7 @@ class CsvRecorder:
         if n == 0:
             return
         try:
-            self._write(csv_text(self._block[:, :n]))
+            self._write(self._text(self._block[:, :n]))
         except OSError as exc:
             exc.time = float(self._block[0, n - 1])  # the master names this row's time
             raise
@@ -235,17 +236,39 @@ class CsvRecorder:
             raise error
 
 
+#: Bytes a field may take: the longest shortest-round-trip text of a double is 25 characters
+#: (``-0.0000012345678901234567``, ``-2.2250738585072014e-308`` is 24), plus its separator;
+#: rounded up, so that a block always fits its buffer.
+FIELD_BYTES = 32
+
+
+class CsvText:
+    """Formats blocks of up to ``max_rows`` rows of ``n_columns`` columns as CSV text
+    (``csv_text``) into one buffer allocated once. A new buffer per block (and its copy into
+    a bytes object) cost a few thousand page faults per run, as much system time as a tenth of
+    the formatting."""
+
+    def __init__(self, n_columns: int, max_rows: int):
+        import pyarrow as pa
+        self._buffer = pa.allocate_buffer(FIELD_BYTES * max(1, n_columns) * max(1, max_rows))
+        self._names = [str(i) for i in range(n_columns)]  # Arrow's columns need names; unwritten
+
+    def __call__(self, columns: np.ndarray) -> memoryview:
+        """The text of ``columns`` (2-D, one row of the array per CSV column), valid until the
+        next call."""
+        import pyarrow as pa
+        import pyarrow.csv as pa_csv
+        table = pa.Table.from_arrays([pa.array(c) for c in columns], names=self._names)
+        writer = pa.FixedSizeBufferWriter(self._buffer)
+        pa_csv.write_csv(table, writer, pa_csv.WriteOptions(include_header=False))
+        return memoryview(self._buffer)[:writer.tell()]
+
+
 def csv_text(columns: np.ndarray) -> bytes:
     """CSV rows (no header) of ``columns`` (2-D, one row of the array per CSV column): every
     double as its shortest round-trip text (``0``, ``0.1``, ``-1e-300``, ``nan``, ``inf``), by
     Arrow's CSV writer."""
-    import pyarrow as pa
-    import pyarrow.csv as pa_csv
-    table = pa.Table.from_arrays([pa.array(c) for c in columns],
-                                 names=[str(i) for i in range(len(columns))])  # not written
-    sink = pa.BufferOutputStream()
-    pa_csv.write_csv(table, sink, pa_csv.WriteOptions(include_header=False))
-    return sink.getvalue().to_pybytes()
+    return bytes(CsvText(*columns.shape)(columns))
 
 
 def read_csv(path: Path | str) -> dict[str, np.ndarray]:

@@ -70,6 +70,20 @@ def _plot(ax, t: np.ndarray, y: np.ndarray, *args, semilogy: bool = False, **kw)
     return (ax.semilogy if semilogy else ax.plot)(*envelope(t, y), *args, **kw)
 
 
+def _band(ax, t: np.ndarray, y: np.ndarray, bins: int = 1500, **kw):
+    """A chattering signal as the filled band between the per-bin min and max of ``envelope``'s
+    bins: at figure resolution the same picture as its zigzag line (every bin spans the band),
+    without stroking 3000 segments across it, which took Agg most of Fig. 11."""
+    n = len(t) // bins
+    if n < 4:
+        return ax.plot(t, y, **kw)
+    m = n * bins
+    yb = y[:m].reshape(bins, n)
+    return ax.fill_between(np.concatenate((t[:m:n], t[m:])),
+                           np.concatenate((yb.min(axis=1), y[m:])),
+                           np.concatenate((yb.max(axis=1), y[m:])), **kw)
+
+
 def _layout(fig, **margins) -> None:
     """Fixed subplot margins (fractions of the figure) instead of ``fig.tight_layout()``: the
     values it computes for these figures, plus slack for wider tick labels. tight_layout lays
@@ -286,9 +300,11 @@ def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
         unit = units[ch.split("_")[0].rstrip("123")]
         us, uf = smc[f"Controller.u.{ch}"], fsmc[f"Controller.u.{ch}"]
         x = (t - zoom[0]) * 1e3 if zoom else t
-        style = dict(drawstyle="steps-post", marker=".", ms=3) if zoom else {}
-        xs, ys = (x[keep], us[keep]) if zoom else envelope(x[keep], us[keep])
-        ax.plot(xs, ys, color="tab:red", lw=0.5, alpha=0.7, label="SMC (sgn)", **style)
+        smc_style = dict(color="tab:red", lw=0.5, alpha=0.7, label="SMC (sgn)")
+        if zoom:
+            ax.plot(x[keep], us[keep], drawstyle="steps-post", marker=".", ms=3, **smc_style)
+        else:
+            _band(ax, x[keep], us[keep], **smc_style)
         xf, yf = (x[keep], uf[keep]) if zoom else envelope(x[keep], uf[keep])
         ax.plot(xf, yf, color="tab:blue", lw=1.6, label="FSMC (fuzzy)",
                 **({"drawstyle": "steps-post"} if zoom else {}))

@@ -126,10 +126,10 @@ def write_gif(frames: list[np.ndarray], out: Path, fps: float) -> Path:
     strip = Image.fromarray(np.concatenate([frames[i][..., :3] for i in picks], axis=0))
     palette = np.array(strip.quantize(colors=256, method=Image.Quantize.MEDIANCUT)
                        .getpalette()[:768], dtype=float).reshape(-1, 3)
-    nearest = np.empty(len(colours), dtype=np.uint8)
-    for i in range(0, len(colours), 4096):  # (colours x palette) distances, in slices
-        d = ((rgb[i:i + 4096, None, :] - palette[None]) ** 2).sum(axis=-1)
-        nearest[i:i + 4096] = d.argmin(axis=1)
+    # nearest entry: argmin over the palette of |c - p|^2 - |c|^2 = |p|^2 - 2 c.p, one matrix
+    # product; every term is a whole number below 2^53, so exact, and ties go to the first
+    # entry as with the distances themselves
+    nearest = ((palette ** 2).sum(axis=1) - 2.0 * rgb @ palette.T).argmin(axis=1).astype(np.uint8)
     lookup = np.zeros(1 << 24, dtype=np.uint8)
     lookup[colours] = nearest
     flat = palette.astype(np.uint8).ravel().tolist()
