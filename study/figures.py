@@ -7,9 +7,7 @@ rad, as the paper's Table 4 states them; positions in m, forces in N, torques in
 from __future__ import annotations
 
 import functools
-import multiprocessing
 import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import matplotlib
@@ -40,7 +38,8 @@ DPI = 110
 def _save(fig, out: Path) -> Path:
     out = Path(out)
     tmp = out.with_name(out.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=DPI)
+    # zlib level 1 instead of Pillow's 6: a fifth of the encoding time for files ~1.3x larger
+    fig.savefig(tmp, dpi=DPI, pil_kwargs={"compress_level": 1})
     plt.close(fig)
     os.replace(tmp, out)
     return out
@@ -323,22 +322,23 @@ def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
 
 # -- all figures of the study ----------------------------------------------------------------
 def _figure_jobs(runs: dict, out: Path) -> dict[str, tuple]:
-    """Every figure of the report as (function, args), so they can be drawn in parallel."""
+    """Every figure of the report as (function, args), so they can be drawn in parallel; the
+    slowest first (as measured: Fig. 10 0.6 s, Fig. 6 0.25 s)."""
     nominal = runs["fsmc-nominal"]
     stop = nominal["time"][-1]
     zoom = (min(10.0, stop / 2), min(10.0, stop / 2) + 20 * (nominal["time"][1] - nominal["time"][0]))
     return {
-        "fig3c": (fig3c_fuzzy_map, out / "fig3c_fuzzy_map.png"),
-        "fig6": (fig6_desired, nominal, out / "fig6_desired.png"),
-        "fig7": (fig7_tracking, nominal, out / "fig7_tracking.png", "fsmc-nominal"),
-        "fig8": (fig8_actuation, nominal, out / "fig8_actuation.png", "fsmc-nominal"),
-        "fig9": (fig9_sliding, nominal, out / "fig9_sliding.png", "fsmc-nominal"),
         "fig10": (fig10_disturbance, runs["fsmc-disturbance"], out / "fig10_disturbance.png",
                   "fsmc-disturbance", runs["smc-disturbance"], "smc-disturbance"),
-        "fig11": (fig11_fsmc_vs_smc, nominal, runs["smc-nominal"],
-                  out / "fig11_fsmc_vs_smc.png", "nominal"),
         "fig11zoom": (functools.partial(fig11_fsmc_vs_smc, zoom=zoom), nominal,
                       runs["smc-nominal"], out / "fig11_fsmc_vs_smc_zoom.png", "nominal"),
+        "fig7": (fig7_tracking, nominal, out / "fig7_tracking.png", "fsmc-nominal"),
+        "fig11": (fig11_fsmc_vs_smc, nominal, runs["smc-nominal"],
+                  out / "fig11_fsmc_vs_smc.png", "nominal"),
+        "fig8": (fig8_actuation, nominal, out / "fig8_actuation.png", "fsmc-nominal"),
+        "fig9": (fig9_sliding, nominal, out / "fig9_sliding.png", "fsmc-nominal"),
+        "fig3c": (fig3c_fuzzy_map, out / "fig3c_fuzzy_map.png"),
+        "fig6": (fig6_desired, nominal, out / "fig6_desired.png"),
     }
 
 
@@ -350,16 +350,19 @@ def _draw(name: str) -> Path:
     return f(*args)
 
 
-def make_figures(runs: dict, out: Path, jobs: int = 1) -> dict[str, Path]:
-    """Draw every figure of the report from the loaded runs ``{case: {column: array}}`` into
-    ``out``, on ``jobs`` forked processes (matplotlib is the slow part); ``{key: path}``."""
+def register(runs: dict, out: Path) -> list[str]:
+    """Make the figures of the loaded runs ``{case: {column: array}}`` (into ``out``) the jobs
+    that processes forked from now on inherit; return their names, the slowest first. Call
+    before the pool that draws them (``submit``) forks its workers."""
     _FIGURES.clear()
     _FIGURES.update(_figure_jobs(runs, out))
-    names = sorted(_FIGURES, key=lambda n: n != "fig11")  # the slowest first
-    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return {name: _draw(name) for name in names}
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
-        return dict(zip(names, pool.map(_draw, names)))
+    return list(_FIGURES)
+
+
+def submit(pool, names: list[str]) -> dict:
+    """Draw the registered figures ``names`` on ``pool`` (a fork-based Executor whose workers
+    were forked after ``register``; None: here, now); ``{name: Future or path}``."""
+    return {n: _draw(n) if pool is None else pool.submit(_draw, n) for n in names}
 
 
 def main(argv=None) -> int:

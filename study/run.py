@@ -28,9 +28,11 @@ file.
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from cosim.algorithm import check_run_arguments
@@ -70,18 +72,33 @@ def write_outputs(out: Path, statuses: dict | None, wall_runs: float, args, tic:
         for stale in [*out.glob("fig*.png"), *out.glob("motion-*.gif"), *out.glob("viewer-*.html")]:
             stale.unlink()
     else:
-        # imported here: matplotlib and the viewer are half of the start-up of a --no-figures run
-        from viewer.report import write_motion
-
-        from . import figures
-        paths = figures.make_figures(runs, out, args.jobs)
-        motion = write_motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
-                              gifs=("nominal", "disturbance"), jobs=args.jobs)
+        paths, motion = draw(out, runs, args.jobs)
     facts["run"]["wall_total"] = time.perf_counter() - tic
     atomic_write_text(out / "report.md", report.render(facts, sections,
                                                        {k: p.name for k, p in paths.items()})
                       + "\n".join(motion) + "\n")
     return facts
+
+
+def draw(out: Path, runs: dict, jobs: int) -> tuple[dict, list[str]]:
+    """The figures, GIFs and 3D pages of the runs, on one pool of ``jobs`` forked processes:
+    the GIFs (the longest jobs) first, then the figures, the slowest first, while this process
+    builds the pages. Returns ``({key: figure path}, report section of the motion)``."""
+    # imported here: matplotlib and the viewer are half of the start-up of a --no-figures run
+    from viewer.report import Motion
+
+    from . import figures
+    names = figures.register(runs, out)  # before the pool forks: its workers inherit them
+    motion = Motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
+                    gifs=("nominal", "disturbance"))
+    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        motion.submit(None)
+        return figures.submit(None, names), motion.finish()
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        motion.submit(pool)
+        futures = figures.submit(pool, names)
+        section = motion.finish()
+        return {n: f.result() for n, f in futures.items()}, section
 
 
 def main(argv=None) -> int:

@@ -115,11 +115,15 @@ def write_gif(frames: list[np.ndarray], out: Path, fps: float) -> Path:
     frame costs one table lookup per pixel (Pillow's own per-frame quantisation cost 35 ms a
     frame, and its mapping onto a given palette is approximate: white came out as 250)."""
     from PIL import Image
-    # each pixel as one 24-bit number R + G << 8 + B << 16 (little-endian bytes R, G, B, A)
-    packed = [f.view("<u4")[..., 0] & 0xFFFFFF for f in frames]
+    # each pixel as one 24-bit number R + G << 8 + B << 16 (little-endian bytes R, G, B, A),
+    # one frame at a time into one buffer (a packed copy of every frame was 16 000 page faults)
+    packed = np.empty(frames[0].shape[:2], dtype=np.uint32)
+
+    def pack(frame: np.ndarray) -> np.ndarray:
+        return np.bitwise_and(frame.view("<u4")[..., 0], 0xFFFFFF, out=packed)
     used = np.zeros(1 << 24, dtype=bool)
-    for p in packed:
-        used[p] = True
+    for f in frames:
+        used[pack(f)] = True
     colours = np.flatnonzero(used)
     rgb = np.column_stack((colours & 255, (colours >> 8) & 255, colours >> 16)).astype(float)
     picks = np.unique(np.linspace(0, len(frames) - 1, 4).round().astype(int))
@@ -134,8 +138,8 @@ def write_gif(frames: list[np.ndarray], out: Path, fps: float) -> Path:
     lookup[colours] = nearest
     flat = palette.astype(np.uint8).ravel().tolist()
     images = []
-    for p in packed:
-        image = Image.fromarray(lookup[p], mode="P")
+    for f in frames:
+        image = Image.fromarray(lookup[pack(f)], mode="P")
         image.putpalette(flat)
         images.append(image)
     tmp = out.with_name(f".{out.stem}.tmp{out.suffix}")

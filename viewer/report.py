@@ -3,7 +3,8 @@
 A study calls ``write_motion`` once with its loaded runs; it writes, into the study's folder,
 ``motion-<pair>.gif`` for the pairs named in ``gifs`` and ``viewer-<pair>.html`` for every pair,
 and returns the markdown lines that embed them (file sizes, frame rate and render times
-included). The GIFs are drawn in forked worker processes while the pages are built.
+included). The GIFs are drawn in forked worker processes while the pages are built; a caller
+with its own process pool (the study draws its figures in the same one) uses ``Motion``.
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from .animation import animate
+from .animation import AnimationInfo, animate
 from .page import visualizer, write_html
 from .runs import Robot, Run, run_from_columns
 
@@ -28,6 +29,42 @@ def _mb(n: int) -> str:
 def _triangles(info) -> str:
     """", 11 meshes, 19718 triangles per run" (a GIF's or page's info), "" without meshes."""
     return f", {info.meshes} meshes, {info.triangles} triangles per run" if info.meshes else ""
+
+
+class Motion:
+    """The viewers of run pairs in two halves, so that a caller's pool can draw the GIFs among
+    its other jobs: ``submit(pool)`` hands the GIFs to a forked process pool (None: drawn
+    here, now), ``finish()`` builds the pages in this process meanwhile, waits for the GIFs
+    and returns the report section. Arguments as ``write_motion``."""
+
+    def __init__(self, out: Path | str, runs: Mapping[str, Mapping],
+                 pairs: Mapping[str, Sequence[str]], gifs: Sequence[str] = (),
+                 robot: Robot | None = None, fps: float = 10.0, speed: float = 5.0,
+                 level: int = 2):
+        self.out, self.pairs, self.level = Path(out), pairs, level
+        self.robot = robot or Robot.from_description()
+        unknown = sorted({g for g in gifs if g not in pairs})
+        if unknown:
+            raise ValueError(f"gifs {unknown}: not among the pairs {sorted(pairs)}")
+        self.selected = {p: [run_from_columns(runs[n], n, n) for n in names]
+                         for p, names in pairs.items()}
+        self.gif_args = {p: (self.selected[p], self.robot, self.out / f"motion-{p}.gif", fps,
+                             speed) for p in gifs}
+        self.gifs: dict = {}
+
+    def submit(self, pool=None) -> None:
+        """Start the GIFs on ``pool`` (an Executor), or draw them now if None."""
+        for p, a in self.gif_args.items():
+            self.gifs[p] = _gif_job(*a) if pool is None else pool.submit(_gif_job, *a)
+
+    def finish(self) -> list[str]:
+        """Build the pages, wait for the GIFs, return the report section (markdown lines)."""
+        vis = visualizer()
+        page_info = {p: write_html(r, self.robot, self.out / f"viewer-{p}.html", vis=vis)
+                     for p, r in self.selected.items()}
+        gif_info = {p: g if isinstance(g, AnimationInfo) else g.result()
+                    for p, g in self.gifs.items()}
+        return _section(self.robot, self.pairs, gif_info, page_info, self.level)
 
 
 def write_motion(out: Path | str, runs: Mapping[str, Mapping], pairs: Mapping[str, Sequence[str]],
@@ -54,29 +91,18 @@ def write_motion(out: Path | str, runs: Mapping[str, Mapping], pairs: Mapping[st
     level : int
         Heading level of the section.
     """
-    out = Path(out)
-    robot = robot or Robot.from_description()
-    unknown = sorted({g for g in gifs if g not in pairs})
-    if unknown:
-        raise ValueError(f"gifs {unknown}: not among the pairs {sorted(pairs)}")
-    selected = {p: [run_from_columns(runs[n], n, n) for n in names] for p, names in pairs.items()}
-    gif_args = {p: (selected[p], robot, out / f"motion-{p}.gif", fps, speed) for p in gifs}
-
-    def pages() -> dict:
-        vis = visualizer()
-        return {p: write_html(r, robot, out / f"viewer-{p}.html", vis=vis)
-                for p, r in selected.items()}
-
-    if jobs > 1 and gifs and "fork" in multiprocessing.get_all_start_methods():
-        with ProcessPoolExecutor(max_workers=min(jobs, len(gifs)),
+    motion = Motion(out, runs, pairs, gifs, robot, fps, speed, level)
+    if jobs > 1 and motion.gif_args and "fork" in multiprocessing.get_all_start_methods():
+        with ProcessPoolExecutor(max_workers=min(jobs, len(motion.gif_args)),
                                  mp_context=multiprocessing.get_context("fork")) as pool:
-            futures = {p: pool.submit(_gif_job, *a) for p, a in gif_args.items()}
-            page_info = pages()  # meanwhile, in this process
-            gif_info = {p: f.result() for p, f in futures.items()}
-    else:
-        gif_info = {p: _gif_job(*a) for p, a in gif_args.items()}
-        page_info = pages()
+            motion.submit(pool)
+            return motion.finish()  # the pages are built here meanwhile
+    motion.submit(None)
+    return motion.finish()
 
+
+def _section(robot: Robot, pairs, gif_info: dict, page_info: dict, level: int) -> list[str]:
+    """The report section of the GIFs and pages written."""
     h = "#" * level
     meshes = robot.skeleton.meshes
     links = (f"the links as the robot's {len(meshes)} visual meshes from its URDF, decimated,"
