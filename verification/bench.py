@@ -71,12 +71,12 @@ FLOOR_RECORD = ([f"Plant.{g}.{c}" for g in ("q", "qd") for c in cfg.COORDINATES]
                 + [f"Plant.ee.{a}" for a in "xyz"])
 
 
-def master(ssp: Path, stop: float, step: float) -> float:
+def master(ssp: Path, stop: float, step: float, loop: str = "auto") -> float:
     """Wall seconds of our master (set-up, run, recording the floor's variables to memory,
-    free)."""
+    free), with its compiled loop where it can (``loop``: see ``CoSimulation.run``)."""
     def run():
         sim = CoSimulation(read_system_description(ssp, CASE), record=FLOOR_RECORD)
-        sim.run(stop=stop, step=step, recorder=MemoryRecorder())
+        sim.run(stop=stop, step=step, recorder=MemoryRecorder(), loop=loop)
     return _wall(run)[0]
 
 
@@ -95,7 +95,8 @@ def libcosim(ssp: Path, stop: float, step: float) -> float | None:
 # -- 4: where the master's time goes ---------------------------------------------------------
 class TimedCoSimulation(CoSimulation):
     """The master with a stopwatch around every FMI call, per FMU and call kind. ``clock``:
-    wall time by default; a subclass may count CPU time (``time.thread_time``)."""
+    wall time by default; a subclass may count CPU time (``time.thread_time``). The wrapped
+    calls have no compiled form: this runs the Python loop."""
 
     clock = staticmethod(time.perf_counter)
 

@@ -6,8 +6,8 @@
 1. the compiled floor: ``native_floor``, the same closed loop in C++ without FMI, built from the
    same sources as the FMUs (native/floor/floor.cpp);
 2. the native FMUs through our master (``verification.bench.master``: set-up, run, recording the
-   floor's variables, free), and where its CPU time goes per FMU and call kind
-   (``cpu_breakdown``), per call;
+   floor's variables, free) with its compiled loop (``cosim.kernel``), and with its Python loop,
+   and where the Python loop's CPU time goes per FMU and call kind (``cpu_breakdown``), per call;
 3. the native FMUs in libcosim (libcosimpy), if installed;
 4. for scale, the pythonfmu FMUs through our master.
 
@@ -67,6 +67,14 @@ def cpu_breakdown(ssp: Path, stop: float, step: float) -> dict:
     return {"cpu_s": total, "calls_s": calls, "overhead_s": total - sum(calls.values())}
 
 
+def _loop_used(ssp: Path) -> str:
+    """Which loop our master takes on ``ssp`` by default ("compiled" or "python")."""
+    from cosim.recorder import MemoryRecorder
+    from cosim.ssd import read_system_description
+    sim = bench.CoSimulation(read_system_description(ssp, bench.CASE), record=bench.FLOOR_RECORD)
+    return sim.run(stop=0.01, step=1e-3, recorder=MemoryRecorder()).status["loop"]
+
+
 def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = ROOT / "build" /
             "SpaceRobot.ssp", stop: float = 20.0, step: float = 1e-3, repeat: int = 3) -> dict:
     """The numbers of the module docstring (seconds; per-call microseconds)."""
@@ -79,6 +87,9 @@ def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = 
         [_clocked(bench.master, ssp, stop, step) for _ in range(repeat)])
     out["master_over_floor"] = out["master_s"] / out["floor_s"]
     out["master_over_floor_cpu"] = out["master_cpu_s"] / out["floor_cpu_s"]
+    out["master_loop"] = _loop_used(ssp)
+    out["python_loop_s"], out["python_loop_cpu_s"] = _best(
+        [_clocked(bench.master, ssp, stop, step, "python") for _ in range(repeat)])
     parts = cpu_breakdown(ssp, stop, step)
     calls = out["steps"] + 1
     out["breakdown_cpu_s"] = parts["calls_s"]
@@ -102,14 +113,17 @@ def report(r: dict) -> str:
              "best of the runs, wall and CPU seconds",
              f"  compiled floor (C++, no FMI)   wall {r['floor_s']:8.3f}  cpu {r['floor_cpu_s']:8.3f}",
              f"  native FMUs, our master        wall {r['master_s']:8.3f}  cpu {r['master_cpu_s']:8.3f}"
-             f"  ({r['master_over_floor']:.2f} x floor wall, {r['master_over_floor_cpu']:.2f} x cpu)"]
+             f"  ({r['master_over_floor']:.2f} x floor wall, {r['master_over_floor_cpu']:.2f} x cpu;"
+             f" {r['master_loop']} loop)",
+             f"  the same, Python loop          wall {r['python_loop_s']:8.3f}  cpu "
+             f"{r['python_loop_cpu_s']:8.3f}  ({r['python_loop_s'] / r['floor_s']:.2f} x floor wall)"]
     if r.get("libcosim_s") is not None:
         lines.append(f"  native FMUs, libcosim          wall {r['libcosim_s']:8.3f}  cpu "
                      f"{r['libcosim_cpu_s']:8.3f}")
     if r.get("python_fmus_master_s") is not None:
         lines.append(f"  pythonfmu FMUs, our master     wall {r['python_fmus_master_s']:8.3f}  cpu "
                      f"{r['python_fmus_master_cpu_s']:8.3f}")
-    lines.append("  our master's CPU time per call (native FMUs, one run):")
+    lines.append("  our master's CPU time per call (native FMUs, Python loop, one run):")
     for key, us in sorted(r["per_call_cpu_us"].items(), key=lambda kv: -kv[1]):
         lines.append(f"    {key:28s} {us:8.2f} us/step  ({r['breakdown_cpu_s'][key]:.3f} s)")
     own = r["master_own_cpu_s"]

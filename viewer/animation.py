@@ -122,18 +122,24 @@ def write_gif(frames: list[np.ndarray], out: Path, fps: float) -> Path:
     def pack(frame: np.ndarray) -> np.ndarray:
         return np.bitwise_and(frame.view("<u4")[..., 0], 0xFFFFFF, out=packed)
     used = np.zeros(1 << 24, dtype=bool)
-    for f in frames:
-        used[pack(f)] = True
+    first = pack(frames[0]).copy()
+    used[first] = True
+    for f in frames[1:]:  # most of a frame is the still background of the first: skip it
+        p = pack(f)
+        used[p[p != first]] = True
     colours = np.flatnonzero(used)
     rgb = np.column_stack((colours & 255, (colours >> 8) & 255, colours >> 16)).astype(float)
     picks = np.unique(np.linspace(0, len(frames) - 1, 4).round().astype(int))
     strip = Image.fromarray(np.concatenate([frames[i][..., :3] for i in picks], axis=0))
     palette = np.array(strip.quantize(colors=256, method=Image.Quantize.MEDIANCUT)
                        .getpalette()[:768], dtype=float).reshape(-1, 3)
-    # nearest entry: argmin over the palette of |c - p|^2 - |c|^2 = |p|^2 - 2 c.p, one matrix
+    # nearest entry: argmin over the palette of |c - p|^2 - |c|^2 = |p|^2 - 2 c.p, a matrix
     # product; every term is a whole number below 2^53, so exact, and ties go to the first
-    # entry as with the distances themselves
-    nearest = ((palette ** 2).sum(axis=1) - 2.0 * rgb @ palette.T).argmin(axis=1).astype(np.uint8)
+    # entry as with the distances themselves. In slices of 1024 colours: a (colours x 256)
+    # temporary of its own would cost more in page faults than the arithmetic.
+    norms, nearest = (palette ** 2).sum(axis=1), np.empty(len(colours), dtype=np.uint8)
+    for i in range(0, len(colours), 1024):
+        nearest[i:i + 1024] = (norms - 2.0 * rgb[i:i + 1024] @ palette.T).argmin(axis=1)
     lookup = np.zeros(1 << 24, dtype=np.uint8)
     lookup[colours] = nearest
     flat = palette.astype(np.uint8).ravel().tolist()
