@@ -161,6 +161,10 @@ def _per_call_us(f, repeats: int) -> float:
 
 
 # -- 6: what users run: the default command line run and the six-case study ---------------
+#: Runs of each "what users run" row (the least wall time is reported).
+USERS_REPEAT = 2
+
+
 def child(command: list[str]) -> tuple[float, float]:
     """(wall, CPU) seconds of ``command`` in a child process (CPU: the child and the processes
     it waited for, user + system), run from the project root with its output discarded."""
@@ -188,11 +192,14 @@ def cli_run(ssp: Path, stop: float) -> tuple[float, float]:
                       "--out", out])
 
 
-def users(builds: dict[str, Path], stop: float) -> dict:
+def users(builds: dict[str, Path], stop: float, repeat: int = 2) -> dict:
     """``{build: {"cli": (wall, CPU), "study": (wall, CPU), "numbers": (wall, CPU)}}`` for each
-    SSP of ``builds`` ("numbers": the study with ``--no-figures``)."""
-    return {name: {"cli": cli_run(ssp, stop), "study": study(ssp),
-                   "numbers": study(ssp, "--no-figures")}
+    SSP of ``builds`` ("numbers": the study with ``--no-figures``), each the run of least wall
+    time of ``repeat``."""
+    def best(f, *args):
+        return min((f(*args) for _ in range(repeat)), key=lambda r: r[0])
+    return {name: {"cli": best(cli_run, ssp, stop), "study": best(study, ssp),
+                   "numbers": best(study, ssp, "--no-figures")}
             for name, ssp in builds.items()}
 
 
@@ -306,7 +313,7 @@ def main(argv=None) -> int:
 
     if not args.quick:
         builds = {"pythonfmu": args.ssp, **({"native": native_ssp} if native_ssp else {})}
-        res["users"] = users(builds, stop)
+        res["users"] = users(builds, stop, USERS_REPEAT)
         res["study_s"] = res["users"]["pythonfmu"]["study"][0]
         rows = [[f"{name}: python -m cosim run SSP --stop {stop:g} (every output to CSV)",
                  f"{u['cli'][0]:.2f}", f"{u['cli'][1]:.2f}"] for name, u in res["users"].items()]
@@ -315,7 +322,8 @@ def main(argv=None) -> int:
         rows += [[f"{name}: python -m study --no-figures (runs, tables, report)",
                   f"{u['numbers'][0]:.2f}", f"{u['numbers'][1]:.2f}"]
                  for name, u in res["users"].items()]
-        print("\nwhat users run (a child process each; CPU: user + system of it and its pool)\n")
+        print(f"\nwhat users run (a child process each, best of {USERS_REPEAT}; CPU: user + system "
+              "of it and its pool)\n")
         print(_table(rows, ["run", "wall [s]", "CPU [s]"]))
         res["memory_mib"] = memory(args.ssp)
         print("peak memory of a CSV-recording run: "
