@@ -9,7 +9,7 @@ SOURCES := $(shell find spacerobot fmus -type f \( -name '*.py' -o -name '*.toml
 
 setup: $(STAMP)
 
-$(STAMP): pyproject.toml cosim/_kernel.c
+$(STAMP): pyproject.toml setup.py cosim/_kernel.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'

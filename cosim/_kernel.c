@@ -9,7 +9,7 @@
  * interpreter from the ~10 calls a step makes. Python's own loop stays the reference: a test
  * runs both on the same systems and compares every recorded number bit for bit.
  *
- * Built by pip as the optional extension module cosim._kernel (pyproject.toml); loaded with
+ * Built by pip as the optional extension module cosim._kernel (setup.py); loaded with
  * ctypes, so the module itself exports nothing to Python.
  */
 #define PY_SSIZE_T_CLEAN

@@ -11,7 +11,7 @@ sizes computed by the algorithm's clock in Python; the master (``cosim.execution
 reports progress and checks for Ctrl-C between blocks.
 
 The compiled extension is optional: pip builds it when a C compiler and Python's headers are
-there (``pyproject.toml``); ``AVAILABLE`` says whether it was.
+there (``setup.py``); ``AVAILABLE`` says whether it was.
 """
 from __future__ import annotations
 
