@@ -412,8 +412,7 @@ class CoSimulation:
         recorder.
         """
         loop = self.loop if loop is None else loop
-        if loop not in LOOPS:
-            raise ValueError(f"loop = {loop!r}: must be one of {', '.join(LOOPS)}")
+        self._check_loop(loop)
         exp = self.system.experiment
         start = exp.start_time if start is None else start
         stop = exp.stop_time if stop is None else stop
@@ -463,17 +462,27 @@ class CoSimulation:
                 self._finish(recorder, rows, status, failure)
         return recorder
 
+    def _check_loop(self, loop: str) -> None:
+        """ValueError, before anything runs, for an unknown ``loop`` or a compiled loop that
+        cannot run this system."""
+        if loop not in LOOPS:
+            raise ValueError(f"loop = {loop!r}: must be one of {', '.join(LOOPS)}")
+        if loop == "compiled" and not kernel.AVAILABLE:
+            raise ValueError("loop = 'compiled': the extension cosim._kernel was not built (pip "
+                             "builds it when a C compiler and Python's headers are installed)")
+        if loop == "compiled" and self.string_columns:
+            raise ValueError("loop = 'compiled': this system moves String values, which only "
+                             "the Python loop transfers")
+
     def _program(self, loop: str) -> kernel.Program | None:
         """The compiled loop's program of the bound calls, or None for the Python loop."""
         if loop == "python":
             return None
         program = kernel.program([step for _, step in self.steppers],
                                  [call for _, _, call in self.calls])
-        if program is None and loop == "compiled":
-            raise ValueError("loop = 'compiled': " + (
-                "the extension cosim._kernel was not built (pip builds it when a C compiler "
-                "and Python's headers are installed)" if not kernel.AVAILABLE else
-                "a transfer of this system has no compiled form (String variables)"))
+        if program is None and loop == "compiled":  # pragma: no cover - checked up front
+            raise ValueError("loop = 'compiled': a prepared call of this system has no "
+                             "compiled form")
         return program
 
     def _python_steps(self, at: _Position, n_steps: int, clock, rows, progress, signals) -> None:

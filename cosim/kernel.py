@@ -1,4 +1,4 @@
-"""The compiled loop: the master's communication steps run by C (cosim/_kernel.c) instead of Python.
+"""The compiled loop: the master's communication steps run in C (cosim/_kernel.c), not Python.
 
 A prepared call of ``cosim.fmu`` (a stepper, a getter, a setter, a gathered setter) carries a
 ``compiled`` attribute, a ``Compiled``: the same work as a list of ``Op`` (fmi2DoStep, one

@@ -94,7 +94,8 @@ def draw(out: Path, runs: dict, jobs: int) -> tuple[dict, list[str]]:
     if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         motion.submit(None)
         return figures.submit(None, names), motion.finish()
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+    fork = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=fork) as pool:
         motion.submit(pool)
         futures = figures.submit(pool, names)
         section = motion.finish()

@@ -194,8 +194,11 @@ def test_string_transfers_run_in_python_and_compiled_says_why_it_cannot(mocks, t
     sim = cosim.CoSimulation(cosim.read_system_description(ssd))
     assert sim.run(recorder=cosim.MemoryRecorder()).status["loop"] == "python"
     sim = cosim.CoSimulation(cosim.read_system_description(ssd))
-    with pytest.raises(ValueError, match="String variables"):
-        sim.run(loop="compiled")
+    r = cosim.MemoryRecorder()
+    with pytest.raises(ValueError, match="moves String values, which only the Python loop"):
+        sim.run(loop="compiled", recorder=r)
+    # refused before anything ran: no recorder opened, no FMU instantiated
+    assert not hasattr(r, "status") and all(f.slave is None for f in sim.fmus.values())
 
 
 @pytest.mark.fmu
@@ -207,12 +210,12 @@ def test_without_the_extension_the_python_loop_runs(mocks, tmp_path, monkeypatch
     assert sim.run(recorder=cosim.MemoryRecorder()).status["loop"] == "python"
     sim = cosim.CoSimulation(cosim.read_system_description(ssd))
     with pytest.raises(ValueError, match="cosim._kernel was not built"):
-        sim.run(loop="compiled")
+        sim.run(loop="compiled", recorder=cosim.MemoryRecorder())
     with pytest.raises(ValueError, match="loop = 'fast': must be one of auto, compiled, python"):
         cosim.CoSimulation(cosim.read_system_description(ssd)).run(loop="fast")
 
 
-# -- both loops on the robot -----------------------------------------------------------------------
+# -- both loops on the robot --------------------------------------------------------------------
 NATIVE = ROOT / "build" / "native" / "SpaceRobot.ssp"
 
 
