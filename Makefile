@@ -30,13 +30,15 @@ else
 	$(PY) -m study --ssp build/SpaceRobot.ssp --out results
 endif
 
-# The C host first: as root with apt-get (CI) it installs the C compiler, which the set-up then
-# finds for the master's compiled loop (cosim/_kernel.c) and `make native` for the native FMUs.
+# The tools first: as root with apt-get (CI) the C host's build installs the C compiler, which the
+# set-up then finds for the master's compiled loop (cosim/_kernel.c) and `make native` for the
+# native FMUs, and `make browser` Chromium for the viewer's browser test.
 test: toolchain build kernel
 	@$(MAKE) --no-print-directory native || echo "make test: no native build (see above); the native tests will skip"
 	$(PY) -m pytest
 
 toolchain:
+	@$(MAKE) --no-print-directory browser || echo "make test: no chromium (see above); the browser test will skip"
 	@tests/hosts/build.sh || echo "make test: no C host (see above); tests/test_c_host.py will skip"
 
 # The master's compiled loop, cosim/_kernel.c (docs/master.md): pip builds it with the package if a
