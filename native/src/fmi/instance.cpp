@@ -257,37 +257,13 @@ fmi2Status Instance::do_step(double t, double h) {
 // -- FMU state ---------------------------------------------------------------------------------
 Snapshot* Instance::save() {
     std::unique_ptr<Snapshot> s(new Snapshot);
-    s->state = state;
-    s->reals = reals;
-    s->booleans = booleans;
-    s->strings = strings;
-    s->time = time;
-    s->clock_base = clock_base;
-    s->clock_step = clock_step;
-    s->clock_count = clock_count;
-    s->has_stop = has_stop;
-    s->stop = stop;
-    s->initialized = initialized;
-    s->dirty = dirty;
-    s->bad_outputs = bad_outputs;
+    static_cast<StepState&>(*s) = *this;
     s->internal = model->internal_state();
     return adopt(std::move(s));
 }
 
 void Instance::restore(const Snapshot& s) {
-    reals = s.reals;
-    booleans = s.booleans;
-    strings = s.strings;
-    time = s.time;
-    clock_base = s.clock_base;
-    clock_step = s.clock_step;
-    clock_count = s.clock_count;
-    has_stop = s.has_stop;
-    stop = s.stop;
-    initialized = s.initialized;
-    dirty = s.dirty;
-    bad_outputs = s.bad_outputs;
-    state = s.state;
+    static_cast<StepState&>(*this) = s;
     if (initialized) model->configure();  // the saved parameters were valid, so this succeeds
     model->restore_internal_state(s.internal);
     derived_stale = true;

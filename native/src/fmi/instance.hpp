@@ -70,34 +70,42 @@ protected:
 const ModelInfo& model_info();
 std::unique_ptr<Model> create_model(Instance& fmu);
 
-// A saved FMU state (fmi2GetFMUstate): everything that a step reads or writes.
-struct Snapshot {
-    unsigned state = Instantiated;
-    std::vector<double> reals;
-    std::vector<char> booleans;
-    std::vector<std::string> strings;
-    double time = 0, clock_base = 0, clock_step = 0;
-    std::uint64_t clock_count = 0;
-    bool has_stop = false;
-    double stop = 0;
-    bool initialized = false, dirty = true;
-    std::string bad_outputs;
-    std::vector<double> internal;
-};
-
-class Instance {
-public:
-    Instance(const ModelInfo& info, std::string name, const fmi2CallbackFunctions& callbacks, bool logging_on);
-    ~Instance();
-
-    const ModelInfo& info;
-    const std::string name;
+// What an instance holds besides its model's internal state: everything a step reads or writes,
+// declared once, so that an FMU state (Snapshot) saves and restores it whole.
+struct StepState {
     unsigned state = Instantiated;
 
     // -- values (by value reference) ---------------------------------------------------------
     std::vector<double> reals;
     std::vector<char> booleans;
     std::vector<std::string> strings;
+
+    // -- time --------------------------------------------------------------------------------
+    double time = 0;
+    bool has_stop = false;
+    double stop = 0;
+    double clock_base = 0, clock_step = 0;
+    std::uint64_t clock_count = 0;
+
+    bool initialized = false;
+    bool dirty = true;          // inputs changed since the outputs were computed
+    std::string bad_outputs;    // why the last outputs are invalid (doStep refuses), or empty
+};
+
+// A saved FMU state (fmi2GetFMUstate): the instance's StepState and its model's internal state.
+struct Snapshot : StepState {
+    std::vector<double> internal;
+};
+
+class Instance : public StepState {
+public:
+    Instance(const ModelInfo& info, std::string name, const fmi2CallbackFunctions& callbacks, bool logging_on);
+    ~Instance();
+
+    const ModelInfo& info;
+    const std::string name;
+
+    // -- values (by value reference: StepState::reals, booleans, strings) --------------------
     const VariableInfo* variable(fmi2ValueReference vr) const {
         return vr < by_vr_.size() ? by_vr_[vr] : nullptr;
     }
@@ -112,18 +120,10 @@ public:
     // parameters in declaration order (Real, Boolean, String)
     const std::vector<fmi2ValueReference>& parameters() const { return parameters_; }
 
-    // -- time --------------------------------------------------------------------------------
-    double time = 0;
-    bool has_stop = false;
-    double stop = 0;
+    // -- time (StepState::time, stop, clock_*) ------------------------------------------------
     double next_time(double t, double h);  // base + n h while h stays the same (slave._next_time)
-    double clock_base = 0, clock_step = 0;
-    std::uint64_t clock_count = 0;
 
-    bool initialized = false;
-    bool dirty = true;          // inputs changed since the outputs were computed
     bool derived_stale = true;  // the derived outputs are not those of the current state
-    std::string bad_outputs;    // why the last outputs are invalid (doStep refuses), or empty
     std::unique_ptr<Model> model;
 
     // -- logging -----------------------------------------------------------------------------
