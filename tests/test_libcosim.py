@@ -9,6 +9,8 @@ by a first-order amount that halves with the step.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -58,3 +60,19 @@ def test_libcosim_runs_the_ssp_unchanged_and_differs_from_our_master_at_first_or
     for group in GROUPS:
         assert 0 < d1[group] <= bounds[group], (group, d1[group])
         assert 1.8 <= d1[group] / d2[group] <= 2.2, (group, d1[group], d2[group])
+
+
+NATIVE = Path(__file__).resolve().parent.parent / "build" / "native" / "SpaceRobot.ssp"
+
+
+@pytest.mark.skipif(not NATIVE.is_file(), reason="no native FMUs (make native)")
+def test_libcosim_runs_the_native_ssp_as_our_jacobi_does():
+    """The native SSP in libcosim: every output and the time grid equal to our master's Jacobi
+    (which runs its compiled loop here) bit for bit."""
+    lc = run_libcosim(NATIVE, CASE, STOP, 1e-3)
+    sim = cosim.CoSimulation(cosim.read_system_description(NATIVE, CASE), algorithm="jacobi")
+    r = sim.run(stop=STOP, step=1e-3, recorder=cosim.MemoryRecorder())
+    jacobi = r.result()
+    assert set(jacobi) == set(lc) and r.status["complete"]
+    for key in lc:
+        np.testing.assert_array_equal(lc[key], jacobi[key], err_msg=key)
