@@ -45,15 +45,22 @@ def _save(fig, out: Path) -> Path:
     return out
 
 
+def _binned(y: np.ndarray, bins: int) -> tuple[int, np.ndarray] | None:
+    """(n, the first ``bins * n`` samples of ``y`` as ``bins`` rows of n consecutive ones), or
+    None if a bin would hold fewer than 4 samples (then decimating gains nothing)."""
+    n = len(y) // bins
+    return None if n < 4 else (n, y[:n * bins].reshape(bins, n))
+
+
 def envelope(x: np.ndarray, y: np.ndarray, bins: int = 1500) -> tuple[np.ndarray, np.ndarray]:
     """Min-max decimation for drawing: per bin of consecutive samples its min and its max, in
     time order. At figure resolution (a bin is narrower than a pixel) a chattering signal
     looks the same as with every sample, and draws 10x faster."""
-    n = len(x) // bins
-    if n < 4:
+    binned = _binned(y, bins)
+    if binned is None:
         return x, y
+    n, yb = binned
     m = n * bins
-    yb = y[:m].reshape(bins, n)
     lo, hi = yb.argmin(axis=1), yb.argmax(axis=1)
     first, second = np.minimum(lo, hi), np.maximum(lo, hi)
     base = np.arange(bins) * n
@@ -73,11 +80,11 @@ def _band(ax, t: np.ndarray, y: np.ndarray, bins: int = 1500, **kw):
     """A chattering signal as the filled band between the per-bin min and max of ``envelope``'s
     bins: at figure resolution the same picture as its zigzag line (every bin spans the band),
     without stroking 3000 segments across it, which took Agg most of Fig. 11."""
-    n = len(t) // bins
-    if n < 4:
+    binned = _binned(y, bins)
+    if binned is None:
         return ax.plot(t, y, **kw)
+    n, yb = binned
     m = n * bins
-    yb = y[:m].reshape(bins, n)
     return ax.fill_between(np.concatenate((t[:m:n], t[m:])),
                            np.concatenate((yb.min(axis=1), y[m:])),
                            np.concatenate((yb.max(axis=1), y[m:])), **kw)

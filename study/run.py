@@ -28,11 +28,9 @@ file.
 from __future__ import annotations
 
 import argparse
-import multiprocessing
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from cosim.algorithm import check_run_arguments
@@ -85,21 +83,17 @@ def draw(out: Path, runs: dict, jobs: int) -> tuple[dict, list[str]]:
     the GIFs (the longest jobs) first, then the figures, the slowest first, while this process
     builds the pages. Returns ``({key: figure path}, report section of the motion)``."""
     # imported here: matplotlib and the viewer are half of the start-up of a --no-figures run
-    from viewer.report import Motion
+    from viewer.report import Motion, forked_pool
 
     from . import figures
     names = figures.register(runs, out)  # before the pool forks: its workers inherit them
     motion = Motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
                     gifs=("nominal", "disturbance"))
-    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        motion.submit(None)
-        return figures.submit(None, names), motion.finish()
-    fork = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=fork) as pool:
+    with forked_pool(jobs) as pool:
         motion.submit(pool)
-        futures = figures.submit(pool, names)
+        drawn = figures.submit(pool, names)
         section = motion.finish()
-        return {n: f.result() for n, f in futures.items()}, section
+        return {n: p if pool is None else p.result() for n, p in drawn.items()}, section
 
 
 def main(argv=None) -> int:

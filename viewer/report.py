@@ -8,6 +8,7 @@ with its own process pool (the study draws its figures in the same one) uses ``M
 """
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -92,13 +93,21 @@ def write_motion(out: Path | str, runs: Mapping[str, Mapping], pairs: Mapping[st
         Heading level of the section.
     """
     motion = Motion(out, runs, pairs, gifs, robot, fps, speed, level)
-    if jobs > 1 and motion.gif_args and "fork" in multiprocessing.get_all_start_methods():
-        with ProcessPoolExecutor(max_workers=min(jobs, len(motion.gif_args)),
-                                 mp_context=multiprocessing.get_context("fork")) as pool:
-            motion.submit(pool)
-            return motion.finish()  # the pages are built here meanwhile
-    motion.submit(None)
-    return motion.finish()
+    with forked_pool(min(jobs, len(motion.gif_args))) as pool:
+        motion.submit(pool)
+        return motion.finish()  # the pages are built here meanwhile
+
+
+@contextlib.contextmanager
+def forked_pool(workers: int):
+    """A process pool of ``workers`` forked workers (they inherit what this process has
+    loaded), or None, meaning "do the work here", for fewer than 2 or where fork is missing."""
+    if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        yield None
+        return
+    with ProcessPoolExecutor(max_workers=workers,
+                             mp_context=multiprocessing.get_context("fork")) as pool:
+        yield pool
 
 
 def _section(robot: Robot, pairs, gif_info: dict, page_info: dict, level: int) -> list[str]:
