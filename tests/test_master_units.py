@@ -227,6 +227,20 @@ def test_csv_text_is_the_shortest_text_that_reads_back_as_the_same_double():
                 assert _digits(field) == _digits(repr(float(v))), (field, repr(float(v)))
 
 
+def test_a_block_of_the_longest_fields_fits_the_csv_buffer():
+    """CsvText formats into one buffer sized FIELD_BYTES per field: the longest texts Arrow
+    writes for a double (25 characters, fixed notation of a small negative number with 17
+    digits, and the smallest normal) fill a whole block without overflowing it, and read back."""
+    worst = np.array([-1.2345678901234567e-6, -2.2250738585072014e-308, -1.2345678901234568e+21])
+    columns = np.resize(worst, (7, 512))
+    text = recorder.CsvText(7, 512)(columns)
+    fields = bytes(text).decode().split()
+    assert max(len(f) for line in fields for f in line.split(",")) == 25
+    assert len(text) > 25 * columns.size  # the block is full of the longest texts
+    back = np.array([[float(f) for f in line.split(",")] for line in fields]).T
+    assert np.array_equal(back, columns)
+
+
 def test_read_csv_refuses_a_field_that_is_not_a_number_naming_the_file(tmp_path):
     (tmp_path / "ok.csv").write_text("time [s],x [m],x [m]\n0,nan,-inf\n1,2,3\n")
     data = recorder.read_csv(tmp_path / "ok.csv")
