@@ -1,13 +1,14 @@
-"""Recorders: where the master puts the values of each communication point.
+"""Recorders (libcosim's observers): where the master puts the values of each communication point.
 
-A recorder has three methods: ``open(columns, units)``, ``record(t, row)`` (``row`` is a fresh
-array the recorder may keep) and ``close(status)``, and may have a fourth,
-``record_block(times, rows)``: the master keeps the rows of up to ``BLOCK_ROWS`` communication
-points in a preallocated block and hands them over together (``times`` and the 2-D ``rows``,
-fresh arrays the recorder may keep), which costs a fraction of one call per row; a recorder
-without it gets ``record`` once per row. Either way every row reaches the recorder before its
-``close``, also when a run fails. A recorder that fails raises OSError, with an attribute
-``time`` (s) if it knows the row whose write failed (the master's RecordingError names it).
+A recorder is anything with the three methods of ``Recorder`` (a ``typing.Protocol``; the master
+checks them before a run starts): ``open(columns, units)``, ``record_block(times, rows)`` and
+``close(status)``. The master keeps the rows of a block of communication points (256) in a
+preallocated block and hands them over together (``times`` and the 2-D ``rows``, fresh arrays
+the recorder may keep), which costs a fraction of one call per row. Every row reaches the
+recorder before its ``close``, also when a run fails. A recorder that fails raises OSError, with
+an attribute ``time`` (s) if it knows the row whose write failed (the master's RecordingError
+names it). The two recorders here also take one row at a time (``record(t, row)``), for
+programs that write a CSV themselves.
 ``MemoryRecorder`` keeps numpy arrays, for tests and the library API. ``CsvRecorder`` streams
 to disk (memory stays flat in the run length) and is
 
@@ -30,6 +31,7 @@ from __future__ import annotations
 import json
 import os
 from pathlib import Path
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -41,6 +43,32 @@ except ImportError:  # pragma: no cover - not on Windows: runs into one file are
 
 class OutputError(ValueError):
     """The output file cannot be written (used by another run, not writable): nothing ran."""
+
+
+@runtime_checkable
+class Recorder(Protocol):
+    """What the master calls on a recorder (module docstring): ``open`` once before the first
+    row, ``record_block`` for every block of rows, ``close`` once with the run's status."""
+
+    def open(self, columns: list[str], units: list[str]) -> None:
+        """Start a run of these columns (``Component.variable``) and their units."""
+
+    def record_block(self, times: np.ndarray, rows: np.ndarray) -> None:
+        """Take rows (shape (len(times), len(columns))) of the communication points ``times``
+        (s); both are fresh arrays the recorder may keep."""
+
+    def close(self, status: dict) -> None:
+        """End the run: ``status["complete"]``, and what failed, where and when if not."""
+
+
+def check_recorder(recorder) -> None:
+    """TypeError naming what ``recorder`` lacks of the ``Recorder`` interface."""
+    missing = [m for m in ("open", "record_block", "close")
+               if not callable(getattr(recorder, m, None))]
+    if missing:
+        raise TypeError(f"recorder {type(recorder).__name__}: has no {', '.join(missing)} "
+                        "(a recorder implements cosim.recorder.Recorder: open, record_block, "
+                        "close)")
 
 
 class MemoryRecorder:

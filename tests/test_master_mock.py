@@ -202,7 +202,7 @@ def test_inputs_from_scattered_and_shared_outputs_arrive_where_they_are_connecte
 
 
 class RowByRow:
-    """A recorder with only ``record`` (no ``record_block``): the master's fallback."""
+    """A recorder with only ``record`` (no ``record_block``): not a Recorder."""
 
     def open(self, columns, units):
         self.columns, self.rows, self.times = columns, [], []
@@ -215,7 +215,7 @@ class RowByRow:
         self.status = status
 
 
-class FailsOnClose(RowByRow):
+class FailsOnClose(cosim.MemoryRecorder):
     """A recorder whose close fails (a full disk at the last write, say)."""
 
     def close(self, status):
@@ -229,22 +229,23 @@ def test_a_recorder_failing_on_close_is_a_recording_error_at_the_last_row(mocks,
     with pytest.raises(cosim.RecordingError) as error:
         cosim.CoSimulation(cosim.read_system_description(ssd)).run(recorder=recorder)
     # every row was handed over before close; the error names the last communication point
-    assert len(recorder.times) == 11 and recorder.status["complete"] is True
-    assert error.value.time == recorder.times[-1] == pytest.approx(0.1, abs=1e-15)
+    times = np.concatenate(recorder._time)
+    assert len(times) == 11 and recorder.status["complete"] is True
+    assert error.value.time == times[-1] == pytest.approx(0.1, abs=1e-15)
     assert "No space left on device" in str(error.value)
 
 
-def test_a_recorder_without_record_block_gets_every_row_in_order(mocks, tmp_path):
-    # 0.6 s at 1 ms: 601 rows, more than two of the master's blocks of 256
-    ssd = write_ssd(tmp_path, {"Int": mocks["Integrator"], "Gain": mocks["Gain"],
-                               "Ramp": mocks["Ramp"]},
-                    ["Ramp.y -> Gain.u", "Gain.y -> Int.u"], stop=0.6, step=1e-3)
-    rows = cosim.CoSimulation(cosim.read_system_description(ssd)).run(recorder=RowByRow())
-    blocks = cosim.simulate(ssd)
-    assert rows.status["complete"] and len(rows.times) == 601
-    np.testing.assert_array_equal(rows.times, blocks["time"])
-    np.testing.assert_array_equal(np.array(rows.rows),
-                                  np.column_stack([blocks[c] for c in rows.columns]))
+def test_a_recorder_without_record_block_is_refused_before_anything_runs(mocks, tmp_path):
+    ssd = write_ssd(tmp_path, {"Ramp": mocks["Ramp"]}, [], stop=0.1, step=H)
+    sim = cosim.CoSimulation(cosim.read_system_description(ssd))
+    recorder = RowByRow()
+    with pytest.raises(TypeError, match=r"recorder RowByRow: has no record_block \(a recorder "
+                                        r"implements cosim.recorder.Recorder"):
+        sim.run(recorder=recorder)
+    assert not hasattr(recorder, "columns")  # not opened
+    assert all(f.slave is None for f in sim.fmus.values())  # nothing instantiated
+    assert isinstance(cosim.MemoryRecorder(), cosim.Recorder)
+    assert not isinstance(recorder, cosim.Recorder)
 
 
 @pytest.mark.parametrize("edit, message", [
