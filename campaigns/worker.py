@@ -48,7 +48,7 @@ def run_one(ssp: str, variant: str | None, params: dict, stop: float, step: floa
     ``step`` s; returns ``status`` ("ok"/"failed"), ``error``, ``wall`` (s) and the metric
     columns (absent if it failed; a non-finite metric marks the run failed). With
     ``keep_data`` the recorded arrays come back under ``data``."""
-    from cosim.algorithm import CoSimulation
+    from cosim import CoSimulation
     from cosim.recorder import MemoryRecorder
     from cosim.ssd import with_parameters
     tic = time.perf_counter()

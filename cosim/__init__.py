@@ -5,10 +5,14 @@ steps them with a fixed-step algorithm and records the outputs. Modules, one con
 (as libcosim separates algorithm, observer and execution):
     ``ssd``        reading an SSP system description, strictly, into typed dataclasses
     ``fmu``        one FMU instance (fmpy underneath, batched typed transfers, errors)
+    ``checks``     the system description checked against the FMUs' model descriptions
+    ``transfer``   what moves between the FMUs: the outputs vector and the batched transfers
     ``algorithm``  the stepping algorithms behind one interface (Gauss-Seidel by feedthrough,
-                   libcosim's Jacobi)
-    ``execution``  ``CoSimulation``: checks the SSD against the FMUs, plans, runs the loop
-    ``recorder``   where rows go: CSV (streaming, block-formatted, atomic, locked) or memory
+                   libcosim's Jacobi); an algorithm owns the FMUs it steps
+    ``execution``  ``CoSimulation``: loads and checks, attaches the FMUs to the algorithm,
+                   runs the loop (in Python, or in C: ``kernel``)
+    ``recorder``   the ``Recorder`` interface and two recorders: CSV (streaming,
+                   block-formatted, atomic, locked) and memory
     ``__main__``   the command line, ``python -m cosim run ...``
 
 Typical use::
@@ -21,15 +25,15 @@ from __future__ import annotations
 from pathlib import Path
 
 from .algorithm import ALGORITHMS, Algorithm, GaussSeidel, Jacobi
-from .execution import CoSimulation, Interrupted, RecordingError
+from .execution import CoSimulation, Interrupted, RecordingError, check_run_arguments
 from .fmu import FmiError, NonFiniteOutput, SimulationError
-from .recorder import CsvRecorder, MemoryRecorder, OutputError, read_csv
+from .recorder import CsvRecorder, MemoryRecorder, OutputError, Recorder, read_csv
 from .ssd import SystemDescriptionError, read_system_description
 
 __all__ = ["ALGORITHMS", "Algorithm", "CoSimulation", "CsvRecorder", "FmiError", "GaussSeidel",
            "Interrupted", "Jacobi", "MemoryRecorder", "NonFiniteOutput", "OutputError",
-           "RecordingError", "SimulationError", "SystemDescriptionError", "read_csv",
-           "read_system_description", "simulate"]
+           "Recorder", "RecordingError", "SimulationError", "SystemDescriptionError",
+           "check_run_arguments", "read_csv", "read_system_description", "simulate"]
 
 
 def simulate(system: str | Path, variant: str | None = None, stop: float | None = None,

@@ -1,17 +1,20 @@
 """Master algorithms: which FMI calls one communication step makes, in which order, at which times.
 
-libcosim separates the *algorithm* (the stepping scheme), the *observers* (what is recorded) and
-the *execution* (which ties them and runs the loop); so does this package: an ``Algorithm``
-here, a recorder in ``cosim.recorder``, the execution in ``cosim.execution.CoSimulation``.
-An algorithm decides four things, one small method each:
+libcosim separates the *algorithm* (the stepping scheme, which owns the simulators it steps),
+the *observers* (what is recorded) and the *execution* (which ties them and runs the loop); so
+does this package: an ``Algorithm`` here, a recorder in ``cosim.recorder``, the execution in
+``cosim.execution.CoSimulation``, which calls the algorithm and nothing calls back. An
+algorithm is given its simulators with ``attach`` and decides:
 
 ``order(system, fmus)``
     the FMUs' order (fmi2DoStep is called in it);
-``initialize(sim, start, stop)``
-    instantiate, set up, apply the parameter sets, leave Initialization Mode;
-``exchange(sim)``
+``initialize(start, stop, parameters)``
+    instantiate, set up, apply the parameter sets, leave Initialization Mode; afterwards
+    ``calls`` and ``steppers`` hold the prepared calls of one communication step;
+``exchange_calls()``
     the flat list of prepared calls that read outputs and set inputs at a communication
-    point, run once after initialization and once after every FMU has stepped;
+    point (``exchange()`` runs them), run once after initialization and once after every FMU
+    has stepped;
 ``clock(start, step)``
     the communication points t_n and the step size passed to fmi2DoStep.
 
@@ -41,14 +44,12 @@ Two algorithms are provided, chosen by name (``ALGORITHMS``):
 """
 from __future__ import annotations
 
+import copy
 import graphlib
-from typing import TYPE_CHECKING
 
+from .fmu import FmuInstance
 from .ssd import SystemDescription, SystemDescriptionError
-
-if TYPE_CHECKING:  # pragma: no cover
-    from .execution import CoSimulation
-    from .fmu import FmuInstance
+from .transfer import Transfers
 
 NS = 1_000_000_000  # libcosim's time unit: 1 ns
 
@@ -126,35 +127,56 @@ def whole_ns(seconds: float, what: str) -> int:
 
 
 class Algorithm:
-    """The interface (and the initialization both algorithms share). Subclass and override
-    ``order``, ``exchange``, ``clock`` and, if needed, ``settle``."""
+    """The interface (and what both algorithms share). Subclass and override ``order``,
+    ``exchange_calls``, ``clock`` and, if needed, ``settle``. One instance steps one system:
+    ``algorithm_named`` gives each co-simulation its own."""
 
     name = "algorithm"
+    fmus: dict[str, FmuInstance]
+    sequence: list[str]
+    transfers: Transfers
+    #: prepared (FMU, kind, call) triples of the exchange, and (FMU, step(t, h)) per FMU in
+    #: ``sequence``: what one communication step calls (set by ``initialize``)
+    calls: list[tuple]
+    steppers: list[tuple]
 
     def order(self, system: SystemDescription, fmus: dict[str, FmuInstance]) -> list[str]:
         """The FMUs' order; raise SystemDescriptionError if the system cannot be run."""
         return list(system.components)
 
-    def initialize(self, sim: CoSimulation, start: float, stop: float) -> None:
+    def attach(self, fmus: dict[str, FmuInstance], sequence: list[str],
+               transfers: Transfers) -> None:
+        """Take the simulators to step, in ``sequence`` (from ``order``), and the transfers
+        between them."""
+        self.fmus, self.sequence, self.transfers = fmus, sequence, transfers
+
+    def initialize(self, start: float, stop: float, parameters: dict[str, dict]) -> None:
         """Instantiate every FMU, fmi2SetupExperiment + fmi2EnterInitializationMode, apply
-        the parameter sets, bind the exchange (``sim._bind``), ``settle``, then
-        fmi2ExitInitializationMode for all (each step in ``sim.order``)."""
-        for name in sim.order:
-            fmu = sim.fmus[name]
+        ``parameters[name]`` (the component's parameter set), prepare ``calls`` and
+        ``steppers``, ``settle``, then fmi2ExitInitializationMode for all (each step in
+        ``sequence``)."""
+        for name in self.sequence:
+            fmu = self.fmus[name]
             fmu.instantiate()
             fmu.setup(start, stop)
-            fmu.set_start_values(sim.system.components[name].parameters)
-        sim._bind()
-        self.settle(sim)
-        for name in sim.order:
-            sim.fmus[name].call("fmi2ExitInitializationMode")
+            fmu.set_start_values(parameters[name])
+        self.calls = self.exchange_calls()
+        self.steppers = [(name, self.fmus[name].stepper()) for name in self.sequence]
+        self.settle()
+        for name in self.sequence:
+            self.fmus[name].call("fmi2ExitInitializationMode")
 
-    def settle(self, sim: CoSimulation) -> None:
+    def settle(self) -> None:
         """Work in Initialization Mode before leaving it (none by default)."""
 
-    def exchange(self, sim: CoSimulation) -> list[tuple]:
+    def exchange_calls(self) -> list[tuple]:
         """Prepared (FMU, kind, call) triples that bring the FMUs to a communication point."""
         raise NotImplementedError
+
+    def exchange(self) -> None:
+        """Read outputs and set inputs at the current communication point (``calls``)."""
+        for _, _, call in self.calls:
+            call()
 
     def clock(self, start: float, step: float):
         """The time base: an object with ``time(n)`` and ``step_size(n)`` (s)."""
@@ -169,14 +191,15 @@ class GaussSeidel(Algorithm):
     def order(self, system, fmus):
         return evaluation_order(system, fmus)
 
-    def exchange(self, sim):
-        calls = []
-        through = {name: feedthrough_inputs(sim.fmus[name]) for name in sim.order}
-        for name in sim.order:
-            calls += sim.write_calls(name, through[name].__contains__)
-            calls += sim.read_calls(name)
-        for name in sim.order:
-            calls += sim.write_calls(name, lambda port, early=through[name]: port not in early)
+    def exchange_calls(self):
+        calls, transfers = [], self.transfers
+        through = {name: feedthrough_inputs(self.fmus[name]) for name in self.sequence}
+        for name in self.sequence:
+            calls += transfers.write_calls(name, through[name].__contains__)
+            calls += transfers.read_calls(name)
+        for name in self.sequence:
+            calls += transfers.write_calls(name,
+                                           lambda port, early=through[name]: port not in early)
         return calls
 
 
@@ -185,13 +208,14 @@ class Jacobi(Algorithm):
 
     name = "jacobi"
 
-    def exchange(self, sim):
-        calls = [call for name in sim.order for call in sim.read_calls(name)]
-        return calls + [call for name in sim.order for call in sim.write_calls(name)]
+    def exchange_calls(self):
+        reads = [call for name in self.sequence for call in self.transfers.read_calls(name)]
+        return reads + [call for name in self.sequence
+                        for call in self.transfers.write_calls(name)]
 
-    def settle(self, sim):
-        for _ in range(len(sim.fmus)):
-            sim.exchange()
+    def settle(self):
+        for _ in range(len(self.fmus)):
+            self.exchange()
 
     def clock(self, start, step):
         return NanosecondClock(start, step)
@@ -201,19 +225,10 @@ ALGORITHMS = {cls.name: cls for cls in (GaussSeidel, Jacobi)}
 
 
 def algorithm_named(name: str | Algorithm) -> Algorithm:
-    """An Algorithm instance from its name (``ALGORITHMS``) or as given; ValueError if unknown."""
+    """A new Algorithm from its name (``ALGORITHMS``), or a fresh copy of the one given (an
+    algorithm holds the simulators of the one system it steps); ValueError if unknown."""
     if isinstance(name, Algorithm):
-        return name
+        return copy.copy(name)
     if name not in ALGORITHMS:
         raise ValueError(f"algorithm {name!r}: must be one of {', '.join(ALGORITHMS)}")
     return ALGORITHMS[name]()
-
-
-def __getattr__(name: str):
-    # CoSimulation and check_run_arguments live in cosim.execution since the algorithm was
-    # separated from the execution; study/, campaigns/ and verification/ still import them
-    # from here (a lazy re-export, no import cycle).
-    if name in ("CoSimulation", "check_run_arguments"):
-        from . import execution
-        return getattr(execution, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -2,17 +2,12 @@
 
 ``CoSimulation(system, record, algorithm)`` loads every FMU's model description, refuses every
 inconsistency between the system description and the FMUs before anything runs
-(``check_against_models``: unknown variables, causality, type and unit mismatches, parameter
-values of the wrong type, values for connected inputs, connections into fixed parameters), lets
-the algorithm order the FMUs (Gauss-Seidel refuses an algebraic loop) and plans the data: one
-float64 vector ``outputs`` holding every output read (recorded or connected; Real, Integer,
-Enumeration and Boolean as numbers, String outputs in a list apart), and prepared, batched
-transfers per FMU and type. ``run`` then initializes through the algorithm, records the row
-of t0, and per communication step calls fmi2DoStep on every FMU, the algorithm's exchange and
-the recorder.
-
-What is read: only the outputs that are recorded or connected. An output read from an FMU may
-cost it work (a diagnostic computed on demand), so nothing else is asked for.
+(``cosim.checks``: unknown variables, causality, type and unit mismatches, parameter values of
+the wrong type, values for connected inputs, connections into fixed parameters), lets the
+algorithm order the FMUs (Gauss-Seidel refuses an algebraic loop), plans the data
+(``cosim.transfer``) and attaches FMUs and transfers to the algorithm. ``run`` then initializes
+through the algorithm, records the row of t0, and per communication step calls the algorithm's
+steppers (fmi2DoStep on every FMU), its exchange and the recorder (``cosim.recorder.Recorder``).
 
 Failures end the run with the rows so far kept and a status handed to the recorder:
 an FMI call worse than fmi2Warning (``FmiError``), a Real output that comes back NaN or
@@ -33,16 +28,16 @@ import numpy as np
 
 from . import kernel
 from .algorithm import Algorithm, algorithm_named
-from .fmu import NUMERIC, FmuInstance, SimulationError, enumeration_value, unit_of
-from .ssd import SystemDescription, SystemDescriptionError, display
+from .checks import check_against_models
+from .fmu import FmuInstance, SimulationError
+from .recorder import Recorder, check_recorder
+from .ssd import SystemDescription, SystemDescriptionError
+from .transfer import Transfers
 
 #: More communication steps than this in one run are refused up front (bounded work).
 MAX_STEPS = 10**9
 #: The loops that can run the communication steps (``CoSimulation.run``).
 LOOPS = ("auto", "compiled", "python")
-#: SSP value types (from an .ssv) each FMI type accepts.
-_SSV_TYPES = {"Real": {"Real"}, "Integer": {"Integer"}, "Boolean": {"Boolean"},
-              "String": {"String"}, "Enumeration": {"Enumeration", "Integer"}}
 
 
 class RecordingError(SimulationError):
@@ -108,112 +103,6 @@ class _Signals:
         return False
 
 
-def _same_unit(a: str, a_units: dict, b: str, b_units: dict) -> bool:
-    """Declared units agree: equal names, or definitions with equal base-unit exponents, factor
-    and offset (FMI 2.0 UnitDefinitions / ssc:Unit). An undeclared unit agrees with any."""
-    if not a or not b or a == b:
-        return True
-    da, db = a_units.get(a), b_units.get(b)
-    return da is not None and da == db
-
-
-def _fmu_units(fmu: FmuInstance) -> dict:
-    return {name: None if base is None else
-            (base.kg, base.m, base.s, base.A, base.K, base.mol, base.cd, base.rad, base.factor,
-             base.offset) for name, base in fmu.units.items()}
-
-
-def _value_problem(var, value, source) -> str | None:
-    """Why ``value`` (from ``source``, a ParameterSource or None) cannot go to ``var``."""
-    kind = var.type
-    if source is not None and source.type is not None:
-        if source.type not in _SSV_TYPES.get(kind, set()):
-            return f"ssv:{source.type} given for {kind} variable {var.name}"
-        if kind == "Enumeration":
-            try:
-                enumeration_value(var, value)
-            except ValueError as exc:
-                return str(exc)
-        return None
-    ok = {"Real": isinstance(value, (int, float)) and not isinstance(value, bool),
-          "Integer": (isinstance(value, int) and not isinstance(value, bool))
-          or (isinstance(value, float) and value.is_integer()),
-          "Boolean": isinstance(value, (bool, np.bool_)),
-          "String": isinstance(value, str),
-          "Enumeration": isinstance(value, (int, str)) and not isinstance(value, bool)}
-    if not ok.get(kind, False):
-        return f"{value!r} ({type(value).__name__}) is not a value for {kind} variable {var.name}"
-    return None
-
-
-def check_against_models(system: SystemDescription, fmus: dict[str, FmuInstance]) -> list[str]:
-    """Problems between the SSD and the model descriptions, one line each (empty if none).
-
-    Connected ports must have the same FMI type and agreeing declared units (no conversion is
-    made; see ``_same_unit``); an SSD connector's type and unit must be the FMU's; a parameter
-    value must fit its variable's type (an .ssv element type strictly: ssv:Boolean for a Real is
-    refused), may not go to an input that a connection also sets, and connections may not end
-    at a fixed or constant parameter (which cannot change while the FMUs run)."""
-    problems = []
-    units = {name: _fmu_units(fmu) for name, fmu in fmus.items()}
-    for name, comp in system.components.items():
-        variables = fmus[name].variables
-        for port in comp.connectors:
-            var = variables.get(port.name)
-            if var is None:
-                problems.append(f"{name}: connector {port.name!r} is not a variable of "
-                                f"{display(comp.source)}")
-                continue
-            if var.causality != port.kind or (port.type is not None and var.type != port.type):
-                problems.append(f"{name}.{port.name}: the SSD says {port.kind} "
-                                f"{port.type or ''}".rstrip() + f", the FMU says "
-                                f"{var.causality} {var.type}")
-            if port.unit is not None and not _same_unit(port.unit, system.units,
-                                                        unit_of(var), units[name]):
-                problems.append(f"{name}.{port.name}: the SSD connector's unit is "
-                                f"{port.unit!r}, the FMU's is {unit_of(var)!r}")
-        connected = {c.end_connector for c in system.connections if c.end_element == name}
-        for pname, value in comp.parameters.items():
-            source = comp.parameter_sources.get(pname)
-            where = f"{name}.{pname}" + (f" ({source.origin})" if source else "")
-            var = variables.get(pname)
-            if var is None:
-                problems.append(f"{name}: parameter set names {pname!r}, which is not a "
-                                f"variable of {display(comp.source)}"
-                                + (f" ({source.origin})" if source else ""))
-                continue
-            if var.causality not in ("parameter", "input") or var.variability == "constant":
-                problems.append(f"{where}: parameter set gives a value to a "
-                                f"{var.variability} {var.causality}, which cannot be set")
-                continue
-            if pname in connected:
-                problems.append(f"{where}: parameter set gives a value to an input that a "
-                                "connection also sets; remove one of the two")
-            why = _value_problem(var, value, source)
-            if why is not None:
-                problems.append(f"{where}: {why}")
-            if (source is not None and source.unit is not None
-                    and not _same_unit(source.unit, system.units, unit_of(var), units[name])):
-                problems.append(f"{where}: the value's unit is {source.unit!r}, the FMU's is "
-                                f"{unit_of(var)!r}")
-    for c in system.connections:
-        start = fmus[c.start_element].variables.get(c.start_connector)
-        end = fmus[c.end_element].variables.get(c.end_connector)
-        if start is None or end is None:
-            continue  # reported above
-        if start.type != end.type and {start.type, end.type} != {"Integer", "Enumeration"}:
-            problems.append(f"connection {c}: connects {start.type} to {end.type}")
-        if not _same_unit(unit_of(start), units[c.start_element], unit_of(end),
-                          units[c.end_element]):
-            problems.append(f"connection {c}: units differ, {unit_of(start)!r} -> "
-                            f"{unit_of(end)!r} (the master converts no units)")
-        if end.causality == "parameter" and end.variability != "tunable":
-            problems.append(f"connection {c}: {c.end_element}.{c.end_connector} is a "
-                            f"{end.variability} parameter, which cannot change while the FMUs "
-                            "run; connect an input, or give the value in a parameter set")
-    return problems
-
-
 def check_run_arguments(start: float, stop: float, step: float) -> None:
     """Raise ValueError unless start, stop and step (s) are finite, step > 0, stop > start,
     stop - start a whole number of steps, at most MAX_STEPS of them, and the step large enough
@@ -272,130 +161,36 @@ class CoSimulation:
         if problems:
             raise SystemDescriptionError(problems)
         self.order = self.algorithm.order(system, self.fmus)
-        self._plan(record)
+        self.transfers = Transfers(system, self.fmus, self.order, record)
+        self.algorithm.attach(self.fmus, self.order, self.transfers)
 
-    # -- planning --------------------------------------------------------------------------
-    def _plan(self, record: list[str] | None) -> None:
-        numeric = set(NUMERIC)
-        if record is None:
-            wanted = {name: [v.name for v in fmu.model.modelVariables
-                             if v.causality == "output" and v.type in numeric]
-                      for name, fmu in self.fmus.items()}
-        else:
-            self._check_record(record)
-            wanted = {name: [r.split(".", 1)[1] for r in record if r.split(".", 1)[0] == name]
-                      for name in self.fmus}
-        for c in self.system.connections:
-            if c.start_connector not in wanted[c.start_element]:
-                wanted[c.start_element].append(c.start_connector)
-        self.columns, self.units, self.string_columns = [], [], []
-        self._reads: dict[str, list] = {}
-        for name in self.order:
-            fmu, reads = self.fmus[name], []
-            for kind in (*NUMERIC, "String"):
-                names = [v for v in wanted[name] if fmu.variables[v].type == kind]
-                if not names:
-                    continue
-                target = self.string_columns if kind == "String" else self.columns
-                first = len(target)
-                target += [f"{name}.{v}" for v in names]
-                if kind != "String":
-                    self.units += [unit_of(fmu.variables[v]) for v in names]
-                reads.append((kind, names, slice(first, len(target))))
-            self._reads[name] = reads
-        self.outputs = np.zeros(len(self.columns))
-        self.strings: list[bytes] = [b""] * len(self.string_columns)
-        self._record_index = np.arange(len(self.columns)) if record is None else np.array(
-            [self.columns.index(r) for r in record], dtype=np.intp)
-        self._record_all = record is None  # then a row is a plain copy of ``outputs``
-        self.record_columns = [self.columns[i] for i in self._record_index]
-        self.record_units = [self.units[i] for i in self._record_index]
-        self._incoming = {name: [c for c in self.system.connections if c.end_element == name]
-                          for name in self.fmus}
-
-    def _check_record(self, record: list[str]) -> None:
-        problems = []
-        for r in record:
-            comp, _, var = r.partition(".")
-            fmu = self.fmus.get(comp)
-            if fmu is None or var not in fmu.variables:
-                problems.append(f"record: {r!r} is not a Component.variable of this system")
-            elif fmu.variables[var].causality != "output":
-                problems.append(f"record: {r!r} is not an output")
-            elif fmu.variables[var].type not in NUMERIC:
-                problems.append(f"record: {r!r} is a {fmu.variables[var].type} output; only "
-                                "numbers are recorded")
-        if len(set(record)) != len(record):
-            problems.append("record: a variable is listed twice")
-        if problems:
-            raise SystemDescriptionError(problems)
-
-    def read_calls(self, name: str) -> list[tuple]:
-        """Prepared (name, "get", call) triples reading the FMU's planned outputs into its
-        slices of ``outputs`` (and ``strings``). Call after instantiation."""
-        fmu, calls = self.fmus[name], []
-        for kind, names, where in self._reads[name]:
-            if kind == "String":
-                call = fmu.string_getter(names, self.strings, list(range(where.start,
-                                                                          where.stop)))
-            else:
-                call = fmu.getter(kind, names, self.outputs[where])
-            calls.append((name, "get", call))
-        return calls
-
-    def write_calls(self, name: str, select: Callable[[str], bool] | None = None) -> list[tuple]:
-        """Prepared (name, "set", call) triples setting the FMU's connected inputs (those for
-        which ``select(input name)`` holds, default all) from the outputs they are connected
-        to, batched per type. Call after instantiation."""
-        fmu, calls = self.fmus[name], []
-        connections = [c for c in self._incoming[name]
-                       if select is None or select(c.end_connector)]
-        numeric_index = {c: i for i, c in enumerate(self.columns)}
-        string_index = {c: i for i, c in enumerate(self.string_columns)}
-        for kind in (*NUMERIC, "String"):
-            batch = [c for c in connections if fmu.variables[c.end_connector].type == kind]
-            if not batch:
-                continue
-            names = [c.end_connector for c in batch]
-            keys = [f"{c.start_element}.{c.start_connector}" for c in batch]
-            if kind == "String":
-                calls.append((name, "set", fmu.string_setter(
-                    names, self.strings, [string_index[k] for k in keys])))
-                continue
-            # inputs in the order of their sources: consecutive sources are one slice copy, and
-            # a batch whose sources are one slice of ``outputs`` is set from it, with no copy
-            order = sorted(range(len(batch)), key=lambda i: numeric_index[keys[i]])
-            names = [names[i] for i in order]
-            source = [numeric_index[keys[i]] for i in order]
-            runs = _runs(source)
-            if len(runs) == 1:
-                (first, last), = runs
-                calls.append((name, "set", fmu.setter(kind, names,
-                                                       self.outputs[first:last])))
-                continue
-            buffer = np.zeros(len(batch))
-            transfer = fmu.setter(kind, names, buffer)
-            calls.append((name, "set", _gather(self.outputs, runs, buffer, transfer)))
-        return calls
+    # what the plan decided (``cosim.transfer.Transfers``), for callers and tests
+    columns = property(lambda self: self.transfers.columns,
+                       doc="Every numeric output read, ``Component.variable``, in order.")
+    units = property(lambda self: self.transfers.units, doc="The unit of each column.")
+    outputs = property(lambda self: self.transfers.outputs,
+                       doc="The values of ``columns`` at the current communication point.")
+    strings = property(lambda self: self.transfers.strings,
+                       doc="The String outputs read (bytes), ``string_columns`` order.")
+    string_columns = property(lambda self: self.transfers.string_columns)
+    record_columns = property(lambda self: self.transfers.record_columns,
+                              doc="The recorded columns, in the recorder's order.")
+    record_units = property(lambda self: self.transfers.record_units)
 
     # -- running ---------------------------------------------------------------------------
     def initialize(self, start: float, stop: float) -> None:
-        """Bring every FMU to the end of initialization (the algorithm's ``initialize``)."""
-        self.algorithm.initialize(self, start, stop)
-
-    def _bind(self) -> None:
-        """Prepare the per-step calls: ``self.calls`` (FMU, kind, function), the algorithm's
-        exchange, and ``self.steppers`` (FMU, step(t, h)) in the algorithm's order."""
-        self.calls = self.algorithm.exchange(self)
-        self.steppers = [(name, self.fmus[name].stepper()) for name in self.order]
+        """Bring every FMU to the end of initialization (the algorithm's ``initialize``, with
+        each component's parameter set)."""
+        self.algorithm.initialize(start, stop, {name: comp.parameters for name, comp
+                                                in self.system.components.items()})
 
     def exchange(self) -> None:
-        """Read outputs and set inputs at the current communication point."""
-        for _, _, call in self.calls:
-            call()
+        """Read outputs and set inputs at the current communication point (after
+        ``initialize``: the algorithm's exchange)."""
+        self.algorithm.exchange()
 
     def run(self, stop: float | None = None, step: float | None = None,
-            start: float | None = None, recorder=None,
+            start: float | None = None, recorder: Recorder | None = None,
             progress: Callable[[int, int], None] | None = None,
             signals: tuple = (signal.SIGINT,), loop: str | None = None):
         """Initialize, run from start to stop with a fixed step, record, free the FMUs.
@@ -418,6 +213,8 @@ class CoSimulation:
         stop = exp.stop_time if stop is None else stop
         step = exp.step_size if step is None else step
         check_run_arguments(start, stop, step)
+        if recorder is not None:
+            check_recorder(recorder)
         clock = self.algorithm.clock(start, step)
         n_steps = int(round((stop - start) / step))
         if recorder is not None:
@@ -425,14 +222,14 @@ class CoSimulation:
         status = {"complete": False, "algorithm": self.algorithm.name, "start": start,
                   "stop": stop, "step": step}
         at = _Position(clock.time(0))
-        rows = None if recorder is None else _RowBlock(recorder, self.outputs,
-                                                       None if self._record_all
-                                                       else self._record_index)
+        rows = None if recorder is None else _RowBlock(
+            recorder, self.outputs, None if self.transfers.record_all
+            else self.transfers.record_index)
         failure: SimulationError | Interrupted | None = None
         with _Signals(signals) as signals:
             try:
                 self.initialize(start, stop)
-                self.exchange()
+                self.algorithm.exchange()
                 program = self._program(loop)
                 status["loop"] = "python" if program is None else "compiled"
                 if program is None:
@@ -478,8 +275,8 @@ class CoSimulation:
         """The compiled loop's program of the bound calls, or None for the Python loop."""
         if loop == "python":
             return None
-        program = kernel.program([step for _, step in self.steppers],
-                                 [call for _, _, call in self.calls])
+        program = kernel.program([step for _, step in self.algorithm.steppers],
+                                 [call for _, _, call in self.algorithm.calls])
         if program is None and loop == "compiled":  # pragma: no cover - checked up front
             raise ValueError("loop = 'compiled': a prepared call of this system has no "
                              "compiled form")
@@ -488,8 +285,8 @@ class CoSimulation:
     def _python_steps(self, at: _Position, n_steps: int, clock, rows, progress, signals) -> None:
         """The communication steps in Python: per step every fmi2DoStep, then the exchange."""
         keep = None if rows is None else rows.keep
-        calls = [call for _, _, call in self.calls]
-        steps = [step for _, step in self.steppers]
+        calls = [call for _, _, call in self.algorithm.calls]
+        steps = [step for _, step in self.algorithm.steppers]
         time_at, step_size = clock.time, clock.step_size
         t = at.t
         for n in range(n_steps + 1):
@@ -595,7 +392,7 @@ class _RowBlock:
         self.block = np.empty((self.BLOCK_ROWS, len(outputs)))
         self.views = list(self.block)
         self.pending = 0
-        self.hand = getattr(recorder, "record_block", None) or self._row_by_row
+        self.hand = recorder.record_block
 
     def keep(self, t: float) -> None:
         """Keep the row of communication point ``t`` (s): the current ``outputs``."""
@@ -632,37 +429,3 @@ class _RowBlock:
             self.hand(self.times[:n].copy(), rows)
         except OSError as exc:
             raise RecordingError(getattr(exc, "time", float(self.times[n - 1])), exc) from exc
-
-    def _row_by_row(self, times: np.ndarray, rows: np.ndarray) -> None:
-        for t, row in zip(times.tolist(), rows):
-            self.recorder.record(t, row)
-
-
-def _runs(index: list[int]) -> list[tuple[int, int]]:
-    """``index`` as maximal runs of consecutive numbers, each (first, last + 1)."""
-    runs = []
-    for i in index:
-        if runs and runs[-1][1] == i:
-            runs[-1] = (runs[-1][0], i + 1)
-        else:
-            runs.append((i, i + 1))
-    return runs
-
-
-def _gather(outputs: np.ndarray, runs: list[tuple[int, int]], buffer: np.ndarray, transfer):
-    """A no-argument call: copy the slices ``runs`` of ``outputs`` one after the other into
-    ``buffer``, then ``transfer()`` (a slice copy costs a fifth of a fancy-index gather)."""
-    copies, at = [], 0
-    for first, last in runs:
-        copies.append((buffer[at:at + last - first], outputs[first:last]))
-        at += last - first
-    copyto = np.copyto
-
-    def push():
-        for target, source in copies:
-            copyto(target, source)
-        transfer()
-    push.compiled = kernel.around(getattr(transfer, "compiled", None), before=[
-        kernel.op(kernel.COPY, len(target), target.ctypes.data, source.ctypes.data)
-        for target, source in copies], keep=(copies,))
-    return push

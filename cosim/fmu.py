@@ -200,7 +200,7 @@ class FmuInstance:
 
     def set_start_values(self, values: dict) -> None:
         """Set parameters/inputs by name, each with the setter of its declared type (values
-        already checked against the types by ``cosim.algorithm.check_against_models``;
+        already checked against the types by ``cosim.checks.check_against_models``;
         Enumeration values by item name or number)."""
         for name, value in values.items():
             var = self.variables[name]

@@ -37,7 +37,7 @@ class Op(ctypes.Structure):
 
 def _load():
     try:
-        from . import _kernel
+        from cosim import _kernel
     except ImportError:
         return None
     lib = ctypes.CDLL(_kernel.__file__)  # CDLL: the GIL is released while the block runs

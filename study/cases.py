@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cosim.algorithm import CoSimulation
+from cosim import CoSimulation
 from cosim.recorder import CsvRecorder, MemoryRecorder
 from cosim.ssd import read_system_description, with_parameters
 from spacerobot.config import CHANNELS, COORDINATES, Q_START
@@ -41,10 +41,6 @@ class _CsvAndMemory:
     def open(self, columns, units):
         self.csv.open(columns, units)
         self.memory.open(columns, units)
-
-    def record(self, t, row):
-        self.csv.record(t, row)
-        self.memory.record(t, row)
 
     def record_block(self, times, rows):
         self.csv.record_block(times, rows)

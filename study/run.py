@@ -33,7 +33,7 @@ import sys
 import time
 from pathlib import Path
 
-from cosim.algorithm import check_run_arguments
+from cosim import check_run_arguments
 from cosim.recorder import atomic_write_text, read_csv
 from spacerobot.scenarios import CASES, scenario
 

@@ -14,7 +14,7 @@ import cosim
 from fmus import system
 from spacerobot import scenarios
 from cosim.__main__ import main as cli
-from cosim.algorithm import CoSimulation
+from cosim import CoSimulation
 from cosim.recorder import CsvRecorder, read_csv
 from cosim.ssd import SystemDescriptionError, read_system_description
 from spacerobot import config as cfg

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 import cosim
-from cosim import algorithm, execution, fmu, recorder
+from cosim import checks, execution, fmu, recorder, transfer
 from cosim.algorithm import NanosecondClock, whole_ns
 from cosim.execution import Interrupted, RecordingError
 from cosim.fmu import FmiError, NonFiniteOutput, SimulationError
@@ -158,13 +158,6 @@ def test_whole_nanoseconds_are_checked_to_a_millionth_of_a_nanosecond():
     for seconds in (0.1000000004, 20.0000000004):
         with pytest.raises(ValueError, match="is not a whole number of nanoseconds"):
             whole_ns(seconds, "step")
-
-
-def test_the_execution_names_are_still_importable_from_the_algorithm_module():
-    assert algorithm.CoSimulation is execution.CoSimulation
-    assert algorithm.check_run_arguments is execution.check_run_arguments
-    with pytest.raises(AttributeError, match="^module 'cosim.algorithm' has no attribute 'nope'$"):
-        algorithm.nope  # noqa: B018
 
 
 # -- recorders -------------------------------------------------------------------------------
@@ -347,28 +340,28 @@ _ITEMS = SimpleNamespace(items=[SimpleNamespace(name="low", value="1"),
 def test_a_value_given_without_an_ssv_type_must_fit_its_variable(kind, good, bad):
     var = SimpleNamespace(name="p", type=kind, declaredType=_ITEMS)
     for value in good:
-        assert execution._value_problem(var, value, None) is None, value
+        assert checks._value_problem(var, value, None) is None, value
     for value in bad:
-        assert execution._value_problem(var, value, None) == (
+        assert checks._value_problem(var, value, None) == (
             f"{value!r} ({type(value).__name__}) is not a value for {kind} variable p")
 
 
 def test_an_ssv_element_type_must_be_the_variables_and_an_enumeration_item_must_exist():
     source = SimpleNamespace
     enum = SimpleNamespace(name="mode", type="Enumeration", declaredType=_ITEMS)
-    assert execution._value_problem(enum, "high", source(type="Enumeration")) is None
-    assert execution._value_problem(enum, 3, source(type="Integer")) is None  # by number
-    assert execution._value_problem(enum, "mid", source(type="Enumeration")) == (
+    assert checks._value_problem(enum, "high", source(type="Enumeration")) is None
+    assert checks._value_problem(enum, 3, source(type="Integer")) is None  # by number
+    assert checks._value_problem(enum, "mid", source(type="Enumeration")) == (
         "mode: 'mid' is not an item of its enumeration (low, high)")
-    assert execution._value_problem(enum, True, source(type="Boolean")) == (
+    assert checks._value_problem(enum, True, source(type="Boolean")) == (
         "ssv:Boolean given for Enumeration variable mode")
     for kind, wrong in (("Real", "Integer"), ("Integer", "Real"), ("Boolean", "Integer"),
                         ("String", "Real"), ("Binary", "Real")):
         var = SimpleNamespace(name="v", type=kind)
-        assert execution._value_problem(var, 1, source(type=wrong)) == (
+        assert checks._value_problem(var, 1, source(type=wrong)) == (
             f"ssv:{wrong} given for {kind} variable v")
     real = SimpleNamespace(name="v", type="Real")
-    assert execution._value_problem(real, True, source(type=None)) == (
+    assert checks._value_problem(real, True, source(type=None)) == (
         "True (bool) is not a value for Real variable v")  # no SSV type: checked by value
 
 
@@ -377,7 +370,7 @@ def test_inputs_gathered_from_three_separate_runs_of_outputs_land_in_order():
     runs = [(0, 2), (4, 5), (7, 10)]
     buffer = np.full(6, np.nan)
     sent = []
-    push = execution._gather(outputs, runs, buffer, lambda: sent.append(buffer.copy()))
+    push = transfer._gather(outputs, runs, buffer, lambda: sent.append(buffer.copy()))
     push()
     assert sent[0].tolist() == [0.0, 1.0, 4.0, 7.0, 8.0, 9.0]
     outputs += 100.0  # the copies read the outputs at each call, not when prepared
@@ -428,7 +421,7 @@ def test_integer_feeds_enumeration_and_only_a_tunable_parameter_may_end_a_connec
     connections = [Connection("A", "n", "B", "e"), Connection("A", "x", "B", "p"),
                    Connection("A", "x", "B", "f"), Connection("A", "n", "B", "r")]
     system = SimpleNamespace(components={}, connections=connections, units={})
-    assert execution.check_against_models(system, fmus) == [
+    assert checks.check_against_models(system, fmus) == [
         "connection A.x -> B.f: B.f is a fixed parameter, which cannot change while the FMUs "
         "run; connect an input, or give the value in a parameter set",
         "connection A.n -> B.r: connects Integer to Real"]

@@ -36,7 +36,7 @@ def _cpu_wall(f, *args, **kwargs):
 
 
 def main(argv=None) -> int:
-    from cosim.algorithm import CoSimulation
+    from cosim import CoSimulation
     from cosim.recorder import CsvRecorder, MemoryRecorder
     from cosim.ssd import read_system_description
 
