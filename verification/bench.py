@@ -29,7 +29,6 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
@@ -39,87 +38,28 @@ from spacerobot import robot
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.simulation import simulate
 
-from cosim.algorithm import CoSimulation
+from cosim import CoSimulation
 from cosim.recorder import MemoryRecorder, atomic_write_text
 from cosim.ssd import read_system_description
 from spacerobot.scenarios import scenario
 from campaigns import metrics
 
+from .timing import CASE, FLOOR_RECORD, TimedCoSimulation, libcosim, master, stopwatch
+
 ROOT = Path(__file__).resolve().parent.parent
-CASE = "fsmc-nominal"
-
-
-def _wall(f, *args, **kwargs) -> tuple[float, object]:
-    tic = time.perf_counter()
-    result = f(*args, **kwargs)
-    return time.perf_counter() - tic, result
 
 
 # -- 1-3: the three ways of running ---------------------------------------------------------
 def floor(stop: float, step: float) -> float:
     """Wall seconds of the monolithic loop."""
-    return _wall(simulate, scenario(CASE), stop, step)[0]
-
-
-#: What the floor records, so the master is timed doing the same work.
-FLOOR_RECORD = ([f"Plant.{g}.{c}" for g in ("q", "qd") for c in cfg.COORDINATES]
-                + [f"Trajectory.{g}.{c}" for g in ("q_des", "qd_des", "qdd_des")
-                   for c in cfg.COORDINATES]
-                + [f"Controller.u.{c}" for c in cfg.CHANNELS]
-                + [f"Disturbance.d.{c}" for c in cfg.CHANNELS]
-                + [f"Controller.s.{c}" for c in cfg.COORDINATES]
-                + [f"Plant.ee.{a}" for a in "xyz"])
-
-
-def master(ssp: Path, stop: float, step: float, loop: str = "auto") -> float:
-    """Wall seconds of our master (set-up, run, recording the floor's variables to memory,
-    free), with its compiled loop where it can (``loop``: see ``CoSimulation.run``)."""
-    def run():
-        sim = CoSimulation(read_system_description(ssp, CASE), record=FLOOR_RECORD)
-        sim.run(stop=stop, step=step, recorder=MemoryRecorder(), loop=loop)
-    return _wall(run)[0]
-
-
-def libcosim(ssp: Path, stop: float, step: float) -> float | None:
-    """Wall seconds of libcosim on the same .ssp, or None if libcosimpy is missing."""
-    try:
-        from .libcosim_run import run_libcosim
-    except ImportError:
-        return None
-    try:
-        return _wall(run_libcosim, ssp, CASE, stop, step)[0]
-    except ImportError:
-        return None
+    return stopwatch(simulate, scenario(CASE), stop, step)[0]
 
 
 # -- 4: where the master's time goes ---------------------------------------------------------
-class TimedCoSimulation(CoSimulation):
-    """The master with a stopwatch around every FMI call, per FMU and call kind. ``clock``:
-    wall time by default; a subclass may count CPU time (``time.thread_time``). The wrapped
-    calls have no compiled form: this runs the Python loop."""
-
-    clock = staticmethod(time.perf_counter)
-
-    def _bind(self) -> None:
-        super()._bind()
-        self.times: dict[tuple[str, str], float] = defaultdict(float)
-        clock = self.clock
-
-        def timed(f, key):
-            def wrapper(*args):
-                tic = clock()
-                f(*args)
-                self.times[key] += clock() - tic
-            return wrapper
-
-        self.calls = [(n, kind, timed(f, (n, kind))) for n, kind, f in self.calls]
-        self.steppers = [(n, timed(f, (n, "doStep"))) for n, f in self.steppers]
-
-
 def breakdown(ssp: Path, stop: float, step: float) -> dict:
     """Seconds per (FMU, call kind) and the master's own overhead, for one run."""
     sim = TimedCoSimulation(read_system_description(ssp, CASE), record=FLOOR_RECORD)
-    wall, _ = _wall(sim.run, stop=stop, step=step, recorder=MemoryRecorder())
+    wall, _ = stopwatch(sim.run, stop=stop, step=step, recorder=MemoryRecorder())
     calls = {f"{k[0]}.{k[1]}": v for k, v in sorted(sim.times.items())}
     return {"wall_s": wall, "calls_s": calls, "overhead_s": wall - sum(calls.values())}
 
@@ -206,7 +146,7 @@ def users(builds: dict[str, Path], stop: float, repeat: int = 2) -> dict:
 # -- 7: memory against run length -------------------------------------------------------------
 _MEMORY_CHILD = """
 import resource, sys
-from cosim.algorithm import CoSimulation
+from cosim import CoSimulation
 from cosim.recorder import CsvRecorder
 from cosim.ssd import read_system_description
 sim = CoSimulation(read_system_description(sys.argv[1], "fsmc-nominal"))
@@ -235,7 +175,7 @@ def step_study(ssp: Path, stop: float, steps_ms=(0.1, 0.5, 1, 2, 5, 10)) -> list
     runs = {}
     for h in steps_ms:
         sim = CoSimulation(read_system_description(ssp, CASE), record=keys + des)
-        wall, rec = _wall(sim.run, stop=stop, step=h * 1e-3, recorder=MemoryRecorder())
+        wall, rec = stopwatch(sim.run, stop=stop, step=h * 1e-3, recorder=MemoryRecorder())
         r = rec.result()
         error = np.column_stack([r[f"Trajectory.q_des.{c}"] - r[f"Plant.q.{c}"]
                                  for c in cfg.COORDINATES])

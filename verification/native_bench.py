@@ -25,7 +25,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import bench
+from . import timing as bench
 
 ROOT = Path(__file__).resolve().parent.parent
 
