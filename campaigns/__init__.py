@@ -2,7 +2,7 @@
 
     python -m campaigns run campaigns/examples/fsmc-vs-smc.toml --out results/campaign
 
-Knows no model: what varies, the arms compared and the metrics come from the campaign file (and
+Knows no model: what varies, the designs compared and the metrics come from the campaign file (and
 the preset it may name). Modules, one job each (format, backends, outputs: docs/campaigns.md):
     ``schema``     the campaign file's shape (pydantic): tables, keys, types, ranges, preset
     ``definition`` ``load()``: the file checked against the SSP, resolved into a ``Campaign``

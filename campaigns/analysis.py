@@ -1,7 +1,7 @@
 """A campaign's outputs from its stored rows: results, summary, worst cases, failures, plots.
 
 ``analyse(campaign, out)`` writes ``results.parquet``/``.csv`` (all rows), ``summary.csv``
-(statistics per metric column and arm, and the paired comparisons ``results.compare``),
+(statistics per metric column and design, and the paired comparisons ``results.compare``),
 ``worst.csv`` (the worst samples with their exact parameter values, and every failed run) and
 PNG plots laid out from the metric columns; it reports failed runs grouped by message.
 """
@@ -27,7 +27,7 @@ PERCENTILES = (5, 25, 50, 75, 95)
 
 
 def summarize(campaign, table):
-    """summary.csv: per metric column and arm n, mean, std, min, p5, p25, p50, p75, p95, max
+    """summary.csv: per metric column and design n, mean, std, min, p5, p25, p50, p75, p95, max
     (of the runs with status ok); per ``compare`` pair (A, B), paired by sample, the ratio of
     means ``A/B_mean`` and the shares of samples where A's value is lower / equal."""
     import pandas as pd
@@ -36,18 +36,18 @@ def summarize(campaign, table):
     rows = []
     for col in campaign.metric_columns():
         row = {"metric": col, "unit": units[col]}
-        for arm in campaign.arms:
-            x = ok.loc[ok["arm"] == arm, col].to_numpy(float)
+        for design in campaign.designs:
+            x = ok.loc[ok["design"] == design, col].to_numpy(float)
             stats = {"n": len(x)}
             if len(x):
                 q = np.percentile(x, PERCENTILES)
                 stats.update(mean=x.mean(), std=x.std(ddof=1) if len(x) > 1 else 0.0,
                              min=x.min(), **{f"p{p}": v for p, v in zip(PERCENTILES, q)},
                              max=x.max())
-            row.update({f"{arm}_{k}": v for k, v in stats.items()})
+            row.update({f"{design}_{k}": v for k, v in stats.items()})
         for a, b in campaign.compare:
-            both = ok[ok["arm"].isin([a, b])]
-            pair = both.pivot(index="sample", columns="arm", values=col).dropna()
+            both = ok[ok["design"].isin([a, b])]
+            pair = both.pivot(index="sample", columns="design", values=col).dropna()
             if len(pair) and {a, b} <= set(pair.columns):
                 x, y = pair[a].to_numpy(float), pair[b].to_numpy(float)
                 row[f"{a}/{b}_mean"] = x.mean() / y.mean() if y.mean() else float("nan")
@@ -59,23 +59,23 @@ def summarize(campaign, table):
 
 def _case(campaign, r: dict, ranked_by: str, rank: int, value: float) -> dict:
     drawn = {s.key: r[s.key] for s in campaign.specs}
-    return {"ranked_by": ranked_by, "arm": r["arm"], "rank": rank, "sample": int(r["sample"]),
+    return {"ranked_by": ranked_by, "design": r["design"], "rank": rank, "sample": int(r["sample"]),
             "value": value, **drawn,
-            "parameters": json.dumps(overrides(campaign, drawn, r["arm"])),
+            "parameters": json.dumps(overrides(campaign, drawn, r["design"])),
             "rerun": f"python -m campaigns rerun {campaign.path} {int(r['sample'])} "
-                     f"--arm {r['arm']}"}
+                     f"--design {r['design']}"}
 
 
 def worst(campaign, table):
-    """worst.csv: per ``worst_by`` metric and arm, the ``worst_count`` largest values, with
+    """worst.csv: per ``worst_by`` metric and design, the ``worst_count`` largest values, with
     the drawn values, the exact parameter dict (JSON) and the command that reruns it; then
     every failed run (``ranked_by = failed``)."""
     import pandas as pd
     ok = table[table["status"] == "ok"]
     rows = []
     for col in campaign.worst_by:
-        for arm in campaign.arms:
-            part = ok[ok["arm"] == arm].sort_values(col, ascending=False, kind="stable")
+        for design in campaign.designs:
+            part = ok[ok["design"] == design].sort_values(col, ascending=False, kind="stable")
             for rank, r in enumerate(part.head(campaign.worst_count).to_dict("records"), 1):
                 rows.append(_case(campaign, r, col, rank, r[col]))
     for r in table[table["status"] != "ok"].to_dict("records"):
@@ -92,10 +92,10 @@ def failures(table) -> list[str]:
     first = failed["error"].fillna("").astype(str).map(lambda e: " ".join(e.split())[:300])
     lines = []
     for message, group in failed.groupby(first, sort=False):
-        runs = [f"{int(s)}/{a}" for s, a in zip(group["sample"], group["arm"])]
+        runs = [f"{int(s)}/{a}" for s, a in zip(group["sample"], group["design"])]
         more = f", ... ({len(runs)} runs)" if len(runs) > 6 else ""
         lines.append((len(runs), f"{len(runs)} x {message or '(no message)'} "
-                                 f"[sample/arm {', '.join(runs[:6])}{more}]"))
+                                 f"[sample/design {', '.join(runs[:6])}{more}]"))
     return [text for _, text in sorted(lines, key=lambda x: -x[0])]
 
 
@@ -109,13 +109,13 @@ def _save(fig, path: Path) -> Path:
 
 
 def plots(campaign, table, out: Path) -> list[Path]:
-    """box_<metric>.png per metric (one panel per column, one box per arm, a near-square
+    """box_<metric>.png per metric (one panel per column, one box per design, a near-square
     grid) and scatter_<parameter>.png (each ``scatter`` column against the drawn value)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     ok = table[table["status"] == "ok"]
-    arms = list(campaign.arms)
+    designs = list(campaign.designs)
     units = campaign.metric_units()
     written = []
     n = ok["sample"].nunique()
@@ -127,8 +127,8 @@ def plots(campaign, table, out: Path) -> list[Path]:
         for ax in axes.flat[k:]:
             ax.set_visible(False)
         for ax, col, suffix in zip(axes.flat, metric.columns, metric.signal.suffixes):
-            ax.boxplot([ok.loc[ok["arm"] == a, col].to_numpy(float) for a in arms])
-            ax.set_xticks(range(1, len(arms) + 1), arms)  # matplotlib >= 3.8
+            ax.boxplot([ok.loc[ok["design"] == a, col].to_numpy(float) for a in designs])
+            ax.set_xticks(range(1, len(designs) + 1), designs)  # matplotlib >= 3.8
             ax.set_title(f"{suffix} [{units[col]}]")
             ax.grid(alpha=0.3)
         what = f"{FUNCTIONS[metric.function].description} of {metric.signal.name}"
@@ -140,9 +140,9 @@ def plots(campaign, table, out: Path) -> list[Path]:
     for spec in (campaign.random + campaign.grid) if cols else []:
         fig, axes = plt.subplots(1, len(cols), figsize=(4.5 * len(cols), 4), squeeze=False)
         for ax, col in zip(axes[0], cols):
-            for arm in arms:
-                part = ok[ok["arm"] == arm]
-                ax.plot(part[spec.key], part[col], "o", ms=4, alpha=0.7, label=arm)
+            for design in designs:
+                part = ok[ok["design"] == design]
+                ax.plot(part[spec.key], part[col], "o", ms=4, alpha=0.7, label=design)
             ax.set_xlabel(spec.label)
             ax.set_ylabel(f"{col} [{units[col]}]")
             ax.set_title(f"{col} [{units[col]}]")
@@ -162,7 +162,7 @@ def analyse(campaign, out: Path | str) -> dict:
     if not (out / "rows").is_dir():
         raise CampaignError([f"--out {out}: holds no campaign (no rows/ folder); run it first"])
     table = read_rows(out, campaign)
-    expected = draw_samples(campaign).shape[0] * len(campaign.arms)
+    expected = draw_samples(campaign).shape[0] * len(campaign.designs)
     tmp = out / f".results.{os.getpid()}.tmp.parquet"
     table.to_parquet(tmp, index=False)
     os.replace(tmp, out / "results.parquet")

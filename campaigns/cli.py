@@ -4,7 +4,7 @@
     python -m campaigns samples CAMPAIGN.toml
     python -m campaigns run     CAMPAIGN.toml --out results/campaign [--jobs N] [--timeout S]
                                 [--scheduler tcp://host:8786 | --scheduler local]
-    python -m campaigns rerun   CAMPAIGN.toml 7 [--arm SMC] [--print] [--csv f.csv]
+    python -m campaigns rerun   CAMPAIGN.toml 7 [--design SMC] [--print] [--csv f.csv]
     python -m campaigns analyse CAMPAIGN.toml --out results/campaign
 
 Format, backends and outputs: docs/campaigns.md. Exit status 0 on success, 2 on a bad campaign
@@ -41,29 +41,29 @@ def _positive(kind):
     return parse
 
 
-def rerun(campaign, sample: int, arms, csv: Path | None = None) -> dict:
-    """Run one sample again (every arm given, in this process) and return ``{arm: metrics}``;
-    with ``csv`` also record the signals' columns (``csv`` gets ``-<arm>`` if several)."""
+def rerun(campaign, sample: int, designs, csv: Path | None = None) -> dict:
+    """Run one sample again (every design given, in this process) and return ``{design: metrics}``;
+    with ``csv`` also record the signals' columns (``csv`` gets ``-<design>`` if several)."""
     from cosim.recorder import CsvRecorder
 
     from .sampling import sample_overrides
     from .worker import run_one
     results = {}
-    for arm in arms:
-        params = sample_overrides(campaign, sample, arm)
+    for design in designs:
+        params = sample_overrides(campaign, sample, design)
         row = run_one(str(campaign.ssp), campaign.variant, params, campaign.stop, campaign.step,
                       campaign.metrics, keep_data=csv is not None)
         data = row.pop("data", None)
         if csv and data is not None:
             path = Path(csv)
-            path = path.with_name(f"{path.stem}-{arm}{path.suffix}") if len(arms) > 1 else path
+            path = path.with_name(f"{path.stem}-{design}{path.suffix}") if len(designs) > 1 else path
             rec = CsvRecorder(path)
             cols = [k for k in data if k != "time"]
             rec.open(cols, [""] * len(cols))
             for i, t in enumerate(data["time"]):
                 rec.record(t, np.array([data[k][i] for k in cols]))
-            rec.close({"complete": True, "sample": sample, "arm": arm})
-        results[arm] = row
+            rec.close({"complete": True, "sample": sample, "design": design})
+        results[design] = row
     return results
 
 
@@ -94,8 +94,8 @@ def parser() -> argparse.ArgumentParser:
                                 "(default) or discard them and start over")
         if name == "rerun":
             s.add_argument("sample", type=int)
-            s.add_argument("--arm", "--mode", action="append", dest="arm",
-                           help="arm(s) to rerun (default: all the campaign's arms)")
+            s.add_argument("--design", "--arm", "--mode", action="append", dest="design",
+                           help="design(s) to rerun (default: all the campaign's designs)")
             s.add_argument("--print", action="store_true", dest="only_print",
                            help="only print the exact parameter dict")
             s.add_argument("--csv", type=Path, help="also record the signals to this CSV")
@@ -104,7 +104,7 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     from .analysis import analyse
-    from .execution import run
+    from .runner import run
     from .sampling import draw_samples, sample_overrides
     from .definition import load
     args = parser().parse_args(argv)
@@ -118,8 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         campaign = load(args.campaign, args.ssp)
         if args.command == "check":
-            print(f"{campaign.path}: ok, {campaign.n_samples} samples x {len(campaign.arms)} "
-                  f"arms ({', '.join(campaign.arms)}), T = {campaign.stop:g} s, "
+            print(f"{campaign.path}: ok, {campaign.n_samples} samples x {len(campaign.designs)} "
+                  f"designs ({', '.join(campaign.designs)}), T = {campaign.stop:g} s, "
                   f"h = {campaign.step:g} s, {len(campaign.metric_columns())} metric columns")
         elif args.command == "samples":
             print(draw_samples(campaign).to_csv(index=False), end="")
@@ -130,12 +130,12 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "analyse":
             print(json.dumps(analyse(campaign, args.out), indent=2))
         else:
-            arms = args.arm or list(campaign.arms)
+            designs = args.design or list(campaign.designs)
             if args.only_print:
-                print(json.dumps({a: sample_overrides(campaign, args.sample, a) for a in arms},
+                print(json.dumps({a: sample_overrides(campaign, args.sample, a) for a in designs},
                                  indent=2))
             else:
-                print(json.dumps(rerun(campaign, args.sample, arms, args.csv), indent=2))
+                print(json.dumps(rerun(campaign, args.sample, designs, args.csv), indent=2))
     except CampaignError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

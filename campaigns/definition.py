@@ -27,8 +27,8 @@ ARM_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+]*\Z")  # used in file and colum
 
 @dataclass(frozen=True)
 class Campaign:
-    """A validated campaign file. ``arms``: ``{name: {"Component.variable": value}}``, every
-    sample is run once per arm; ``stop``, ``step`` and ``timeout`` in s."""
+    """A validated campaign file. ``designs``: ``{name: {"Component.variable": value}}``, every
+    sample is run once per design; ``stop``, ``step`` and ``timeout`` in s."""
 
     path: Path
     name: str
@@ -38,7 +38,7 @@ class Campaign:
     samples: int
     stop: float
     step: float
-    arms: dict
+    designs: dict
     specs: tuple[Spec, ...]
     metrics: tuple[Metric, ...]
     fixed: dict = field(default_factory=dict)
@@ -69,7 +69,7 @@ class Campaign:
 
     def fingerprint(self, ssp_sha256: str) -> dict:
         """What makes two runs' rows comparable (a resumed campaign must match it)."""
-        return {"seed": self.seed, "samples": self.samples, "arms": self.arms,
+        return {"seed": self.seed, "samples": self.samples, "designs": self.designs,
                 "stop": self.stop, "step": self.step, "variant": self.variant,
                 "specs": [dataclasses.asdict(s) for s in self.specs], "fixed": self.fixed,
                 "metrics": [dataclasses.asdict(m) for m in self.metrics],
@@ -133,7 +133,7 @@ TYPE_CHECKS = {"Real": is_finite, "Boolean": lambda x: isinstance(x, bool),
 
 
 def _values(section: tuple, values: dict, sys_: _System, problems: list[str]) -> dict:
-    """``[fixed]`` or one arm: each key a settable parameter, each value of its type."""
+    """``[fixed]`` or one design: each key a settable parameter, each value of its type."""
     out = {}
     for key, value in values.items():
         v, problem = sys_.settable(key)
@@ -162,7 +162,7 @@ def _spec(key: str, raw: SpecTable, sys_: _System, problems: list[str]) -> Spec 
             return None
         if v.type != "Real":
             problems.append(f"{where}: {comp}.{v.name} is a {v.type}; only Real parameters can "
-                            "vary (put others under [fixed] or in an arm)")
+                            "vary (put others under [fixed] or in a design)")
             return None
         names.append(f"{comp}.{v.name}")
         nominal.append(sys_.nominal(comp, v))
@@ -324,21 +324,21 @@ def load(path: Path | str, ssp: Path | str | None = None) -> Campaign:
     if samples is None and specs and any(s.distribution != "grid" for s in specs):
         problems.append("campaign.samples: missing (number of random draws)")
     fixed = _values(("fixed",), f.fixed, sys_, problems)
-    arms = {}
-    for name, values in (f.arms if f.arms is not None else {"base": {}}).items():
+    designs = {}
+    for name, values in (f.designs if f.designs is not None else {"base": {}}).items():
         if not ARM_NAME.match(name) or len(name) > 64:
-            problems.append(f"{location(('arms', name))}: an arm's name must be letters, "
+            problems.append(f"{location(('designs', name))}: a design's name must be letters, "
                             "digits, '_', '.' "
                             "or '+' (at most 64)")
-        arms[name] = _values(("arms", name), values, sys_, problems)
-    if not arms:
-        problems.append("arms: empty (leave [arms] out for one arm without overrides)")
-    for name, values in arms.items():
+        designs[name] = _values(("designs", name), values, sys_, problems)
+    if not designs:
+        problems.append("designs: empty (leave [designs] out for one design without overrides)")
+    for name, values in designs.items():
         for key in values:
             other = (location(("parameters", varied[key])) if key in varied
                      else "[fixed]" if key in fixed else None)
             if other:
-                problems.append(f"{location(('arms', name, key))}: also set by {other}")
+                problems.append(f"{location(('designs', name, key))}: also set by {other}")
     for key in fixed.keys() & varied.keys():
         problems.append(f"{location(('fixed', key))}: also varied by "
                         f"{location(('parameters', varied[key]))}")
@@ -358,14 +358,14 @@ def load(path: Path | str, ssp: Path | str | None = None) -> Campaign:
             problems.append(f"results.{key} = {v!r}: {bad!r} not among the metric columns "
                             f"(e.g. {', '.join(columns[:3])}, ...)")
     for i, (a, b) in enumerate(r.compare):
-        if a not in arms or b not in arms or a == b:
-            problems.append(f"results.compare[{i}] = {[a, b]!r}: must be two different arms "
-                            f"among {', '.join(arms)}")
+        if a not in designs or b not in designs or a == b:
+            problems.append(f"results.compare[{i}] = {[a, b]!r}: must be two different designs "
+                            f"among {', '.join(designs)}")
     if problems:
         raise CampaignError(problems, path)
     return Campaign(path=path, name=c.name or path.stem, ssp=ssp_path.resolve(),
                     variant=c.variant, seed=c.seed, samples=samples or 1, stop=float(stop),
-                    step=float(step), arms=arms, specs=tuple(specs), metrics=tuple(metrics),
+                    step=float(step), designs=designs, specs=tuple(specs), metrics=tuple(metrics),
                     fixed=fixed, timeout=c.timeout, worst_by=tuple(worst_by),
                     worst_count=r.worst_count, scatter=tuple(scatter),
                     compare=tuple((a, b) for a, b in r.compare))

@@ -8,7 +8,7 @@ come from the FMUs' model descriptions (``campaigns.definition``); the functions
 
 The functions take plain arrays (time in s, shape (N,); signal shape (N,) or (N, k), sampled at
 the communication points) and return one number per column. ``itae``, ``window``,
-``total_variation_rate`` and ``high_frequency_share`` are also the study's (``study.metrics``
+``total_variation_rate`` and ``high_frequency_share`` are also the study's (``study.measures``
 imports them from here).
 """
 from __future__ import annotations

@@ -85,25 +85,25 @@ def draw_samples(campaign):
     return table
 
 
-def overrides(campaign, drawn: dict, arm: str) -> dict:
+def overrides(campaign, drawn: dict, design: str) -> dict:
     """Exact parameter values ``{"Component.variable": value}`` of one run: the ``[fixed]``
-    values, the sampled ones and the arm's."""
+    values, the sampled ones and the design's."""
     out = dict(campaign.fixed)
     for s in campaign.specs:
         out.update(s.apply(float(drawn[s.key])))
-    out.update(campaign.arms[arm])
+    out.update(campaign.designs[design])
     return out
 
 
-def sample_overrides(campaign, sample: int, arm: str) -> dict:
-    """``overrides`` of sample id ``sample`` in arm ``arm``; CampaignError if either is not
+def sample_overrides(campaign, sample: int, design: str) -> dict:
+    """``overrides`` of sample id ``sample`` in design ``design``; CampaignError if either is not
     the campaign's."""
     table = draw_samples(campaign)
     problems = []
     if not 0 <= sample < len(table):
         problems.append(f"sample {sample}: the campaign has samples 0..{len(table) - 1}")
-    if arm not in campaign.arms:
-        problems.append(f"arm {arm!r}: the campaign's arms are {', '.join(campaign.arms)}")
+    if design not in campaign.designs:
+        problems.append(f"design {design!r}: the campaign's designs are {', '.join(campaign.designs)}")
     if problems:
         raise CampaignError(problems)
-    return overrides(campaign, table.iloc[sample].to_dict(), arm)
+    return overrides(campaign, table.iloc[sample].to_dict(), design)

@@ -23,7 +23,7 @@ from .errors import CampaignError
 from .sampling import DISTRIBUTIONS, SCALES
 
 DEFAULT_TIMEOUT = 600.0  # s of wall time per run: generous for the example's ~2-10 s runs
-PRESET_SECTIONS = ("arms", "fixed", "signals", "metrics", "results")
+PRESET_SECTIONS = ("designs", "fixed", "signals", "metrics", "results")
 
 
 def is_finite(v) -> bool:
@@ -101,7 +101,7 @@ class ResultsTable(_Table):
 
 class CampaignFile(_Table):
     campaign: CampaignTable = CampaignTable()
-    arms: dict[str, Values] | None = None
+    designs: dict[str, Values] | None = None
     parameters: dict[str, SpecTable] = {}
     fixed: Values = {}
     signals: dict[str, str] = {}
@@ -227,6 +227,21 @@ def _shape(raw: dict, problems: list[str]) -> CampaignFile:
     raise CampaignError(problems)
 
 
+#: Old spellings of sections still read (a campaign's alternatives were called "arms").
+SECTION_ALIASES = {"arms": "designs"}
+
+
+def _aliased(raw: dict, problems: list[str]) -> dict:
+    """``raw`` with old section names under their current name (both given: a problem)."""
+    out = dict(raw)
+    for old, new in SECTION_ALIASES.items():
+        if old in out:
+            if new in out:
+                problems.append(f"{old}: the old name of [{new}]; give one of them, not both")
+            out.setdefault(new, out.pop(old))
+    return out
+
+
 def _read(path: Path) -> dict:
     try:
         return tomllib.loads(path.read_text())
@@ -241,4 +256,4 @@ def _read(path: Path) -> dict:
 def read_file(path: Path, problems: list[str]) -> CampaignFile:
     """The campaign file at ``path`` with its preset merged in, as ``CampaignFile``; raise
     CampaignError if it cannot be read or is not TOML."""
-    return _shape(_preset(_read(path), problems), problems)
+    return _shape(_preset(_aliased(_read(path), problems), problems), problems)

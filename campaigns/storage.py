@@ -1,6 +1,6 @@
 """Where a campaign's runs are kept: one Parquet file per finished run, a manifest, a lock.
 
-``out/rows/s<sample:06d>-<arm>.parquet`` holds one run (written to a hidden temporary name,
+``out/rows/s<sample:06d>-<design>.parquet`` holds one run (written to a hidden temporary name,
 fsynced, renamed: a kill at any instant leaves the whole row or none), so a campaign resumes by
 listing ``rows/``. ``manifest.json`` holds the campaign's fingerprint: rows of another campaign
 are never mixed in. Anything in ``rows/`` that is not a row of this campaign is reported and
@@ -24,7 +24,7 @@ from .sampling import draw_samples
 log = logging.getLogger("campaigns")
 ROW = re.compile(r"s(\d{6,})-(.+)\.parquet\Z")
 TEMPORARY = re.compile(r"\.s\d{6,}-.+\.parquet\.\d+\.tmp\Z")
-KEY_COLUMNS = ("sample", "arm", "status")
+KEY_COLUMNS = ("sample", "design", "status")
 _warned: set[str] = set()  # each problem with a file is reported once per process
 
 
@@ -34,14 +34,14 @@ def _warn(message: str) -> None:
         log.warning(f"warning: {message}")
 
 
-def row_path(out: Path, sample: int, arm: str) -> Path:
-    return Path(out) / "rows" / f"s{sample:06d}-{arm}.parquet"
+def row_path(out: Path, sample: int, design: str) -> Path:
+    return Path(out) / "rows" / f"s{sample:06d}-{design}.parquet"
 
 
 def write_row(out: Path, row: dict) -> Path:
     """Store one finished run atomically: temporary file, fsync, rename, fsync the folder."""
     import pandas as pd
-    path = row_path(out, row["sample"], row["arm"])
+    path = row_path(out, row["sample"], row["design"])
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     pd.DataFrame([row]).to_parquet(tmp, index=False)
     with open(tmp, "rb") as f:
@@ -62,7 +62,7 @@ def _set_aside(path: Path, why: str) -> None:
 
 
 def finished_rows(out: Path, campaign) -> dict[tuple[int, str], Path]:
-    """``{(sample, arm): path}`` of the stored rows of ``campaign``. Removes this module's
+    """``{(sample, design): path}`` of the stored rows of ``campaign``. Removes this module's
     leftover temporary files; reports (and skips) files that are not rows of the campaign;
     sets aside row files whose Parquet footer or key columns are unreadable."""
     import pyarrow.parquet as pq
@@ -78,9 +78,9 @@ def finished_rows(out: Path, campaign) -> dict[tuple[int, str], Path]:
         m = ROW.match(p.name)
         if not p.is_file() or p.name.endswith(".corrupt") or (m is None and p.name[0] == "."):
             continue
-        if m is None or int(m[1]) >= n or m[2] not in campaign.arms:
-            _warn(f"{p}: not a row of this campaign (rows are s<sample>-<arm>.parquet, samples "
-                  f"0..{n - 1}, arms {', '.join(campaign.arms)}); ignored")
+        if m is None or int(m[1]) >= n or m[2] not in campaign.designs:
+            _warn(f"{p}: not a row of this campaign (rows are s<sample>-<design>.parquet, samples "
+                  f"0..{n - 1}, designs {', '.join(campaign.designs)}); ignored")
             continue
         try:
             names = pq.read_schema(p).names
@@ -96,28 +96,28 @@ def finished_rows(out: Path, campaign) -> dict[tuple[int, str], Path]:
 
 
 def read_rows(out: Path, campaign):
-    """All stored rows as one DataFrame sorted by sample and arm, with every metric column
+    """All stored rows as one DataFrame sorted by sample and design, with every metric column
     (NaN where a run failed). A row whose content contradicts its file name is set aside."""
     import pandas as pd
     frames = []
-    for (sample, arm), p in sorted(finished_rows(out, campaign).items()):
+    for (sample, design), p in sorted(finished_rows(out, campaign).items()):
         try:
             frame = pd.read_parquet(p)
         except Exception as exc:  # noqa: BLE001
             _set_aside(p, f"cannot be read ({type(exc).__name__}: {exc})")
             continue
         if (len(frame) != 1 or frame["sample"].iloc[0] != sample
-                or frame["arm"].iloc[0] != arm):
-            _set_aside(p, f"holds {len(frame)} row(s) that are not sample {sample}, arm {arm}")
+                or frame["design"].iloc[0] != design):
+            _set_aside(p, f"holds {len(frame)} row(s) that are not sample {sample}, design {design}")
             continue
         frames.append(frame)
-    columns = ["sample", "arm", *(s.key for s in campaign.specs), "status", "error", "wall",
+    columns = ["sample", "design", *(s.key for s in campaign.specs), "status", "error", "wall",
                *campaign.metric_columns()]
     if not frames:
         return pd.DataFrame(columns=columns)
     table = pd.concat(frames, ignore_index=True)
     table = table.reindex(columns=columns + [c for c in table.columns if c not in columns])
-    return table.sort_values(["sample", "arm"], kind="stable").reset_index(drop=True)
+    return table.sort_values(["sample", "design"], kind="stable").reset_index(drop=True)
 
 
 def prepare(campaign, out: Path, if_changed: str = "refuse"):

@@ -8,7 +8,7 @@ The committed files are what every runner reads (our master, libcosim, the monol
 reference); a test checks they equal what this script writes, so they cannot drift.
 
 The wiring mirrors the paper's block diagram (Fig. 4): trajectory and plant into the controller,
-controller and disturbance into the plant. The case values: ``spacerobot.scenarios``.
+controller and disturbance into the plant. The case values: ``spacerobot.variants``.
 """
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, register_namespace, tostring
 
 from spacerobot import robot as robot_mod
-from spacerobot.scenarios import INITIAL_DEVIATION, STEP, STOP_TIME, case_parameters, cases
+from spacerobot.variants import INITIAL_DEVIATION, STEP, STOP_TIME, variant_parameters, of_robot
 
 SYSTEM_DIR = Path(__file__).resolve().parent.parent / "systems" / "SpaceRobot"
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -127,8 +127,8 @@ def render(deviation=INITIAL_DEVIATION, desc=None) -> dict[str, bytes]:
     """All files of the system (systems/SpaceRobot/ for the paper's robot), by relative path.
     The first case is also the default variant SystemStructure.ssd."""
     files = {}
-    for case in cases(desc):
-        params = case_parameters(case, deviation, desc)
+    for case in of_robot(desc):
+        params = variant_parameters(case, deviation, desc)
         xml = _serialize(system_xml(case, desc, bound=tuple(params)))
         files.setdefault("SystemStructure.ssd", xml)
         files[f"{case}.ssd"] = xml

@@ -21,7 +21,7 @@ from .trajectory import quintic
 
 
 @dataclass(frozen=True)
-class Scenario:
+class ClosedLoop:
     """One closed-loop case: the four blocks' configurations."""
 
     plant: PlantConfig = field(default_factory=PlantConfig)
@@ -31,7 +31,7 @@ class Scenario:
         DisturbanceConfig().profile, enabled=False))
 
 
-def simulate(scenario: Scenario, stop: float, step: float = 1e-3, start: float = 0.0) -> dict:
+def simulate(scenario: ClosedLoop, stop: float, step: float = 1e-3, start: float = 0.0) -> dict:
     """Run the closed loop from ``start`` to ``stop`` (s) with communication step ``step`` (s).
 
     Returns a dict of arrays over the N + 1 communication points: ``time`` (N+1,), and (N+1, nq)

@@ -8,5 +8,5 @@ every case), ``facts`` (every number and verdict the report states), ``tables`` 
 steady_state.md, chattering.md), ``report`` (report.md from the facts through the Jinja2
 template ``templates/report.md.j2``), ``figures`` (Fig. 3c, 6-11); ``paper`` (the paper's
 published numbers), ``fit`` (the initial deviation fitted to Table 4). The cases themselves:
-``spacerobot.scenarios``.
+``spacerobot.variants``.
 """

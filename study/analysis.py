@@ -13,7 +13,7 @@ import numpy as np
 
 from spacerobot.config import COORDINATES
 
-from . import metrics
+from . import measures
 
 #: End of the manoeuvre (s): a second horizon for the ITAE, from the same runs.
 ITAE_20 = 20.0
@@ -36,7 +36,7 @@ class Signals(NamedTuple):
 def signals_from_columns(data: dict) -> Signals:
     """Signals of a co-simulation result ``{column: array}`` (``cosim.recorder.read_csv``)."""
     s = np.column_stack([data[f"Controller.s.{c}"] for c in COORDINATES])
-    return Signals(data["time"], metrics.tracking_error(data), metrics.control(data), s)
+    return Signals(data["time"], measures.tracking_error(data), measures.control(data), s)
 
 
 def signals_from_simulation(result: dict) -> Signals:
@@ -62,14 +62,14 @@ def analyse(runs: dict[str, Signals], window: float) -> dict:
     res = {"itae": {}, "itae20": {}, "peak": {}, "tv": {}, "hf": {}, "deviation": {},
            "settled": {}, "sliding": {}}
     for case, (t, e, u, s) in runs.items():
-        res["itae"][case] = metrics.itae(t, e)
-        res["itae20"][case] = metrics.itae(t, e, ITAE_20) if t[-1] >= ITAE_20 else None
-        res["peak"][case] = metrics.steady_state_peak(t, u, window)
-        res["tv"][case] = metrics.total_variation_rate(t, u)
-        res["hf"][case] = metrics.high_frequency_share(t, u, HF_CUTOFF)
+        res["itae"][case] = measures.itae(t, e)
+        res["itae20"][case] = measures.itae(t, e, ITAE_20) if t[-1] >= ITAE_20 else None
+        res["peak"][case] = measures.steady_state_peak(t, u, window)
+        res["tv"][case] = measures.total_variation_rate(t, u)
+        res["hf"][case] = measures.high_frequency_share(t, u, HF_CUTOFF)
         res["deviation"][case] = 0.0 - e[0]  # q(0) - q_des(0), and no -0
         # max |e_i| over the steady-state window relative to |e_i(0)|: < 1 means convergence
-        res["settled"][case] = np.max(np.abs(e[metrics.window(t, window)]), axis=0) / np.maximum(
+        res["settled"][case] = np.max(np.abs(e[measures.window(t, window)]), axis=0) / np.maximum(
             np.abs(e[0]), 1e-300)
         res["sliding"][case] = sliding_summary(t, s)
     t = next(iter(runs.values())).t

@@ -93,7 +93,7 @@ def run(robot_file: Path, out: Path, stop: float) -> dict:
     ``out/motion-nominal.gif`` and ``out/viewer-nominal.html``; return the facts."""
     import cosim
     from fmus import build
-    from spacerobot import robot, scenarios
+    from spacerobot import robot, variants
     from campaigns.metrics import itae
     from viewer import Robot
     from viewer.report import write_motion
@@ -103,7 +103,7 @@ def run(robot_file: Path, out: Path, stop: float) -> dict:
     build.main(["--out", str(fmus), "--robot", str(robot_file)])
     coords = desc.coordinates()
     results, facts = {}, {}
-    for case in scenarios.cases(desc)[:2]:
+    for case in variants.of_robot(desc)[:2]:
         tic = time.perf_counter()
         r = cosim.simulate(fmus / "SpaceRobot.ssp", variant=case, stop=stop)
         error = np.column_stack([r[f"Trajectory.q_des.{c.name}"] - r[f"Plant.q.{c.name}"]

@@ -1,7 +1,7 @@
 """The facts of the study report: every number and every verdict it states about our results.
 
-``study_facts(res, scenarios, run)`` turns the per-case numbers of ``study.analysis`` and the
-model the runs used (``spacerobot.scenarios``) into one plain dict of str, bool, int, float and
+``study_facts(res, loops, run)`` turns the per-case numbers of ``study.analysis`` and the
+model the runs used (``spacerobot.variants``) into one plain dict of str, bool, int, float and
 None, in lists and dicts (JSON-serialisable; NaN and infinity become None). The report template
 (``study/templates/report.md.j2``, ``study.report``) and the tables (``study.tables``) only format
 these facts and choose their words by them; what the paper says comes from ``study.paper``.
@@ -20,8 +20,8 @@ import numpy as np
 from spacerobot.attitude import generalized_from_body_torque
 from spacerobot.config import CHANNELS, COORDINATE_UNITS, COORDINATES, DEG
 from spacerobot.dynamics import RobotDynamics, generalized_force
-from spacerobot.scenarios import INITIAL_DEVIATION, STEP, STOP_TIME
-from spacerobot.simulation import Scenario
+from spacerobot.variants import INITIAL_DEVIATION, STEP, STOP_TIME
+from spacerobot.simulation import ClosedLoop
 from spacerobot.trajectory import quintic
 
 from . import paper
@@ -71,7 +71,7 @@ def _ratio(num, den) -> np.ndarray:
                         np.where(num > 0, np.inf, 1.0))
 
 
-def _final_pose(scn: Scenario, stop: float) -> np.ndarray:
+def _final_pose(scn: ClosedLoop, stop: float) -> np.ndarray:
     """Desired pose at the end of the run (the held end of the manoeuvre once stop >= tf)."""
     traj = scn.trajectory
     return quintic(stop, traj.q_start, traj.q_end, traj.t0, traj.tf)[0]
@@ -92,9 +92,9 @@ def horizon_facts(res: dict) -> dict:
             "chatter_frequency": 1.0 / (2.0 * res["step"])}
 
 
-def gain_facts(scenarios: dict[str, Scenario]) -> dict:
+def gain_facts(loops: dict[str, ClosedLoop]) -> dict:
     """Each gain diagonal: its values, whether uniform (then ``value``), same in all cases."""
-    first = scenarios["fsmc-nominal"].controller.gains
+    first = loops["fsmc-nominal"].controller.gains
     out = {}
     for label, key in GAIN_LABELS:
         values = np.asarray(getattr(first, key), dtype=float)
@@ -102,13 +102,13 @@ def gain_facts(scenarios: dict[str, Scenario]) -> dict:
                       "value": float(values[0]),
                       "same_in_all_cases": all(np.array_equal(getattr(s.controller.gains, key),
                                                               values)
-                                               for s in scenarios.values())}
+                                               for s in loops.values())}
     return out
 
 
-def setup_facts(res: dict, scenarios: dict[str, Scenario]) -> dict:
+def setup_facts(res: dict, loops: dict[str, ClosedLoop]) -> dict:
     """The model and inputs the runs used, and checks that the runs used them."""
-    nom = scenarios["fsmc-nominal"]
+    nom = loops["fsmc-nominal"]
     dev = np.asarray(res["deviation"]["fsmc-nominal"], dtype=float)
     gains = nom.controller.gains
     # s(0) = e_dot(0) + Kp e(0) + Ki * 0 with e_dot(0) = 0 (start at rest): |s(0)| / |e(0)| = Kp
@@ -119,7 +119,7 @@ def setup_facts(res: dict, scenarios: dict[str, Scenario]) -> dict:
         seen = res["sliding"][case]["s0"][moved] / e0[moved]
         kp_err = max([kp_err, *np.abs(seen / np.asarray(gains.kp)[moved] - 1.0)])
     nominal_robot = nom.plant.robot
-    par = scenarios["fsmc-parametric"].plant.robot
+    par = loops["fsmc-parametric"].plant.robot
     bodies = [("base", nominal_robot.base, par.base)] + [
         (f"link{i + 1}", a.body, b.body) for i, (a, b) in enumerate(zip(nominal_robot.links,
                                                                         par.links))]
@@ -128,7 +128,7 @@ def setup_facts(res: dict, scenarios: dict[str, Scenario]) -> dict:
     return {
         "n_coordinates": len(COORDINATES), "n_joints": nominal_robot.n_joints,
         "gravity": float(np.linalg.norm(RobotDynamics(nominal_robot).model.gravity.linear)),
-        "gains": gain_facts(scenarios),
+        "gains": gain_facts(loops),
         "kp_from_runs": {"max_rel_error": _num(kp_err), "matches": bool(kp_err < 1e-9)},
         "trajectory": {"t0": float(nom.trajectory.t0), "tf": float(nom.trajectory.tf),
                        "duration": float(nom.trajectory.tf - nom.trajectory.t0)},
@@ -142,16 +142,16 @@ def setup_facts(res: dict, scenarios: dict[str, Scenario]) -> dict:
         "final_attitude_deg": _nums(final[3:6] / DEG),
         "torques_coincide_at_final_attitude": bool(np.allclose(e_matrix, np.eye(3),
                                                                atol=1e-12)),
-        "disturbance_gain": float(scenarios["fsmc-disturbance"].disturbance.gain),
+        "disturbance_gain": float(loops["fsmc-disturbance"].disturbance.gain),
         "parametric_changes": [{"body": name, "mass": b.mass,
                                 "mass_change_pct": 100.0 * (b.mass / a.mass - 1.0)}
                                for name, a, b in bodies if a != b],
         "controller_model_is_nominal": all(s.controller.model == nominal_robot
-                                           for s in scenarios.values()),
+                                           for s in loops.values()),
     }
 
 
-def fuzzy_facts(scn: Scenario) -> dict:
+def fuzzy_facts(scn: ClosedLoop) -> dict:
     """The FSMC's fuzzy map: is it the identity on [-range, range], saturated outside?"""
     fz = scn.controller.fuzzy
     s = np.linspace(-fz.input_range, fz.input_range, 2001)
@@ -166,7 +166,7 @@ def fuzzy_facts(scn: Scenario) -> dict:
 def table4_facts(itae: dict) -> dict:
     """Per case: ours / Table 4 per column, its range, the columns within CLOSE."""
     out = {}
-    for case in paper.CASES:
+    for case in paper.PAPER_VARIANTS:
         r = np.asarray(itae[case]) / paper.table4(case)
         close = (r >= CLOSE[0]) & (r <= CLOSE[1])
         out[case] = {"ratio": _nums(r), **_range(r), "close": _cols(close),
@@ -185,7 +185,7 @@ def headline_facts(itae: dict) -> dict:
     reproduced when ours holds in a majority of the columns of every condition, not reproduced
     when in none, partly otherwise."""
     ours = fsmc_better(itae)
-    theirs = fsmc_better({c: paper.table4(c) for c in paper.CASES})
+    theirs = fsmc_better({c: paper.table4(c) for c in paper.PAPER_VARIANTS})
     majority = len(COORDINATES) // 2 + 1
     per = {cond: {"ours": [bool(v) for v in ours[cond]], "ours_count": int(ours[cond].sum()),
                   "paper": [bool(v) for v in theirs[cond]],
@@ -238,13 +238,13 @@ def fit_facts(res: dict, setup: dict) -> dict:
     }
 
 
-def sliding_facts(res: dict, scenarios: dict[str, Scenario], fuzzy: dict) -> dict:
+def sliding_facts(res: dict, loops: dict[str, ClosedLoop], fuzzy: dict) -> dict:
     """|s| in the nominal runs: its largest value, whether it ever exceeds |s(0)|, its largest
     one-sample rise, when it reaches 0 (FSMC against the exponential law's ln(1/tol)/(Ks + G))."""
     sl = res["sliding"]
     nominal = ("fsmc-nominal", "smc-nominal")
     s_max = max(float(np.max(sl[c]["s0"] * sl[c]["max_over_start"])) for c in nominal)
-    gains = scenarios["fsmc-nominal"].controller.gains
+    gains = loops["fsmc-nominal"].controller.gains
     rate = np.asarray(gains.ks) + np.asarray(gains.g)
     reach = {c: (None if np.isnan(sl[c]["reach"]).any() else float(np.max(sl[c]["reach"])))
              for c in sl}
@@ -282,27 +282,27 @@ def chattering_facts(res: dict) -> dict:
             "hf_cutoff": HF_CUTOFF}
 
 
-def steady_facts(res: dict, scenarios: dict[str, Scenario]) -> dict:
+def steady_facts(res: dict, loops: dict[str, ClosedLoop]) -> dict:
     """Max |u| over the window against the paper's bounds, per case and channel group; what the
     FSMC's steady actuation is (share of the bound, of the disturbance amplitude), and the SMC's
     switching amplitude G_i H_ii at the final pose on the thrust channels."""
     cases = {}
-    for case in paper.CASES:
+    for case in paper.PAPER_VARIANTS:
         peak = dict(zip(CHANNELS, np.asarray(res["peak"][case], dtype=float)))
         groups = {g: bool(max(peak[ch] for ch in chs) <= b)
                   for g, chs, b, _ in paper.STEADY_STATE_BOUNDS}
         share = max(peak[ch] / b for _, chs, b, _ in paper.STEADY_STATE_BOUNDS for ch in chs)
         cases[case] = {"within": all(groups.values()), "groups": groups,
                        "worst_share": float(share)}
-    amp = np.abs(np.asarray(scenarios["fsmc-disturbance"].disturbance.amplitude, dtype=float))
+    amp = np.abs(np.asarray(loops["fsmc-disturbance"].disturbance.amplitude, dtype=float))
     peak_d = np.asarray(res["peak"]["fsmc-disturbance"], dtype=float)
     over_amp = peak_d[amp > 0] / amp[amp > 0]
-    nom = scenarios["smc-nominal"]
+    nom = loops["smc-nominal"]
     h = RobotDynamics(nom.plant.robot).mass_matrix(_final_pose(nom, res["stop"]))
     g = np.asarray(nom.controller.gains.g, dtype=float)
     thrust = [CHANNELS.index(ch) for ch in paper.STEADY_STATE_BOUNDS[2][1]]
-    fsmc = [c for c in paper.CASES if c.startswith("fsmc")]
-    smc = [c for c in paper.CASES if c.startswith("smc")]
+    fsmc = [c for c in paper.PAPER_VARIANTS if c.startswith("fsmc")]
+    smc = [c for c in paper.PAPER_VARIANTS if c.startswith("smc")]
     return {
         "cases": cases,
         "fsmc_within": [c for c in fsmc if cases[c]["within"]],
@@ -320,12 +320,12 @@ def convergence_facts(res: dict) -> dict:
     """max |e_i| over the window / |e_i(0)|, worst column, per case: it vanishes (< VANISH), a
     bounded residual remains (< 1), or it does not decrease."""
     cases = {}
-    for case in paper.CASES:
+    for case in paper.PAPER_VARIANTS:
         worst = float(np.max(res["settled"][case]))
         cases[case] = {"worst": worst, "category": ("vanishes" if worst < VANISH else
                                                      "bounded" if worst < 1.0 else "grows")}
-    undisturbed = [c for c in paper.CASES if not c.endswith("disturbance")]
-    disturbed = [c for c in paper.CASES if c.endswith("disturbance")]
+    undisturbed = [c for c in paper.PAPER_VARIANTS if not c.endswith("disturbance")]
+    disturbed = [c for c in paper.PAPER_VARIANTS if c.endswith("disturbance")]
     return {"cases": cases,
             "undisturbed_vanish": all(cases[c]["category"] == "vanishes" for c in undisturbed),
             "disturbed": sorted({cases[c]["category"] for c in disturbed})}
@@ -337,12 +337,12 @@ def _growth(table: dict, case: str, base: str) -> dict:
             "argmax": COORDINATES[int(np.argmax(g))]}
 
 
-def disturbance_facts(res: dict, scenarios: dict[str, Scenario]) -> dict:
+def disturbance_facts(res: dict, loops: dict[str, ClosedLoop]) -> dict:
     """Disturbance against nominal: ITAE growth (ours, Table 4), where SMC changes by more than
     CHANGED, where max |H^-1 tau_d| over the window exceeds G, the lightest coordinate, the
     horizon dependence of the FSMC disturbance row."""
-    itae, t4 = res["itae"], {c: paper.table4(c) for c in paper.CASES}
-    scn = scenarios["fsmc-disturbance"]
+    itae, t4 = res["itae"], {c: paper.table4(c) for c in paper.PAPER_VARIANTS}
+    scn = loops["fsmc-disturbance"]
     q = _final_pose(scn, res["stop"])
     dyn = RobotDynamics(scn.plant.robot)
     h = dyn.mass_matrix(q)
@@ -387,7 +387,7 @@ def nominal_comparison_facts(itae: dict) -> dict:
 
 def parametric_facts(itae: dict) -> dict:
     """Parametric against nominal (FSMC), ours and Table 4's, and Table 4's last column."""
-    t4 = {c: paper.table4(c) for c in paper.CASES}
+    t4 = {c: paper.table4(c) for c in paper.PAPER_VARIANTS}
     ours = _growth(itae, "fsmc-parametric", "fsmc-nominal")
     return {"ours": ours,
             "max_change": _num(np.max(np.abs(np.asarray(ours["ratio"], dtype=float) - 1.0))),
@@ -403,18 +403,18 @@ def horizon_sensitivity_facts(res: dict) -> dict:
     if not all(v is not None for v in res["itae20"].values()):
         return {"available": False}
     med = {c: float(np.median(np.asarray(res["itae20"][c]) / np.asarray(res["itae"][c])))
-           for c in paper.CASES}
+           for c in paper.PAPER_VARIANTS}
     return {"available": True, "median": med,
             "undisturbed_min": min(v for c, v in med.items() if not c.endswith("disturbance"))}
 
 
-def study_facts(res: dict, scenarios: dict[str, Scenario], run: dict) -> dict:
-    """Every fact of the report (module docstring); ``scenarios`` = {case: the Scenario the
+def study_facts(res: dict, loops: dict[str, ClosedLoop], run: dict) -> dict:
+    """Every fact of the report (module docstring); ``loops`` = {case: the ClosedLoop the
     case ran}, ``run`` = how it ran (``run_facts``)."""
-    setup = setup_facts(res, scenarios)
-    fuzzy = fuzzy_facts(scenarios["fsmc-nominal"])
+    setup = setup_facts(res, loops)
+    fuzzy = fuzzy_facts(loops["fsmc-nominal"])
     return {
-        "cases": list(paper.CASES), "conditions": list(paper.CONDITIONS),
+        "cases": list(paper.PAPER_VARIANTS), "conditions": list(paper.CONDITIONS),
         "thresholds": {"close": CLOSE_FACTOR - 1.0, "vanish": VANISH, "changed": CHANGED,
                        "proportional": PROPORTIONAL, "round": ROUND},
         "columns": list(COORDINATES), "channels": list(CHANNELS),
@@ -422,10 +422,10 @@ def study_facts(res: dict, scenarios: dict[str, Scenario], run: dict) -> dict:
         "fuzzy": fuzzy, "table4": table4_facts(res["itae"]),
         "headline": headline_facts(res["itae"]), "fit": fit_facts(res, setup),
         "nominal": nominal_comparison_facts(res["itae"]),
-        "sliding": sliding_facts(res, scenarios, fuzzy),
-        "chattering": chattering_facts(res), "steady": steady_facts(res, scenarios),
+        "sliding": sliding_facts(res, loops, fuzzy),
+        "chattering": chattering_facts(res), "steady": steady_facts(res, loops),
         "convergence": convergence_facts(res),
-        "disturbance": disturbance_facts(res, scenarios),
+        "disturbance": disturbance_facts(res, loops),
         "parametric": parametric_facts(res["itae"]),
         "horizon_sensitivity": horizon_sensitivity_facts(res),
     }

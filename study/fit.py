@@ -13,7 +13,7 @@ free. This script measures K_i with the monolithic loop (bit-identical to the FM
 proportionality (K at 0.5x, 1x, 2x the fitted deviation, cross-coupling), computes the
 continuous-time K of the ODE above for comparison, and prints the sensitivity of the five
 predicted rows to the sign of the deviation. It prints Markdown; the fitted vector is pasted into
-``spacerobot.scenarios.INITIAL_DEVIATION`` (docs/reproduction.md, "Initial deviation").
+``spacerobot.variants.INITIAL_DEVIATION`` (docs/reproduction.md, "Initial deviation").
 """
 from __future__ import annotations
 
@@ -29,16 +29,16 @@ from spacerobot.control import Gains
 from spacerobot.simulation import simulate
 
 from . import paper
-from spacerobot.scenarios import scenario
-from .metrics import itae
+from spacerobot.variants import closed_loop
+from .measures import itae
 
-#: Significant digits of the fitted deviation pasted into spacerobot.scenarios.
+#: Significant digits of the fitted deviation pasted into spacerobot.variants.
 DIGITS = 4
 
 
 def case_itae(case: str, deviation, stop: float, step: float) -> np.ndarray:
     """ITAE per coordinate of one case, monolithic loop."""
-    r = simulate(scenario(case, deviation), stop=stop, step=step)
+    r = simulate(closed_loop(case, deviation), stop=stop, step=step)
     return itae(r["time"], r["q_des"] - r["q"])
 
 
@@ -90,7 +90,7 @@ def main(argv=None) -> int:
         single = pool.submit(case_itae, "fsmc-nominal", np.eye(9)[0] * rounded[0],
                              args.stop, args.step)
         zero = pool.submit(case_itae, "fsmc-nominal", np.zeros(9), args.stop, args.step)
-        predicted = [c for c in paper.CASES if c != "fsmc-nominal"]
+        predicted = [c for c in paper.PAPER_VARIANTS if c != "fsmc-nominal"]
         signs = {(c, sgn): pool.submit(case_itae, c, sgn * rounded, args.stop, args.step)
                  for c in predicted for sgn in (1.0, -1.0)}
         kc = continuous_k(args.stop)
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
         for c in predicted:
             p(row(f"{c} +dev", signs[(c, 1.0)].result()))
             p(row(f"{c} -dev", signs[(c, -1.0)].result()))
-        p("\nPaste into spacerobot/scenarios.py, fmus/system.py:\n")
+        p("\nPaste into spacerobot/variants.py, fmus/system.py:\n")
         p("INITIAL_DEVIATION = np.array([" + ", ".join(f"{v:.{DIGITS}g}" for v in rounded) + "])")
     return 0
 

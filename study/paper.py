@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 #: Row names of the study, in the order of Table 4.
-CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
+PAPER_VARIANTS = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
          "fsmc-parametric", "smc-parametric")
 COLUMNS = ("x", "y", "z", "phi", "theta", "psi", "th1", "th2", "th3")
 CONDITIONS = ("nominal", "disturbance", "parametric")

@@ -3,8 +3,8 @@
     python -m study --ssp build/SpaceRobot.ssp --out results [--stop 30] [--step 1e-3]
                           [--jobs N] [--window 10] [--deviation D1 ... D9] [--no-figures]
 
-Runs the six cases (spacerobot.scenarios.CASES) through the co-simulation master, each in its own
-process (one tqdm bar per run, ``study.cases``), each writing its CSV and handing its columns
+Runs the six cases (spacerobot.variants.PAPER_VARIANTS) through the co-simulation master, each in its own
+process (one tqdm bar per run, ``study.runs``), each writing its CSV and handing its columns
 back (the same doubles: the analysis does not parse the CSVs again, ``--analyse-only`` does),
 then writes, under ``--out``:
 
@@ -20,7 +20,7 @@ then writes, under ``--out``:
 ``--no-figures`` leaves out the figures, GIFs and pages (the report says so); a later
 ``--analyse-only`` on the same folder draws them from the CSVs.
 
-The pipeline: runs (``study.cases``) -> per-case numbers (``study.analysis``) -> facts
+The pipeline: runs (``study.runs``) -> per-case numbers (``study.analysis``) -> facts
 (``study.facts``) -> tables (``study.tables``) and the report (``study.report``, a Jinja2
 template). Every file is written to a temporary name and renamed, so a reader never sees half a
 file.
@@ -35,11 +35,11 @@ from pathlib import Path
 
 from cosim import check_run_arguments
 from cosim.recorder import atomic_write_text, read_csv
-from spacerobot.scenarios import CASES, scenario
+from spacerobot.variants import PAPER_VARIANTS, closed_loop
 
 from . import paper, report, tables
 from .analysis import analyse, signals_from_columns
-from .cases import run_all
+from .runs import run_all
 from .facts import study_facts
 
 
@@ -48,14 +48,14 @@ def write_outputs(out: Path, statuses: dict | None, wall_runs: float, args, tic:
     ``statuses`` = ``{case: status}`` of the runs, with their recorded ``"columns"``; None when
     they were not repeated: then the CSVs in ``out`` are read."""
     if statuses is None:
-        runs = {case: read_csv(out / f"{case}.csv") for case in CASES}
+        runs = {case: read_csv(out / f"{case}.csv") for case in PAPER_VARIANTS}
     else:
-        runs = {case: statuses[case].pop("columns") for case in CASES}
+        runs = {case: statuses[case].pop("columns") for case in PAPER_VARIANTS}
     res = analyse({case: signals_from_columns(data) for case, data in runs.items()},
                   args.window)
-    scenarios = {case: scenario(case, res["deviation"][case]) for case in CASES}
+    loops = {case: closed_loop(case, res["deviation"][case]) for case in PAPER_VARIANTS}
     walls = None if statuses is None else {c: s["wall"] for c, s in statuses.items()}
-    facts = study_facts(res, scenarios, {"ssp": str(args.ssp), "out": str(args.out),
+    facts = study_facts(res, loops, {"ssp": str(args.ssp), "out": str(args.out),
                                          "jobs": args.jobs, "wall_runs": wall_runs,
                                          "walls": walls, "cores": os.cpu_count()})
     atomic_write_text(out / "itae.csv", tables.itae_csv(res))
@@ -126,7 +126,7 @@ def main(argv=None) -> int:
         if not args.analyse_only and not args.ssp.is_file():
             raise ValueError(f"--ssp {args.ssp}: no such file (run `make build` first)")
         if args.analyse_only:
-            missing = [c for c in CASES if not (args.out / f"{c}.csv").is_file()]
+            missing = [c for c in PAPER_VARIANTS if not (args.out / f"{c}.csv").is_file()]
             if missing:
                 raise ValueError(f"--analyse-only: no {args.out / (missing[0] + '.csv')} "
                                  "(run the study first)")
@@ -147,7 +147,7 @@ def main(argv=None) -> int:
     facts = write_outputs(args.out, statuses, wall_runs, args, tic)
     hz = facts["horizon"]
     wall = time.perf_counter() - tic
-    print(f"\nstudy: {len(CASES)} cases x {hz['stop']:g} s at h = {hz['step']:g} s, "
+    print(f"\nstudy: {len(PAPER_VARIANTS)} cases x {hz['stop']:g} s at h = {hz['step']:g} s, "
           f"{args.jobs} workers: runs {wall_runs:.1f} s, total wall time {wall:.1f} s "
           f"-> {args.out}/report.md")
     return 0

@@ -29,7 +29,7 @@ def _yes(b: bool) -> str:
 def itae_csv(res: dict) -> str:
     """``case,x,...,th3`` and one row per case, every value with all its digits (repr)."""
     lines = ["case," + ",".join(COORDINATES)]
-    for case in paper.CASES:
+    for case in paper.PAPER_VARIANTS:
         lines.append(case + "," + ",".join(repr(float(v)) for v in res["itae"][case]))
     return "\n".join(lines) + "\n"
 
@@ -56,7 +56,7 @@ def itae_markdown(res: dict, facts: dict, level: int = 1) -> str:
            "(trapezoid on the recorded samples)", "",
            f"Ours (co-simulation of the FMUs) against the paper's Table 4, and the ratio "
            f"ours / paper. {rows}", "", head, sep]
-    for case in paper.CASES:
+    for case in paper.PAPER_VARIANTS:
         ours, theirs = res["itae"][case], paper.table4(case)
         out.append(_row([f"**{case}**", "ours"] + [_fmt(v) for v in ours]))
         out.append(_row(["", "Table 4"] + [_fmt(v) for v in theirs]))
@@ -76,7 +76,7 @@ def itae_markdown(res: dict, facts: dict, level: int = 1) -> str:
                 "manoeuvre), same runs", "", _row(["case"] + list(COORDINATES)
                                                   + [f"ratio T{t20:g}/T{res['stop']:g}, median"]),
                 "|" + "---|" * (n + 2)]
-        for case in paper.CASES:
+        for case in paper.PAPER_VARIANTS:
             v = res["itae20"][case]
             out.append(_row([case] + [_fmt(x) for x in v]
                             + [f"{facts['horizon_sensitivity']['median'][case]:.3f}"]))
@@ -100,7 +100,7 @@ def steady_markdown(res: dict, facts: dict, level: int = 1) -> str:
     for group, channels, bound, unit in paper.STEADY_STATE_BOUNDS:
         head += [f"{ch} [{unit}]" for ch in channels] + [f"{group} ≤ {bound:g}?"]
     out += [_row(head), "|" + "---|" * len(head)]
-    for case in paper.CASES:
+    for case in paper.PAPER_VARIANTS:
         peak = dict(zip(CHANNELS, res["peak"][case]))
         verdicts = facts["steady"]["cases"][case]["groups"]
         cells = [case]

@@ -13,7 +13,7 @@ from fmpy.validation import validate_fmu
 
 import cosim
 from fmus import build as build_fmus
-from spacerobot import robot, scenarios
+from spacerobot import robot, variants
 from spacerobot.simulation import simulate
 
 pytestmark = pytest.mark.fmu
@@ -67,10 +67,10 @@ def test_master_equals_the_monolithic_loop(built):
     """The master on the built SSP gives the same states as the monolithic loop of the same
     robot and case, bit for bit (same operations in the same order)."""
     desc, out = built
-    case = scenarios.cases(desc)[0]
+    case = variants.of_robot(desc)[0]
     stop = 1.0
     result = cosim.simulate(out / "SpaceRobot.ssp", variant=case, stop=stop, step=1e-3)
-    ref = simulate(scenarios.scenario(case, desc=desc), stop=stop, step=1e-3)
+    ref = simulate(variants.closed_loop(case, desc=desc), stop=stop, step=1e-3)
     for k, c in enumerate(desc.coordinates()):
         np.testing.assert_array_equal(result[f"Plant.q.{c.name}"], ref["q"][:, k])
     for k, c in enumerate(desc.channels()):

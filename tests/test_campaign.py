@@ -21,14 +21,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from campaigns import analysis, definition, execution, sampling, storage, worker
+from campaigns import analysis, definition, runner, sampling, storage, worker
 from campaigns.errors import CampaignError
 
 pytestmark = pytest.mark.fmu
 ROOT = Path(__file__).resolve().parent.parent
 EXAMPLE = ROOT / "campaigns" / "examples" / "fsmc-vs-smc.toml"
 
-ARMS = '[arms]\nFSMC = {"Controller.mode" = "FSMC"}\nSMC = {"Controller.mode" = "SMC"}\n'
+ARMS = '[designs]\nFSMC = {"Controller.mode" = "FSMC"}\nSMC = {"Controller.mode" = "SMC"}\n'
 SIGNALS = '[signals]\ne = "Trajectory.q_des.* - Plant.q.*"\nu = "Controller.u.*"\n'
 METRICS = ('[metrics]\nitae = {function = "itae", signal = "e"}\n'
            'peak_u = {function = "peak_abs", signal = "u", window = 0.1}\n'
@@ -52,7 +52,7 @@ step = 1e-3
 "Controller.G.*" = {{distribution = "log-uniform", relative = [0.5, 2.0]}}
 {extra}
 
-{arms}
+{designs}
 {tail}
 
 [results]
@@ -63,11 +63,11 @@ compare = {compare}
 
 
 def write_campaign(folder: Path, ssp: Path, seed=1, samples=3, stop=0.3, extra="",
-                   name="tiny.toml", head="", arms=ARMS, compare='[["FSMC", "SMC"]]',
+                   name="tiny.toml", head="", designs=ARMS, compare='[["FSMC", "SMC"]]',
                    tail=SIGNALS + METRICS) -> Path:
     path = folder / name
     path.write_text(TINY.format(ssp=ssp.as_posix(), seed=seed, samples=samples, stop=stop,
-                                extra=extra, head=head, arms=arms, compare=compare, tail=tail))
+                                extra=extra, head=head, designs=designs, compare=compare, tail=tail))
     return path
 
 
@@ -140,17 +140,17 @@ BAD_BODIES = [  # (body after HEAD, then TAIL unless the body has [metrics]; exp
     ('[fixed]\n"Plant.q.x" = 1.0', "fixed.'Plant.q.x': Plant.q.x is a continuous output"),
     ('[parameters]\n"Plant.base.mass" = {relative = [0.8, 1.2]}\n[fixed]\n"Plant.base.mass" = 1.0',
      "fixed.'Plant.base.mass': also varied by parameters.'Plant.base.mass'"),
-    ('[arms]\nA = {"Controller.mode" = 3}', "arms.A.'Controller.mode' = 3: Controller.mode is a "
+    ('[designs]\nA = {"Controller.mode" = 3}', "designs.A.'Controller.mode' = 3: Controller.mode is a "
                                             "String"),
-    ('[arms]\nA = {"Controller.nope" = "x"}', "arms.A.'Controller.nope': Controller has no "
+    ('[designs]\nA = {"Controller.nope" = "x"}', "designs.A.'Controller.nope': Controller has no "
                                               "variable 'nope'"),
-    ('[arms]\n"two-words here" = {}', "arms.'two-words here': an arm's name must be"),
-    ('[arms]\n', "arms: empty"),
-    ('[arms]\nA = 3', "arms.A = 3: must be a table"),
-    ('[arms]\nA = {"Disturbance.enabled" = true}\n[fixed]\n"Disturbance.enabled" = false',
-     "arms.A.'Disturbance.enabled': also set by [fixed]"),
-    ('[arms]\nA = {"Plant.base.mass" = 90.0}\n[parameters]\n"Plant.base.mass" = {relative = '
-     '[0.8, 1.2]}', "arms.A.'Plant.base.mass': also set by parameters.'Plant.base.mass'"),
+    ('[designs]\n"two-words here" = {}', "designs.'two-words here': a design's name must be"),
+    ('[designs]\n', "designs: empty"),
+    ('[designs]\nA = 3', "designs.A = 3: must be a table"),
+    ('[designs]\nA = {"Disturbance.enabled" = true}\n[fixed]\n"Disturbance.enabled" = false',
+     "designs.A.'Disturbance.enabled': also set by [fixed]"),
+    ('[designs]\nA = {"Plant.base.mass" = 90.0}\n[parameters]\n"Plant.base.mass" = {relative = '
+     '[0.8, 1.2]}', "designs.A.'Plant.base.mass': also set by parameters.'Plant.base.mass'"),
     ('[signals]\ne = "Plant.q.* - Trajectory.q_des.* - Plant.q.*"\n'
      '[metrics]\nm = {function = "itae", signal = "e"}', "signals.e = 'Plant.q.* - Trajectory."
                                                           "q_des.* - Plant.q.*': must be"),
@@ -178,9 +178,9 @@ BAD_BODIES = [  # (body after HEAD, then TAIL unless the body has [metrics]; exp
     ('[results]\nscatter = ["final.q"]', "results.scatter = ['final.q']: ['final.q'] not among"),
     ('[results]\nworst_count = 0', "results.worst_count = 0: must be >= 1"),
     ('[results]\ncompare = [["base", "SMC"]]', "results.compare[0] = ['base', 'SMC']: must be "
-                                               "two different arms among base"),
+                                               "two different designs among base"),
     ('[results]\ncompare = [["base"]]', "results.compare[0] = ['base']:"),
-    ('[sweep]\nx = 1', "sweep: unknown section (allowed: arms, campaign, fixed, metrics"),
+    ('[sweep]\nx = 1', "sweep: unknown section (allowed: campaign, designs, fixed, metrics"),
 ]
 
 
@@ -255,7 +255,7 @@ def test_all_problems_reported_together(tmp_path, ssp):
 
 def test_example_uses_the_study_preset():
     camp = definition.load(EXAMPLE)
-    assert camp.arms == {"FSMC": {"Controller.mode": "FSMC"}, "SMC": {"Controller.mode": "SMC"}}
+    assert camp.designs == {"FSMC": {"Controller.mode": "FSMC"}, "SMC": {"Controller.mode": "SMC"}}
     assert camp.compare == (("FSMC", "SMC"),)
     assert [m.name for m in camp.metrics] == ["itae", "final_error", "peak_u", "rms_u", "tv_u",
                                               "hf_u"]
@@ -269,24 +269,24 @@ def test_example_uses_the_study_preset():
 def test_file_entries_override_the_preset(tmp_path, ssp):
     path = tmp_path / "p.toml"
     path.write_text('[campaign]\npreset = "study.campaign:FSMC_VS_SMC"\nstop = 0.2\n'
-                    'step = 1e-3\n[arms]\nFSMC = {"Controller.mode" = "FSMC", '
+                    'step = 1e-3\n[designs]\nFSMC = {"Controller.mode" = "FSMC", '
                     '"Controller.G.x" = 1.0}\n[metrics]\npeak_u = {function = "peak_abs", '
                     'signal = "u", window = 0.05}\n')
     camp = definition.load(path, ssp)
-    assert camp.arms["FSMC"] == {"Controller.mode": "FSMC", "Controller.G.x": 1.0}
-    assert camp.arms["SMC"] == {"Controller.mode": "SMC"}
+    assert camp.designs["FSMC"] == {"Controller.mode": "FSMC", "Controller.G.x": 1.0}
+    assert camp.designs["SMC"] == {"Controller.mode": "SMC"}
     assert {m.name: m.options for m in camp.metrics}["peak_u"] == {"window": 0.05}
 
 
 def test_a_broken_preset_is_one_problem(tmp_path, ssp, monkeypatch):
     (tmp_path / "brokenpreset.py").write_text('raise RuntimeError("boom")\n')
-    (tmp_path / "badpreset.py").write_text('P = {"arms": {"A": {"Controller.mode": 3}}}\n')
+    (tmp_path / "badpreset.py").write_text('P = {"designs": {"A": {"Controller.mode": 3}}}\n')
     monkeypatch.syspath_prepend(str(tmp_path))
     problems = problems_of(tmp_path, ssp, '[campaign]\npreset = "brokenpreset:P"\n' + TAIL)
     assert problems == ["campaign.preset = 'brokenpreset:P': cannot import brokenpreset: "
                         "RuntimeError: boom"]
     problems = problems_of(tmp_path, ssp, '[campaign]\npreset = "badpreset:P"\n' + TAIL)
-    assert problems == ["arms.A.'Controller.mode' = 3: Controller.mode is a String"]
+    assert problems == ["designs.A.'Controller.mode' = 3: Controller.mode is a String"]
 
 
 # -- sampling -------------------------------------------------------------------------------
@@ -320,7 +320,7 @@ def test_grid_is_crossed_with_common_random_draws(tmp_path, ssp):
     assert {f"Controller.G.{c}" for c in ("x", "psi", "th3")} <= params.keys()
     with pytest.raises(CampaignError, match="sample 6: the campaign has samples 0..5"):
         sampling.sample_overrides(camp, 6, "SMC")
-    with pytest.raises(CampaignError, match="arm 'PID': the campaign's arms are FSMC, SMC"):
+    with pytest.raises(CampaignError, match="design 'PID': the campaign's designs are FSMC, SMC"):
         sampling.sample_overrides(camp, 0, "PID")
 
 
@@ -387,12 +387,12 @@ def test_resume_after_kill(tmp_path, ssp):
     assert not list((killed / "rows").glob(".*"))
 
     fresh = tmp_path / "fresh"
-    execution.run(camp, fresh, jobs=2, progress=False)
+    runner.run(camp, fresh, jobs=2, progress=False)
     a = pd.read_parquet(killed / "results.parquet")
     b = pd.read_parquet(fresh / "results.parquet")
-    assert not a.duplicated(["sample", "arm"]).any() and len(a) == 12
+    assert not a.duplicated(["sample", "design"]).any() and len(a) == 12
     assert (a["status"] == "ok").all()
-    cols = ["sample", "arm"] + [s.key for s in camp.specs] + camp.metric_columns()
+    cols = ["sample", "design"] + [s.key for s in camp.specs] + camp.metric_columns()
     pd.testing.assert_frame_equal(a[cols], b[cols])
     summary = pd.read_csv(killed / "summary.csv")
     assert set(summary["metric"]) == set(camp.metric_columns())
@@ -402,25 +402,25 @@ def test_resume_after_kill(tmp_path, ssp):
         assert (killed / name).is_file()
 
     # a third run computes nothing; another seed in the same folder is refused
-    stats = execution.run(camp, killed, jobs=2, progress=False)
+    stats = runner.run(camp, killed, jobs=2, progress=False)
     assert stats["computed"] == 0 and _rows(killed) == after
     other = definition.load(write_campaign(tmp_path, ssp, seed=99, samples=6, stop=0.4,
                                        name="other.toml"), ssp)
     with pytest.raises(CampaignError, match="differs in: seed"):
-        execution.run(other, killed, jobs=1, progress=False)
+        runner.run(other, killed, jobs=1, progress=False)
 
     # worst.csv gives the exact parameters; rerunning a sample reproduces its stored row
     worst = pd.read_csv(killed / "worst.csv")
-    top = worst[(worst["ranked_by"] == "itae.th2") & (worst["arm"] == "SMC")].iloc[0]
+    top = worst[(worst["ranked_by"] == "itae.th2") & (worst["design"] == "SMC")].iloc[0]
     assert json.loads(top["parameters"]) == sampling.sample_overrides(camp, int(top["sample"]),
                                                                       "SMC")
     from campaigns.cli import rerun
     again = rerun(camp, int(top["sample"]), ["SMC"])["SMC"]
-    stored = a[(a["sample"] == top["sample"]) & (a["arm"] == "SMC")].iloc[0]
+    stored = a[(a["sample"] == top["sample"]) & (a["design"] == "SMC")].iloc[0]
     assert again["itae.th2"] == stored["itae.th2"] == top["value"]
 
     # ... and the other campaign may take the folder over when asked to
-    stats = execution.run(other, killed, jobs=1, progress=False, if_changed="restart")
+    stats = runner.run(other, killed, jobs=1, progress=False, if_changed="restart")
     assert stats["computed"] == 12 and len(_rows(killed)) == 12
 
 
@@ -428,15 +428,15 @@ def test_resume_after_kill(tmp_path, ssp):
 def test_dask_cluster_matches_local_pool(tmp_path, ssp):
     distributed = pytest.importorskip("dask.distributed")
     camp = definition.load(write_campaign(tmp_path, ssp, samples=3, stop=0.2), ssp)
-    execution.run(camp, tmp_path / "local", jobs=2, progress=False)
+    runner.run(camp, tmp_path / "local", jobs=2, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                   dashboard_address=None) as cluster:
-        stats = execution.run(camp, tmp_path / "dask", scheduler=cluster.scheduler_address,
+        stats = runner.run(camp, tmp_path / "dask", scheduler=cluster.scheduler_address,
                               progress=False)
     assert stats["computed"] == 6
     a = pd.read_parquet(tmp_path / "local" / "results.parquet")
     b = pd.read_parquet(tmp_path / "dask" / "results.parquet")
-    cols = ["sample", "arm", "status"] + [s.key for s in camp.specs] + camp.metric_columns()
+    cols = ["sample", "design", "status"] + [s.key for s in camp.specs] + camp.metric_columns()
     pd.testing.assert_frame_equal(a[cols], b[cols])  # bit-identical, not merely close
     assert (a["status"] == "ok").all()
 
@@ -458,7 +458,7 @@ def test_one_runner_per_folder(tmp_path, ssp):
     with open(out / ".lock", "w") as held:
         fcntl.flock(held, fcntl.LOCK_EX)
         with pytest.raises(CampaignError, match="another campaign runner"):
-            execution.run(camp, out, jobs=1, progress=False)
+            runner.run(camp, out, jobs=1, progress=False)
 
 
 # -- robustness: bad arguments, hangs, crashes, foreign files (child processes) -------------
@@ -503,7 +503,7 @@ def test_bad_run_arguments_give_one_line(tmp_path, ssp, args, status, message):
 
 @pytest.mark.parametrize("case, status, message", [
     ("out-is-a-file", 1, "File exists"),
-    ("unknown-arm", 2, "arm 'PID': the campaign's arms are FSMC, SMC"),
+    ("unknown-design", 2, "design 'PID': the campaign's designs are FSMC, SMC"),
     ("bad-sample", 2, "sample 5: the campaign has samples 0..0"),
     ("bad-file", 2, "campaign.seed = -1: must be >= 0"),
     ("analyse-nothing", 2, "holds no campaign (no rows/ folder); run it first"),
@@ -513,7 +513,7 @@ def test_bad_commands_give_one_clear_error(tmp_path, ssp, case, status, message)
     (tmp_path / "file").write_text("x")
     bad = write_campaign(tmp_path, ssp, samples=1, seed=-1, name="bad.toml")
     args = {"out-is-a-file": ["run", toml, "--out", tmp_path / "file"],
-            "unknown-arm": ["rerun", toml, "0", "--arm", "PID", "--print"],
+            "unknown-design": ["rerun", toml, "0", "--design", "PID", "--print"],
             "bad-sample": ["rerun", toml, "5", "--print"],
             "bad-file": ["check", bad],
             "analyse-nothing": ["analyse", toml, "--out", tmp_path / "empty"]}[case]
@@ -556,7 +556,7 @@ def test_killed_worker_fails_its_run_and_the_campaign_goes_on(tmp_path, ssp):
     table = pd.read_csv(out / "results.csv")
     assert len(table) == 6
     failed = table[table["status"] != "ok"]
-    assert len(failed) == 1, table[["sample", "arm", "status", "error"]]
+    assert len(failed) == 1, table[["sample", "design", "status", "error"]]
     assert "WorkerDied: the worker process was killed by SIGKILL during the run" in \
         failed["error"].iloc[0]
     assert "1 of 6 runs failed" in err and "WorkerDied" in err
@@ -586,7 +586,7 @@ def test_every_run_failing_ends_with_a_summary(tmp_path, ssp, case, extra, head,
     assert (summary["FSMC_n"] == 0).all() and (summary["SMC_n"] == 0).all()
     worst = pd.read_csv(out / "worst.csv")
     assert list(worst["ranked_by"]) == ["failed", "failed"]
-    assert worst["rerun"].str.contains("--arm").all()
+    assert worst["rerun"].str.contains("--design").all()
     assert len(_rows(out)) == 2 and not list(tmp_path.glob("campaign-worker-*"))
 
 
@@ -594,13 +594,13 @@ def test_foreign_and_corrupt_row_files_are_reported_not_fatal(tmp_path, ssp):
     toml = write_campaign(tmp_path, ssp, samples=1, stop=0.2)
     camp = definition.load(toml, ssp)
     out = tmp_path / "out"
-    execution.run(camp, out, jobs=2, progress=False)
+    runner.run(camp, out, jobs=2, progress=False)
     rows = out / "rows"
     good = (rows / "s000000-FSMC.parquet").read_bytes()
     (rows / "notes.txt").write_text("mine")
     (rows / "sfoo.parquet").write_bytes(b"junk")
     (rows / "s000099-FSMC.parquet").write_bytes(good)    # a sample the campaign lacks
-    (rows / "s000000-PID.parquet").write_bytes(good)     # an arm it lacks
+    (rows / "s000000-PID.parquet").write_bytes(good)     # a design it lacks
     (rows / "s000000-SMC.parquet").write_bytes(b"PAR1 truncated")  # corrupt row
     proc = _cli("run", toml, "--out", out, "--jobs", "1", "--no-progress")
     _, err = proc.communicate(timeout=120)
@@ -612,7 +612,7 @@ def test_foreign_and_corrupt_row_files_are_reported_not_fatal(tmp_path, ssp):
     assert (rows / "s000000-SMC.parquet.corrupt").read_bytes() == b"PAR1 truncated"
     assert "1 already done, 1 to run" in err
     table = pd.read_csv(out / "results.csv")
-    assert list(zip(table["sample"], table["arm"], table["status"])) == [
+    assert list(zip(table["sample"], table["design"], table["status"])) == [
         (0, "FSMC", "ok"), (0, "SMC", "ok")]
 
     # a readable row whose content is another run's is set aside too
@@ -625,7 +625,7 @@ def test_foreign_and_corrupt_row_files_are_reported_not_fatal(tmp_path, ssp):
 def test_engine_imports_no_robot_and_no_study():
     """The engine is generic: loading every module of it pulls in no robot, FMU or study code
     (a preset is imported only when a campaign file names one)."""
-    code = ("import sys, campaigns.cli, campaigns.definition, campaigns.execution, "
+    code = ("import sys, campaigns.cli, campaigns.definition, campaigns.runner, "
             "campaigns.analysis, campaigns.worker\n"
             "print(sorted(m for m in sys.modules if m.split('.')[0] in "
             "('spacerobot', 'study', 'fmus', 'verification', 'tests')))")

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from spacerobot.scenarios import CASES
+from spacerobot.variants import PAPER_VARIANTS
 from study import run as study
 from verification import bench
 
@@ -17,7 +17,7 @@ def test_study_main_writes_every_output(ssp, tmp_path):
                  "fig3c_fuzzy_map.png", "fig7_tracking.png", "fig11_fsmc_vs_smc.png"]:
         assert (tmp_path / name).stat().st_size > 0, name
     assert [line.split(",")[0] for line in
-            (tmp_path / "itae.csv").read_text().splitlines()[1:]] == list(CASES)
+            (tmp_path / "itae.csv").read_text().splitlines()[1:]] == list(PAPER_VARIANTS)
 
 
 def test_bench_main_writes_its_json(ssp, tmp_path):

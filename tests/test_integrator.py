@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from spacerobot.scenarios import scenario
+from spacerobot.variants import closed_loop
 from spacerobot import robot
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.integrator import SimulationError, check_state, plant_rhs, substeps
@@ -18,7 +18,7 @@ def test_default_rk4_is_within_1e12_rad_of_dop853_over_the_20s_run():
     # (RK4's local error h^5 q^(5) ~ 1e-15 per step with this slow motion, plus DOP853's own).
     # Asserted < 1e-12 rad: 40x the measured value, room for another libm or pinocchio build,
     # while a wrong RK4 weight (first order) gives ~1e-6 rad.
-    run = simulate(scenario("fsmc-nominal"), stop=20.0)
+    run = simulate(closed_loop("fsmc-nominal"), stop=20.0)
     dyn = RobotDynamics(robot.nominal())
     x = np.concatenate((run["q"][0], run["qd"][0]))
     h, worst = 1e-3, 0.0

@@ -19,7 +19,7 @@ import pytest
 
 import cosim
 from spacerobot import config as cfg
-from spacerobot.scenarios import INITIAL_DEVIATION
+from spacerobot.variants import INITIAL_DEVIATION
 from verification import interop
 from verification.export_cofmupy import configuration
 

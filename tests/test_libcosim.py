@@ -17,7 +17,7 @@ import pytest
 pytest.importorskip("libcosimpy")
 
 import cosim  # noqa: E402
-from spacerobot import scenarios as cases  # noqa: E402
+from spacerobot import variants  # noqa: E402
 from verification.libcosim_run import GROUPS, compare, run_libcosim  # noqa: E402
 from spacerobot import config as cfg  # noqa: E402
 
@@ -35,7 +35,7 @@ def test_libcosim_runs_the_ssp_unchanged_and_differs_from_our_master_at_first_or
     # The parameter sets were applied (libcosim only warns when one fails): the plant starts
     # at the case's q0 and the disturbance is on (the Controller's mode: see the bounds below,
     # SMC's u would differ by tens of N).
-    q0 = cfg.Q_START + cases.INITIAL_DEVIATION
+    q0 = cfg.Q_START + variants.INITIAL_DEVIATION
     np.testing.assert_array_equal([lc[f"Plant.q.{c}"][0] for c in cfg.COORDINATES], q0)
     # Sources without inputs agree to rounding (libcosim's time is t = n h_ns / 1e9 s).
     for comp in ("Trajectory", "Disturbance"):

@@ -12,7 +12,7 @@ import pytest
 
 import cosim
 from fmus import system
-from spacerobot import scenarios
+from spacerobot import variants
 from cosim.__main__ import main as cli
 from cosim import CoSimulation
 from cosim.recorder import CsvRecorder, read_csv
@@ -34,7 +34,7 @@ def test_master_equals_monolithic_loop(ssp, case):
     # the same order, so the same bits are required (measured difference: exactly 0.0).
     stop = 2.0
     co = cosim.simulate(ssp, variant=case, stop=stop)
-    ref = simulate(scenarios.scenario(case), stop=stop, step=1e-3)
+    ref = simulate(variants.closed_loop(case), stop=stop, step=1e-3)
     np.testing.assert_array_equal(co["time"], ref["time"])
     for comp, group, key, names in (("Plant", "q", "q", cfg.COORDINATES),
                                     ("Plant", "qd", "qd", cfg.COORDINATES),
@@ -74,7 +74,7 @@ def test_cli_runs_a_variant_and_the_study_plots_it(ssp, tmp_path):
     # the file holds the run, not just a file: the monolithic twin's values, to the digits the
     # CSV keeps (repr round trip: exactly)
     data = read_csv(csv)
-    ref = simulate(scenarios.scenario("smc-nominal"), stop=0.05, step=1e-3)
+    ref = simulate(variants.closed_loop("smc-nominal"), stop=0.05, step=1e-3)
     np.testing.assert_array_equal(data["time"], ref["time"])
     for i, c in enumerate(cfg.COORDINATES):
         np.testing.assert_array_equal(data[f"Plant.q.{c}"], ref["q"][:, i], err_msg=c)

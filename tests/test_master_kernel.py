@@ -225,7 +225,7 @@ NATIVE = ROOT / "build" / "native" / "SpaceRobot.ssp"
 @pytest.mark.parametrize("case", ["fsmc-nominal", "smc-disturbance", "fsmc-parametric"])
 @pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
 def test_the_robot_on_native_fmus_is_bit_for_bit_the_same_in_both_loops(case, algorithm):
-    from study.cases import RECORD
+    from study.runs import RECORD
     out = {}
     for loop in ("python", "compiled"):
         system = cosim.read_system_description(NATIVE, case)

@@ -24,12 +24,12 @@ from fmpy.util import read_csv
 
 import cosim
 from campaigns import metrics
-from study.metrics import tracking_error
+from study.measures import tracking_error
 from verification import crosscheck
 from native_helpers import MODELS, native_dir  # noqa: F401
 
 pytestmark = pytest.mark.fmu
-CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
+PAPER_VARIANTS = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
          "fsmc-parametric", "smc-parametric")
 STOP = 30.0
 
@@ -65,7 +65,7 @@ def itae(r: dict) -> np.ndarray:
 @pytest.fixture(scope="module")
 def closed_loops(fmu_dir, native_dir):  # noqa: F811
     out = {}
-    for case in CASES:
+    for case in PAPER_VARIANTS:
         python = cosim.simulate(fmu_dir / "SpaceRobot.ssp", variant=case, stop=STOP)
         native = cosim.simulate(native_dir / "SpaceRobot.ssp", variant=case, stop=STOP)
         assert np.array_equal(python["time"], native["time"])
@@ -79,7 +79,7 @@ def closed_loops(fmu_dir, native_dir):  # noqa: F811
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("case", CASES)
+@pytest.mark.parametrize("case", PAPER_VARIANTS)
 def test_closed_loop_native_equals_twin(closed_loops, case):
     r = closed_loops[case]
     states = max(v for g, v in r["groups"].items() if g in ("Plant.q", "Plant.qd"))

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from spacerobot import scenarios
+from spacerobot import variants
 from spacerobot.simulation import simulate
 from verification import lagrangian_oracle as oracle
 from verification import references
@@ -74,7 +74,7 @@ CHANGED = oracle.parametric_change(NOMINAL)
     ("smc-disturbance", NOMINAL, NOMINAL, "SMC", True),
 ])
 def test_monolithic_loop_equals_the_independent_loop(case, plant, model, mode, disturbed):
-    sc = scenarios.scenario(case)
+    sc = variants.closed_loop(case)
     ref = independent_loop(plant, model, sc.plant.q0, sc.plant.qd0, mode, disturbed)
     run = simulate(sc, stop=STOP, step=STEP)
     assert set(run) == set(ref) | {"time"}
@@ -83,7 +83,7 @@ def test_monolithic_loop_equals_the_independent_loop(case, plant, model, mode, d
         assert _rel(run[key], value) <= TOL, (case, key, _rel(run[key], value))
     # the case starts the plant at the paper's start plus the documented initial deviation
     np.testing.assert_array_equal(sc.plant.q0, references.PAPER_START
-                                  + scenarios.INITIAL_DEVIATION)
+                                  + variants.INITIAL_DEVIATION)
 
 
 @pytest.mark.fmu
@@ -112,7 +112,7 @@ def test_controller_model_parameters_reach_the_cosimulated_law(ssp):
 def test_monolithic_loop_time_grid_default_step_and_late_start():
     """The default communication step is 1 ms and a run may start later than 0: the grid is
     start + n step and the reference is evaluated there (the quintic at t = 0.5 s)."""
-    sc = scenarios.scenario("fsmc-nominal")
+    sc = variants.closed_loop("fsmc-nominal")
     run = simulate(sc, stop=0.01)
     np.testing.assert_allclose(run["time"], np.arange(11) * 1e-3, rtol=0, atol=1e-15)
     late = simulate(sc, stop=0.51, start=0.5)

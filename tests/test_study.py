@@ -21,16 +21,15 @@ import pytest
 
 from cosim.recorder import read_csv
 from spacerobot.config import CHANNELS, COORDINATES
-from spacerobot.control import Gains
-from spacerobot.scenarios import CASES, INITIAL_DEVIATION, scenario
+from spacerobot.variants import PAPER_VARIANTS, INITIAL_DEVIATION, closed_loop
 from spacerobot.simulation import simulate
-from study import analysis, cases, metrics, paper, report, tables
+from study import analysis, measures, paper, runs, report, tables
 from study import run as study
 from study.facts import study_facts
 from study.fit import DIGITS, case_itae
 
 STOP = 4.0
-LONG = 30.0  # the report's horizon (spacerobot.scenarios.STOP_TIME)
+LONG = 30.0  # the report's horizon (spacerobot.variants.STOP_TIME)
 WINDOW = 10.0
 RUN = {"ssp": "SpaceRobot.ssp", "out": "results", "jobs": 2, "wall_runs": 1.0, "walls": None,
        "cores": 2, "wall_total": 2.0}
@@ -47,25 +46,25 @@ def short_study(ssp, tmp_path_factory):
     rc = study.main(["--ssp", str(ssp), "--out", str(out), "--stop", str(STOP),
                      "--jobs", "2", "--no-progress", "--window", "1"])
     assert rc == 0
-    return out, {case: read_csv(out / f"{case}.csv") for case in CASES}
+    return out, {case: read_csv(out / f"{case}.csv") for case in PAPER_VARIANTS}
 
 
 def _mono(case, stop=LONG, scn=None):
     return analysis.signals_from_simulation(
-        simulate(scn or scenario(case, INITIAL_DEVIATION), stop=stop, step=1e-3))
+        simulate(scn or closed_loop(case, INITIAL_DEVIATION), stop=stop, step=1e-3))
 
 
 @pytest.fixture(scope="session")
 def long_runs():
     """The six cases over 30 s, monolithic: {case: Signals} (steady state = the last 10 s)."""
     with ProcessPoolExecutor(2) as pool:
-        return dict(zip(CASES, pool.map(_mono, CASES)))
+        return dict(zip(PAPER_VARIANTS, pool.map(_mono, PAPER_VARIANTS)))
 
 
-def _facts(runs, scenarios=None, window=WINDOW):
+def _facts(runs, loops=None, window=WINDOW):
     res = analysis.analyse(runs, window)
-    scenarios = scenarios or {c: scenario(c, res["deviation"][c]) for c in CASES}
-    return res, study_facts(res, scenarios, dict(RUN))
+    loops = loops or {c: closed_loop(c, res["deviation"][c]) for c in PAPER_VARIANTS}
+    return res, study_facts(res, loops, dict(RUN))
 
 
 def _render(res, facts):
@@ -84,7 +83,7 @@ def long_facts(long_runs):
 
 def test_study_writes_every_output(short_study):
     out, _ = short_study
-    for name in [f"{c}.csv" for c in CASES] + ["itae.csv", "itae.md", "report.md",
+    for name in [f"{c}.csv" for c in PAPER_VARIANTS] + ["itae.csv", "itae.md", "report.md",
                                                 "steady_state.md", "chattering.md"]:
         assert (out / name).is_file(), name
     pngs = ["fig3c_fuzzy_map", "fig6_desired", "fig7_tracking", "fig8_actuation",
@@ -100,7 +99,7 @@ def test_itae_csv_has_the_paper_rows_and_columns(short_study):
     out, _ = short_study
     lines = (out / "itae.csv").read_text().splitlines()
     assert lines[0] == "case,x,y,z,phi,theta,psi,th1,th2,th3"
-    assert [ln.split(",")[0] for ln in lines[1:]] == list(paper.CASES)
+    assert [ln.split(",")[0] for ln in lines[1:]] == list(paper.PAPER_VARIANTS)
     values = np.array([[float(v) for v in ln.split(",")[1:]] for ln in lines[1:]])
     assert values.shape == (6, 9) and np.all(np.isfinite(values)) and np.all(values > 0)
 
@@ -108,7 +107,7 @@ def test_itae_csv_has_the_paper_rows_and_columns(short_study):
 def test_cosimulation_itae_equals_the_monolithic_loop(short_study):
     out, runs = short_study
     data = runs["fsmc-nominal"]
-    ours = metrics.itae(data["time"], metrics.tracking_error(data))
+    ours = measures.itae(data["time"], measures.tracking_error(data))
     mono = case_itae("fsmc-nominal", INITIAL_DEVIATION, STOP, 1e-3)
     np.testing.assert_allclose(ours, mono, rtol=1e-12, atol=0)
 
@@ -124,14 +123,14 @@ def test_fsmc_nominal_itae_is_proportional_to_the_deviation(short_study):
     # the claim behind the fit: the same linear error ODE for every coordinate
     _, runs = short_study
     data = runs["fsmc-nominal"]
-    k = metrics.itae(data["time"], metrics.tracking_error(data)) / INITIAL_DEVIATION
+    k = measures.itae(data["time"], measures.tracking_error(data)) / INITIAL_DEVIATION
     assert k.max() / k.min() < 1.01
 
 
 def test_errors_converge(short_study):
     _, runs = short_study
     for case, data in runs.items():
-        t, e = data["time"], np.abs(metrics.tracking_error(data))
+        t, e = data["time"], np.abs(measures.tracking_error(data))
         late = e[t >= STOP - 1.0].max(axis=0)
         assert np.all(late < 0.35 * e[0]), (case, late / e[0])
         # and |e| decreases: the last second is below the first second, every coordinate
@@ -152,11 +151,11 @@ def test_fsmc_chatters_far_less_than_smc(short_study):
     _, runs = short_study
     for cond in paper.CONDITIONS:
         f, s = runs[f"fsmc-{cond}"], runs[f"smc-{cond}"]
-        tv_f = metrics.total_variation_rate(f["time"], metrics.control(f))
-        tv_s = metrics.total_variation_rate(s["time"], metrics.control(s))
+        tv_f = measures.total_variation_rate(f["time"], measures.control(f))
+        tv_s = measures.total_variation_rate(s["time"], measures.control(s))
         assert np.all(tv_s > 100 * tv_f), (cond, tv_s / tv_f)
-        hf_f = metrics.high_frequency_share(f["time"], metrics.control(f))
-        hf_s = metrics.high_frequency_share(s["time"], metrics.control(s))
+        hf_f = measures.high_frequency_share(f["time"], measures.control(f))
+        hf_s = measures.high_frequency_share(s["time"], measures.control(s))
         assert np.all(hf_f < 1e-3) and np.all(hf_s > 0.5), (cond, hf_f, hf_s)
 
 
@@ -166,7 +165,7 @@ def test_fitted_row_equals_table4_within_the_fit_rounding(long_runs, long_facts)
     # unit of its last digit relative to dev_i; + 1e-5 for the fit's iteration residual
     # (measured: |ratio - 1| uses at most 95 % of the rounding, on x).
     r = long_runs["fsmc-nominal"]
-    ratio = metrics.itae(r.t, r.e) / paper.table4("fsmc-nominal")
+    ratio = measures.itae(r.t, r.e) / paper.table4("fsmc-nominal")
     dev = np.abs(INITIAL_DEVIATION)
     half_unit = 0.5 * 10.0 ** (np.floor(np.log10(dev)) - DIGITS + 1) / dev
     assert np.all(np.abs(ratio - 1.0) <= half_unit + 1e-5), (ratio - 1.0) / half_unit
@@ -179,7 +178,7 @@ def test_fitted_row_equals_table4_within_the_fit_rounding(long_runs, long_facts)
 
 def test_fsmc_lower_than_smc_is_what_the_report_says(long_runs, long_facts):
     _, facts, text = long_facts
-    itae = {c: metrics.itae(r.t, r.e) for c, r in long_runs.items()}
+    itae = {c: measures.itae(r.t, r.e) for c, r in long_runs.items()}
     for cond in paper.CONDITIONS:
         ours = itae[f"fsmc-{cond}"] < itae[f"smc-{cond}"]
         theirs = paper.table4(f"fsmc-{cond}") < paper.table4(f"smc-{cond}")
@@ -250,7 +249,7 @@ def test_sliding_surface_claims_are_what_the_runs_show(long_runs, long_facts):
 
 def test_disturbance_claims_are_what_the_runs_show(long_runs, long_facts):
     _, facts, text = long_facts
-    itae = {c: metrics.itae(r.t, r.e) for c, r in long_runs.items()}
+    itae = {c: measures.itae(r.t, r.e) for c, r in long_runs.items()}
     d = facts["disturbance"]
     fsmc = itae["fsmc-disturbance"] / itae["fsmc-nominal"]
     assert np.all(fsmc > 1) and d["fsmc"]["n_raised"] == 9  # raises every FSMC column
@@ -300,20 +299,20 @@ def test_the_report_follows_its_facts(long_facts):
 
 def test_a_different_gain_reaches_the_report():
     def with_kp(case, kp):
-        scn = scenario(case, INITIAL_DEVIATION)
+        scn = closed_loop(case, INITIAL_DEVIATION)
         gains = dataclasses.replace(scn.controller.gains, kp=np.full(9, kp))
         return dataclasses.replace(scn, controller=dataclasses.replace(scn.controller,
                                                                        gains=gains))
 
-    scns = {c: with_kp(c, 4.0) for c in CASES}
+    scns = {c: with_kp(c, 4.0) for c in PAPER_VARIANTS}
     with ProcessPoolExecutor(2) as pool:
-        runs = dict(zip(CASES, pool.map(_mono, CASES, [1.0] * len(CASES), scns.values())))
+        runs = dict(zip(PAPER_VARIANTS, pool.map(_mono, PAPER_VARIANTS, [1.0] * len(PAPER_VARIANTS), scns.values())))
     res, facts = _facts(runs, scns, window=0.5)
     text = _render(res, facts)
     assert facts["setup"]["kp_from_runs"]["matches"] and "Kp = 4," in text
     assert "Kp = 3" not in text and "**Warning**" not in text
     # gains stated that the runs did not use are flagged, not silently printed
-    _, wrong = _facts(runs, window=0.5)  # the default scenarios: Kp = 3
+    _, wrong = _facts(runs, window=0.5)  # the default loops: Kp = 3
     assert not wrong["setup"]["kp_from_runs"]["matches"]
     assert "**Warning**: the recorded |s(0)| / |e(0)| differs from the stated Kp" in _render(
         res, wrong)
@@ -333,7 +332,7 @@ def test_the_template_states_no_number_of_its_own():
 
 def test_deviation_is_a_parameter_of_the_study(ssp, tmp_path):
     deviation = [0.1, 0, 0, 0, 0, 0, 0, 0, -0.2]
-    status = cases.run_case(str(ssp), "smc-parametric", str(tmp_path), stop=0.01, step=1e-3,
+    status = runs.run_case(str(ssp), "smc-parametric", str(tmp_path), stop=0.01, step=1e-3,
                             bar=False, deviation=deviation)
     assert status["complete"]
     data = read_csv(tmp_path / "smc-parametric.csv")
@@ -345,13 +344,13 @@ def test_deviation_is_a_parameter_of_the_study(ssp, tmp_path):
 def test_a_kept_run_holds_the_numbers_of_its_csv_bit_for_bit(ssp, tmp_path):
     """The study analyses the runs from memory (``keep``); ``--analyse-only`` reads the CSVs:
     both must see the same doubles, or the two paths would report different ITAEs."""
-    status = cases.run_case(str(ssp), "smc-disturbance", str(tmp_path), 0.2, 1e-3, bar=False,
+    status = runs.run_case(str(ssp), "smc-disturbance", str(tmp_path), 0.2, 1e-3, bar=False,
                             keep=True)
     kept, written = status["columns"], read_csv(tmp_path / "smc-disturbance.csv")
-    assert list(kept) == list(written) == ["time", *cases.RECORD]
+    assert list(kept) == list(written) == ["time", *runs.RECORD]
     assert all(np.array_equal(kept[k], written[k]) for k in kept) and len(kept["time"]) == 201
     assert status["complete"] and status["rows"] == 201
-    plain = cases.run_case(str(ssp), "smc-disturbance", str(tmp_path / "plain"), 0.2, 1e-3,
+    plain = runs.run_case(str(ssp), "smc-disturbance", str(tmp_path / "plain"), 0.2, 1e-3,
                            bar=False)
     assert "columns" not in plain
     assert (tmp_path / "plain" / "smc-disturbance.csv").read_bytes() == \

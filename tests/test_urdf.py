@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from spacerobot import robot, scenarios, urdf
+from spacerobot import robot, variants, urdf
 from spacerobot.dynamics import RobotDynamics
 from spacerobot.parameters import ParameterError
 from study.example import erd_robot_file, erd_robots
@@ -40,7 +40,7 @@ def test_paper_arm_as_urdf_has_the_dh_models_mechanics():
         np.testing.assert_allclose(ur.bias_forces(q, qd), dh.bias_forces(q, qd), rtol=0, atol=1e-12)
         np.testing.assert_allclose(ur.end_effector_position(q), dh.end_effector_position(q),
                                    rtol=0, atol=1e-12)
-    assert scenarios.cases(robot.load(PAPER_ARM)) == scenarios.CASES
+    assert variants.of_robot(robot.load(PAPER_ARM)) == variants.PAPER_VARIANTS
 
 
 @needs_erd
@@ -109,7 +109,7 @@ def test_urdf_arm_fmus_validate_conserve_and_track(tmp_path, name):
         v = res[col]
         assert np.max(np.abs(v - v[0])) <= 1e-9 * max(np.max(np.abs(v)), 1e-12), col
     result = cosim.simulate(out / "SpaceRobot.ssp", variant="fsmc", stop=4.0)
-    ref = simulate(scenarios.scenario("fsmc", desc=desc), stop=4.0, step=1e-3)
+    ref = simulate(variants.closed_loop("fsmc", desc=desc), stop=4.0, step=1e-3)
     np.testing.assert_array_equal(result[f"Plant.q.{coords[-1]}"], ref["q"][:, -1])
     error = np.column_stack([result[f"Trajectory.q_des.{c}"] - result[f"Plant.q.{c}"]
                              for c in coords])
@@ -145,7 +145,7 @@ def test_paper_arm_urdf_fmus_give_the_paper_cases(tmp_path):
     assert build_fmus.main(["--out", str(dh)]) == 0
     assert build_fmus.main(["--out", str(ur), "--robot", str(PAPER_ARM)]) == 0
     coords = [c.name for c in robot.nominal().coordinates()]
-    for case in scenarios.CASES:
+    for case in variants.PAPER_VARIANTS:
         a = cosim.simulate(dh / "SpaceRobot.ssp", variant=case, stop=2.0)
         b = cosim.simulate(ur / "SpaceRobot.ssp", variant=case, stop=2.0)
         qa = np.column_stack([a[f"Plant.q.{c}"] for c in coords])

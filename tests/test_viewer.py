@@ -18,7 +18,7 @@ import pinocchio as pin
 import pytest
 
 from cosim.recorder import CsvRecorder
-from spacerobot import kinematics, scenarios
+from spacerobot import kinematics, variants
 from spacerobot.robot import DH, Link, RigidBody, RobotDescription, load, nominal
 from spacerobot.simulation import simulate
 from spacerobot.trajectory import quintic
@@ -173,7 +173,7 @@ def panda_runs(panda):
     coords = [c.name for c in desc.coordinates()]
     runs = []
     for case in ("fsmc", "smc"):
-        out = simulate(scenarios.scenario(case, desc=desc), stop=1.0, step=1e-3)
+        out = simulate(variants.closed_loop(case, desc=desc), stop=1.0, step=1e-3)
         columns = {"time": out["time"]}
         for prefix, key in (("Plant.q.", "q"), ("Trajectory.q_des.", "q_des")):
             columns.update({prefix + c: out[key][:, i] for i, c in enumerate(coords)})

@@ -41,7 +41,7 @@ from spacerobot.simulation import simulate
 from cosim import CoSimulation
 from cosim.recorder import MemoryRecorder, atomic_write_text
 from cosim.ssd import read_system_description
-from spacerobot.scenarios import scenario
+from spacerobot.variants import closed_loop
 from campaigns import metrics
 
 from .timing import CASE, FLOOR_RECORD, TimedCoSimulation, libcosim, master, stopwatch
@@ -52,7 +52,7 @@ ROOT = Path(__file__).resolve().parent.parent
 # -- 1-3: the three ways of running ---------------------------------------------------------
 def floor(stop: float, step: float) -> float:
     """Wall seconds of the monolithic loop."""
-    return stopwatch(simulate, scenario(CASE), stop, step)[0]
+    return stopwatch(simulate, closed_loop(CASE), stop, step)[0]
 
 
 # -- 4: where the master's time goes ---------------------------------------------------------

@@ -94,7 +94,7 @@ def controller_inputs(t: np.ndarray) -> dict[str, np.ndarray]:
     ref = np.array([np.concatenate(quintic(tk, traj.q_start, traj.q_end, traj.t0, traj.tf))
                     for tk in t])
     q_des, qd_des, qdd_des = ref[:, :9], ref[:, 9:18], ref[:, 18:]
-    from spacerobot.scenarios import INITIAL_DEVIATION
+    from spacerobot.variants import INITIAL_DEVIATION
     decay = np.exp(-t / 0.8)[:, None]
     q = q_des + INITIAL_DEVIATION * decay
     qd = qd_des - INITIAL_DEVIATION / 0.8 * decay

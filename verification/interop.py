@@ -535,7 +535,7 @@ class Matrix:
         self.venv, self.log = Path(venv), log
         self._masters: dict = {}
         self.rows: list[dict] = []
-        from spacerobot.scenarios import INITIAL_DEVIATION
+        from spacerobot.variants import INITIAL_DEVIATION
         self.deviation = np.asarray(INITIAL_DEVIATION)
 
     def master(self, stop: float, step: float, applied: dict | None = None) -> Run:

@@ -49,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
+PAPER_VARIANTS = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
          "fsmc-parametric", "smc-parametric")
 #: Variable groups compared, as (component, group prefix).
 GROUPS = {"q": ("Plant", "q."), "qd": ("Plant", "qd."), "u": ("Controller", "u."),
@@ -205,7 +205,7 @@ def main(argv=None) -> int:
     parser.add_argument("--ssp", type=Path, default=ROOT / "build" / "SpaceRobot.ssp")
     parser.add_argument("--stop", type=float, default=30.0, help="horizon (s), default 30")
     parser.add_argument("--step", type=float, default=1e-3, help="step (s), default 1e-3")
-    parser.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES))
+    parser.add_argument("--cases", nargs="+", choices=PAPER_VARIANTS, default=list(PAPER_VARIANTS))
     parser.add_argument("--study", action="store_true",
                         help="also run h/2 and h/4 and print the observed order per group")
     parser.add_argument("--replay", action="store_true",

@@ -111,7 +111,7 @@ def report_import_error(identifier: str, exc: BaseException) -> None:
         f"{sys.executable or '(none)'}",
         "  site-packages = " + os.pathsep.join(_site_packages())
         + (f", PYTHONPATH = {os.environ['PYTHONPATH']}" if os.environ.get("PYTHONPATH") else ""),
-        f"  It needs numpy and pin (pinocchio) importable there"
+        "  It needs numpy and pin (pinocchio) importable there"
         + (f" ({missing!r} is missing: pip install {need})." if need else "."),
         "  To use a virtual environment that has them, start the tool with <venv>/bin first on "
         "PATH, or with PYTHONEXECUTABLE=<venv>/bin/python (PYTHONPATH alone skips the .pth files "

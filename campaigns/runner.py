@@ -37,13 +37,13 @@ def request(campaign, params: dict) -> dict:
 
 
 def missing_runs(campaign, samples, done) -> list[tuple[int, str, dict, dict]]:
-    """``(sample, arm, drawn numbers, parameter values)`` of every run not in ``done``."""
+    """``(sample, design, drawn numbers, parameter values)`` of every run not in ``done``."""
     tasks = []
     for drawn in samples.to_dict("records"):
         sample = int(drawn.pop("sample"))
-        for arm in campaign.arms:
-            if (sample, arm) not in done:
-                tasks.append((sample, arm, drawn, overrides(campaign, drawn, arm)))
+        for design in campaign.designs:
+            if (sample, design) not in done:
+                tasks.append((sample, design, drawn, overrides(campaign, drawn, design)))
     return tasks
 
 
@@ -173,20 +173,20 @@ def _run_locked(campaign, out, scheduler, jobs, progress, retry_failed, analyse_
     if retry_failed and done:
         table = read_rows(out, campaign)
         for r in table[table["status"] != "ok"].itertuples():
-            done.pop((int(r.sample), r.arm)).unlink()
+            done.pop((int(r.sample), r.design)).unlink()
     tasks = missing_runs(campaign, samples, done)
-    arms = len(campaign.arms)
-    total = len(samples) * arms
+    designs = len(campaign.designs)
+    total = len(samples) * designs
     where = f"Dask scheduler {scheduler}" if scheduler else f"local pool of {jobs}"
-    log.info(f"campaign {campaign.name}: {len(samples)} samples x {arms} arms = {total} runs, "
+    log.info(f"campaign {campaign.name}: {len(samples)} samples x {designs} designs = {total} runs, "
              f"{total - len(tasks)} already done, {len(tasks)} to run on {where} "
              f"(timeout {timeout:g} s per run)")
     tic = time.perf_counter()
     with tqdm(total=total, initial=total - len(tasks), unit="run", disable=not progress,
               dynamic_ncols=True, desc=campaign.name) as bar:
         def complete(task, row):
-            sample, arm, drawn, _ = task
-            write_row(out, {"sample": sample, "arm": arm, **drawn, **row})
+            sample, design, drawn, _ = task
+            write_row(out, {"sample": sample, "design": design, **drawn, **row})
             bar.update(1)
         if tasks and scheduler:
             run_dask(campaign, tasks, scheduler, jobs, timeout, complete, connect_timeout)
@@ -195,10 +195,10 @@ def _run_locked(campaign, out, scheduler, jobs, progress, retry_failed, analyse_
     wall = time.perf_counter() - tic
     stats = {"runs": total, "computed": len(tasks), "wall": wall,
              "runs_per_s": len(tasks) / wall if tasks else float("nan"),
-             "samples_per_s": len(tasks) / arms / wall if tasks else float("nan")}
+             "samples_per_s": len(tasks) / designs / wall if tasks else float("nan")}
     if tasks:
         log.info(f"computed {len(tasks)} runs in {wall:.1f} s: {stats['runs_per_s']:.3f} runs/s "
-                 f"({stats['samples_per_s']:.3f} samples/s, each sample = {arms} arms)")
+                 f"({stats['samples_per_s']:.3f} samples/s, each sample = {designs} designs)")
     atomic_write_text(out / "throughput.json",
                       json.dumps({**stats, "where": where}, indent=2) + "\n")
     if analyse_results:

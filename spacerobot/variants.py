@@ -1,4 +1,4 @@
-"""The paper's six closed-loop cases (Section 5): FSMC or SMC, nominal, disturbed or with
+"""The variants of the system (docs/architecture.md, glossary): the paper's six closed-loop cases (Section 5): FSMC or SMC, nominal, disturbed or with
 the parametric change, as parameter values per block, and the monolithic twin of each case.
 
 The names are the FMU parameter names (``spacerobot.config``); ``fmus.system`` writes these
@@ -13,7 +13,7 @@ import numpy as np
 
 from . import config as cfg
 from . import robot
-from .simulation import Scenario
+from .simulation import ClosedLoop
 
 #: Horizon of every case (s): the 20 s manoeuvre plus 10 s of hold, the window of the
 #: steady-state bounds. The paper does not state the horizon of its ITAE; with the fitted
@@ -32,30 +32,30 @@ STEP = 1e-3
 INITIAL_DEVIATION = np.array([0.02525, 0.07576, 0.05047, 0.02874, 0.02086, 0.0141, 0.02203,
                               0.08809, 0.04406])
 
-CASES = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
+PAPER_VARIANTS = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
          "fsmc-parametric", "smc-parametric")
-DEFAULT_CASE = "fsmc-nominal"
+DEFAULT_VARIANT = "fsmc-nominal"
 
 
 #: Cases of a robot other than the paper's: both laws, nominal conditions, no deviation.
-GENERIC_CASES = ("fsmc", "smc")
+GENERIC_VARIANTS = ("fsmc", "smc")
 
 
-def cases(desc: robot.RobotDescription | None = None) -> tuple[str, ...]:
+def of_robot(desc: robot.RobotDescription | None = None) -> tuple[str, ...]:
     """The cases of a robot: the paper's six for the paper's robot (and task) or a robot file
-    whose [task] says ``cases = "paper"`` (the paper's arm as URDF), else GENERIC_CASES."""
+    whose [task] says ``cases = "paper"`` (the paper's arm as URDF), else GENERIC_VARIANTS."""
     paper = robot.nominal()
     if desc is None or (desc == paper and desc.task == paper.task):
-        return CASES
-    return CASES if desc.task.get("cases") == "paper" else GENERIC_CASES
+        return PAPER_VARIANTS
+    return PAPER_VARIANTS if desc.task.get("cases") == "paper" else GENERIC_VARIANTS
 
 
-def case_parameters(case: str, deviation=INITIAL_DEVIATION,
+def variant_parameters(case: str, deviation=INITIAL_DEVIATION,
                     desc: robot.RobotDescription | None = None) -> dict[str, dict]:
     """Parameter values per component of one case. Every case states the same names, so
     applying any one parameter set fully determines what differs between cases. A generic
-    case (GENERIC_CASES) sets only the law and switches the disturbance off."""
-    if case in GENERIC_CASES:
+    case (GENERIC_VARIANTS) sets only the law and switches the disturbance off."""
+    if case in GENERIC_VARIANTS:
         return {"Controller": {"mode": case.upper()}, "Disturbance": {"enabled": False}}
     mode, variant = case.split("-")
     desc = desc or robot.nominal()
@@ -72,14 +72,14 @@ def case_parameters(case: str, deviation=INITIAL_DEVIATION,
     }
 
 
-def scenario(case: str, deviation=INITIAL_DEVIATION,
-             desc: robot.RobotDescription | None = None) -> Scenario:
+def closed_loop(case: str, deviation=INITIAL_DEVIATION,
+             desc: robot.RobotDescription | None = None) -> ClosedLoop:
     """The monolithic twin of one case (``spacerobot.simulation``): each block's FMU defaults
     (those of FMUs built for ``desc``, default the paper's robot) overridden by the case's
     parameter sets, exactly as a master applies the .ssv files."""
-    params = case_parameters(case, deviation, desc)
-    if desc is not None and case in GENERIC_CASES:
-        return Scenario(
+    params = variant_parameters(case, deviation, desc)
+    if desc is not None and case in GENERIC_VARIANTS:
+        return ClosedLoop(
             plant=cfg.PlantConfig(robot=desc), trajectory=cfg.TrajectoryConfig(robot=desc),
             controller=cfg.ControllerConfig(mode=case.upper(), model=desc),
             disturbance=dataclasses.replace(cfg.DisturbanceConfig(robot=desc).profile,
@@ -89,7 +89,7 @@ def scenario(case: str, deviation=INITIAL_DEVIATION,
         return {**defaults, **params[block]}
 
     desc = desc or robot.nominal()
-    return Scenario(
+    return ClosedLoop(
         plant=cfg.PlantConfig.from_parameters(
             merged(cfg.PlantConfig(robot=desc).to_parameters(), "Plant"), desc),
         trajectory=cfg.TrajectoryConfig.from_parameters(

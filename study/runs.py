@@ -1,6 +1,6 @@
 """Running the paper's six cases through the co-simulation master, one process per case.
 
-``run_all`` runs every case of ``spacerobot.scenarios.CASES`` in a process pool (one tqdm bar
+``run_all`` runs every case of ``spacerobot.variants.PAPER_VARIANTS`` in a process pool (one tqdm bar
 per run) into ``<out>/<case>.csv`` (+ ``<case>.json`` status sidecar): time, q, qd, q_des, u, s
 and the end effector (``RECORD``).
 """
@@ -17,7 +17,7 @@ from cosim import CoSimulation
 from cosim.recorder import CsvRecorder, MemoryRecorder
 from cosim.ssd import read_system_description, with_parameters
 from spacerobot.config import CHANNELS, COORDINATES, Q_START
-from spacerobot.scenarios import CASES
+from spacerobot.variants import PAPER_VARIANTS
 
 #: What each case's CSV holds (besides time).
 RECORD = ([f"Plant.q.{c}" for c in COORDINATES] + [f"Plant.qd.{c}" for c in COORDINATES]
@@ -92,5 +92,5 @@ def run_all(ssp: Path, out: Path, stop: float, step: float, jobs: int, bar: bool
     with ProcessPoolExecutor(max_workers=jobs) as pool:
         futures = {case: pool.submit(run_case, str(ssp), case, str(out), stop, step, i, bar,
                                      deviation, keep)
-                   for i, case in enumerate(CASES)}
+                   for i, case in enumerate(PAPER_VARIANTS)}
         return {case: f.result() for case, f in futures.items()}
