@@ -29,7 +29,7 @@ from pathlib import Path
 from pythonfmu import FmuBuilder
 
 import spacerobot
-from spacerobot import config, robot
+from spacerobot import config, robot, urdf
 from spacerobot.parameters import ParameterError
 
 from . import system
@@ -78,22 +78,51 @@ def source_hash(script: Path, robot_file: Path | None = None) -> str:
     return digest.hexdigest()[:8]
 
 
-def _robot_files(robot_file: Path | None) -> list[Path]:
-    """The robot file and, for a URDF arm, the URDF it names (meshes are not needed)."""
-    if robot_file is None:
+def _urdf_entries(robot_file: Path) -> list[str]:
+    """The ``urdf = "..."`` values of a robot file, in file order ([arm] or each [[arms]])."""
+    if Path(robot_file).suffix.lower() == ".urdf":
         return []
     with open(robot_file, "rb") as f:
-        arm = tomllib.load(f).get("arm")
-    return [Path(robot_file)] + ([Path(robot_file).parent / arm["urdf"]] if arm else [])
+        raw = tomllib.load(f)
+    sections = ([raw["arm"]] if isinstance(raw.get("arm"), dict) else []) + [
+        a for a in raw.get("arms", []) if isinstance(a, dict)]
+    return [s["urdf"] for s in sections if isinstance(s.get("urdf"), str)]
+
+
+def _robot_files(robot_file: Path | None) -> list[Path]:
+    """The robot file and the URDFs it names (meshes are not needed); a URDF alone: itself."""
+    if robot_file is None:
+        return []
+    urdfs = dict.fromkeys(urdf.resolve(u, Path(robot_file).parent) for u in _urdf_entries(robot_file))
+    return [Path(robot_file)] + list(urdfs)
 
 
 def _install_robot(robot_file: Path, data: Path) -> None:
-    """Make ``robot_file`` the core copy's robot (data/robot.toml), its URDF beside it."""
-    files = _robot_files(robot_file)
-    text = files[0].read_text()
-    if len(files) > 1:
-        shutil.copyfile(files[1], data / "arm.urdf")
-        text = re.sub(r'^(\s*urdf\s*=\s*)"[^"]*"', r'\1"arm.urdf"', text, count=1, flags=re.M)
+    """Make ``robot_file`` the core copy's robot (data/robot.toml), its URDFs beside it
+    (``arm.urdf``, ``arm2.urdf``, ... one per distinct file). A URDF alone becomes a robot file
+    of one ``[arm]`` on the paper's base (``spacerobot.robot.load`` of a .urdf)."""
+    robot_file = Path(robot_file)
+    if robot_file.suffix.lower() == ".urdf":
+        shutil.copyfile(robot_file, data / "arm.urdf")
+        paper = robot.nominal()
+        (data / "robot.toml").write_text(
+            f"# {robot_file.name} on the paper's base (build_fmus.py --robot {robot_file.name})\n"
+            f"[base]\nmass = {paper.base.mass!r}\ninertia = {list(paper.base.inertia)!r}\n"
+            f"products = {list(paper.base.products)!r}\nmount = {list(paper.mount)!r}\n\n"
+            '[arm]\nurdf = "arm.urdf"\n')
+        return
+    names: dict[str, str] = {}
+    for entry in _urdf_entries(robot_file):
+        source = urdf.resolve(entry, robot_file.parent)
+        key = str(source.resolve())
+        if key not in names:
+            names[key] = "arm.urdf" if not names else f"arm{len(names) + 1}.urdf"
+            shutil.copyfile(source, data / names[key])
+
+    def local(match):
+        return f'{match.group(1)}"{names[str(urdf.resolve(match.group(2), robot_file.parent).resolve())]}"'
+
+    text = re.sub(r'^(\s*urdf\s*=\s*)"([^"]*)"', local, robot_file.read_text(), flags=re.M)
     (data / "robot.toml").write_text(text)
 
 
@@ -184,8 +213,9 @@ def main(argv=None) -> int:
     parser.add_argument("--only", choices=sorted(FMUS), action="append",
                         help="build only this FMU (repeatable); skips the SSP")
     parser.add_argument("--robot", type=Path,
-                        help="robot file (TOML, as spacerobot/data/robot.toml; default: the "
-                             "paper's robot)")
+                        help="robot file (TOML, as spacerobot/data/robot.toml: one arm or "
+                             "several [[arms]]), or a URDF arm alone (mounted on the paper's "
+                             "base); default: the paper's robot")
     args = parser.parse_args(argv)
     try:
         desc = check_robot(args.robot)

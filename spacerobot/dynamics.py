@@ -38,8 +38,9 @@ def _dh_placement(dh) -> pin.SE3:
     return pin.SE3(rot, np.array([dh.l, 0.0, dh.d]))
 
 
-def build_model(desc: RobotDescription) -> tuple[pin.Model, int]:
-    """Build the pinocchio model of ``desc``; return it and the end-effector frame id."""
+def build_model(desc: RobotDescription) -> tuple[pin.Model, list[int]]:
+    """Build the pinocchio model of ``desc``; return it and the end-effector frame ids, one per
+    arm in ``desc.chains()`` order."""
     model = pin.Model()
     model.gravity = pin.Motion.Zero()
     parent = 0
@@ -50,43 +51,58 @@ def build_model(desc: RobotDescription) -> tuple[pin.Model, int]:
         parent = model.addJoint(parent, joint, pin.SE3.Identity(), name)
     model.appendBodyToJoint(parent, pin.Inertia(desc.base.mass, np.zeros(3),
                                                 desc.base.inertia_matrix()), pin.SE3.Identity())
-    mount = pin.SE3(np.eye(3), np.asarray(desc.mount, dtype=float))
-    if desc.arm is not None:
-        return model, _add_urdf_arm(model, parent, mount, desc)
-    placement = mount
-    for i, link in enumerate(desc.links, start=1):
-        parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"joint{i}")
+    frames = []
+    for arm, links, first in desc.arm_links():
+        mount = pin.SE3(np.array(arm.rotation, dtype=float), np.asarray(arm.mount, dtype=float))
+        add = _add_urdf_arm if arm.urdf is not None else _add_dh_arm
+        frames.append(add(model, parent, mount, arm, links, first))
+    return model, frames
+
+
+def _frame_name(arm, name: str) -> str:
+    """A joint or frame name of ``arm`` in the model: prefixed by the arm's name, if any."""
+    return f"{arm.name}.{name}" if arm.name else name
+
+
+def _add_dh_arm(model: pin.Model, base_joint: int, mount: pin.SE3, arm, links, first: int) -> int:
+    """Add an arm of DH rows (revolute joints about z of each DH frame); return its
+    end-effector frame id (the origin of the last DH frame)."""
+    parent, placement = base_joint, mount
+    for i, link in enumerate(links, start=first + 1):
+        parent = model.addJoint(parent, pin.JointModelRZ(), placement,
+                                _frame_name(arm, f"joint{i - first}"))
         to_dh_frame = _dh_placement(link.dh)
         inertia_dh = pin.Inertia(link.body.mass, np.asarray(link.com, dtype=float),
                                  link.body.inertia_matrix())
         model.appendBodyToJoint(parent, to_dh_frame.act(inertia_dh), pin.SE3.Identity())
         placement = to_dh_frame
-    ee = model.addFrame(pin.Frame("end_effector", parent, placement, pin.FrameType.OP_FRAME))
-    return model, ee
+    return model.addFrame(pin.Frame(_frame_name(arm, "end_effector"), parent, placement,
+                                    pin.FrameType.OP_FRAME))
 
 
-def _add_urdf_arm(model: pin.Model, base_joint: int, mount: pin.SE3, desc: RobotDescription) -> int:
+def _add_urdf_arm(model: pin.Model, base_joint: int, mount: pin.SE3, arm, links, first: int) -> int:
     """Add the joints of a URDF arm (spacerobot.urdf) after the base: placements and axes from
-    the file, each body's mass properties from ``desc.links`` (the FMU parameters); return the
+    the file, each body's mass properties from ``links`` (the FMU parameters); return the
     end-effector frame id."""
     from .urdf import joint_model
 
     ids = []
-    for joint, link in zip(desc.arm.joints, desc.links):
+    for joint, link in zip(arm.urdf.joints, links):
         parent = base_joint if joint.parent < 0 else ids[joint.parent]
         placement = pin.SE3(np.array(joint.placement))
         if joint.parent < 0:
             placement = mount * placement
-        jid = model.addJoint(parent, joint_model(joint), placement, joint.name)
+        jid = model.addJoint(parent, joint_model(joint), placement, _frame_name(arm, joint.name))
         model.appendBodyToJoint(jid, pin.Inertia(link.body.mass, np.asarray(link.com, dtype=float),
                                                  link.body.inertia_matrix()), pin.SE3.Identity())
         ids.append(jid)
-    arm = desc.arm
-    parent = base_joint if arm.ee_joint < 0 else ids[arm.ee_joint]
-    placement = pin.SE3(np.array(arm.ee_placement))
-    if arm.ee_joint < 0:
+    urdf = arm.urdf
+    parent = base_joint if urdf.ee_joint < 0 else ids[urdf.ee_joint]
+    placement = pin.SE3(np.array(urdf.ee_placement))
+    if urdf.ee_joint < 0:
         placement = mount * placement
-    return model.addFrame(pin.Frame("end_effector", parent, placement, pin.FrameType.OP_FRAME))
+    return model.addFrame(pin.Frame(_frame_name(arm, "end_effector"), parent, placement,
+                                    pin.FrameType.OP_FRAME))
 
 
 def generalized_force(q, u) -> np.ndarray:
@@ -103,6 +119,19 @@ def actuation(q, generalized) -> np.ndarray:
     return out
 
 
+def _limits(desc: RobotDescription) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper position limits of every arm joint, coordinate order (+-inf: none)."""
+    lower, upper = [], []
+    for arm, links, _ in desc.arm_links():
+        if arm.urdf is None:
+            lower += [-np.inf] * len(links)
+            upper += [np.inf] * len(links)
+        else:
+            lower += [j.lower for j in arm.urdf.joints]
+            upper += [j.upper for j in arm.urdf.joints]
+    return np.array(lower, dtype=float), np.array(upper, dtype=float)
+
+
 class RobotDynamics:
     """Dynamics of one robot description. Methods take and return paper-order vectors.
 
@@ -111,16 +140,16 @@ class RobotDynamics:
 
     def __init__(self, desc: RobotDescription):
         self.desc = desc
-        self.model, self.ee_frame = build_model(desc)
+        self.model, self.ee_frames = build_model(desc)
+        #: the first arm's end-effector frame id (the only one of a one-arm robot)
+        self.ee_frame = self.ee_frames[0]
         self.data = self.model.createData()
         self.nq = self.model.nq
         self._perm = _chain_permutation(desc.n_joints)
         #: indices (paper order) of the coordinates that are angles (rad)
         self.angles = np.array([i for i, c in enumerate(desc.coordinates()) if c.unit == "rad"])
-        joints = desc.arm.joints if desc.arm is not None else ()
-        #: position limits of the arm's joints (rad or m; +-inf where the robot has none)
-        self.lower = np.array([j.lower for j in joints] or [-np.inf] * desc.n_joints)
-        self.upper = np.array([j.upper for j in joints] or [np.inf] * desc.n_joints)
+        #: position limits of the arm joints (rad or m; +-inf where the robot has none: DH rows)
+        self.lower, self.upper = _limits(desc)
 
     @property
     def model_order(self) -> np.ndarray:
@@ -163,6 +192,19 @@ class RobotDynamics:
         """End-effector position (m, inertial frame): origin of the last DH frame."""
         pin.forwardKinematics(self.model, self.data, q[self._perm])
         return pin.updateFramePlacement(self.model, self.data, self.ee_frame).translation.copy()
+
+    def end_effector_state(self, q, qd, arm: int = 0) -> np.ndarray:
+        """Pose and velocity of arm ``arm``'s end-effector frame, 12 numbers: position (m),
+        orientation as the base's Euler angles phi, theta, psi (rad; R = Rz(psi) Ry(theta)
+        Rx(phi), docs/conventions.md), velocity of its origin (m/s) and angular velocity
+        (rad/s), all in the inertial frame."""
+        p = self._perm
+        frame = self.ee_frames[arm]
+        pin.forwardKinematics(self.model, self.data, q[p], qd[p])
+        pose = pin.updateFramePlacement(self.model, self.data, frame)
+        twist = pin.getFrameVelocity(self.model, self.data, frame, pin.LOCAL_WORLD_ALIGNED)
+        return np.concatenate((pose.translation, pin.rpy.matrixToRpy(pose.rotation),
+                               twist.linear, twist.angular))
 
     def center_of_mass(self, q) -> np.ndarray:
         """System centre of mass (m, inertial frame)."""

@@ -146,6 +146,48 @@ class Link:
     dh: DH | None = None
 
 
+IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One arm (a kinematic chain) mounted on the base, in a robot with several arms.
+
+    Attributes
+    ----------
+    name : str
+        The arm's name (letters, digits, ``_``); its coordinates, channels, mount parameters and
+        end-effector outputs are prefixed with it (``left.th1``, ``ee.left.x``).
+    mount : tuple of 3 float
+        Origin of the arm's root frame in the base body frame (m): FMU parameters
+        ``<name>.mount_x`` ... .
+    rotation : 3x3 tuple
+        Orientation of the root frame in the base body frame (columns: its axes), fixed.
+    links : int
+        Number of its links: they are the next ``links`` entries of ``RobotDescription.links``.
+    urdf : spacerobot.urdf.UrdfArm or None
+        The arm's joints when it comes from a URDF file; None for DH rows.
+    """
+
+    name: str
+    mount: tuple[float, float, float]
+    rotation: tuple = IDENTITY
+    links: int = 0
+    urdf: "urdf.UrdfArm | None" = None
+
+
+def _check_rotation(name: str, rotation) -> None:
+    """Raise ParameterError unless ``rotation`` is a proper rotation matrix (to 1e-9)."""
+    r = np.asarray(rotation, dtype=float)
+    if r.shape != (3, 3) or not np.all(np.isfinite(r)):
+        raise ParameterError(f"{name}.rotation = {rotation!r}: must be a 3x3 matrix of finite numbers")
+    error = float(np.max(np.abs(r @ r.T - np.eye(3))))
+    det = float(np.linalg.det(r))
+    if error > 1e-9 or det < 0:
+        raise ParameterError(f"{name}.rotation: not a rotation (max |R R^T - I| = {error:.3g}, "
+                             f"det R = {det:.6g}; need an orthonormal matrix with det +1)")
+
+
 @dataclass(frozen=True)
 class RobotDescription:
     """The whole robot: base body, joint-1 mount point in the base frame (m), links 1..n.
@@ -161,9 +203,27 @@ class RobotDescription:
     task: Mapping = dataclasses.field(default_factory=dict, compare=False, repr=False)
     #: the arm's joints and frames when it comes from a URDF file (spacerobot.urdf), else None
     arm: "urdf.UrdfArm | None" = None
+    #: several arms on the base (a robot file's ``[[arms]]``), in file order; empty for the
+    #: single arm of ``mount``/``links``/``arm`` (then ``chains()`` describes it the same way)
+    arms: tuple[Arm, ...] = ()
 
     def __post_init__(self):
         self.validate()
+
+    def chains(self) -> tuple[Arm, ...]:
+        """The arms on the base, each with its mount and link count: ``arms``, or the single
+        arm (unnamed: no prefix) of ``mount``, ``links`` and ``arm``."""
+        if self.arms:
+            return self.arms
+        return (Arm("", tuple(self.mount), IDENTITY, len(self.links), self.arm),)
+
+    def arm_links(self) -> list[tuple[Arm, tuple[Link, ...], int]]:
+        """``(arm, its links, index of its first link in links)`` for every arm."""
+        out, first = [], 0
+        for arm in self.chains():
+            out.append((arm, self.links[first:first + arm.links], first))
+            first += arm.links
+        return out
 
     @property
     def n_joints(self) -> int:
@@ -181,6 +241,7 @@ class RobotDescription:
         _check_finite([f"base.mount_{a}" for a in "xyz"], self.mount)
         if not self.links:
             raise ParameterError("links: the robot needs at least one link")
+        self._validate_arms()
         if self.arm is not None and len(self.arm.joints) != len(self.links):
             raise ParameterError(f"links: {len(self.links)} bodies for the "
                                  f"{len(self.arm.joints)} joints of {self.arm.path}")
@@ -190,36 +251,73 @@ class RobotDescription:
             if link.dh is not None:
                 link.dh.validate(f"link{i}")
 
+    def _validate_arms(self) -> None:
+        seen = set()
+        for k, arm in enumerate(self.arms):
+            where = f"arms[{k}] ({arm.name!r})"
+            if not arm.name or not arm.name.replace("_", "a").isalnum() or not arm.name[0].isalpha():
+                raise ParameterError(f"{where}.name: must be letters, digits and _, starting "
+                                     "with a letter")
+            if arm.name in seen:
+                raise ParameterError(f"{where}.name: two arms named {arm.name!r}")
+            seen.add(arm.name)
+            if arm.links < 1:
+                raise ParameterError(f"{where}: the arm has no moving joint")
+            if arm.urdf is not None and len(arm.urdf.joints) != arm.links:
+                raise ParameterError(f"{where}: {arm.links} bodies for the "
+                                     f"{len(arm.urdf.joints)} joints of {arm.urdf.path}")
+            _check_finite([f"{arm.name}.mount_{a}" for a in "xyz"], arm.mount)
+            _check_rotation(arm.name, arm.rotation)
+        if self.arms and sum(a.links for a in self.arms) != len(self.links):
+            raise ParameterError(f"arms: {sum(a.links for a in self.arms)} links in the arms, "
+                                 f"{len(self.links)} in the robot")
+
     # -- names and sizes ---------------------------------------------------------------
     def coordinates(self) -> tuple[Coordinate, ...]:
-        """Generalized coordinates, paper order: the base's six, then joint i as ``th<i>``
-        (a URDF arm: the joints' own names, in m for a prismatic joint)."""
-        if self.arm is not None:
-            return BASE_COORDINATES + tuple(
-                Coordinate(j.name, j.unit, f"joint {j.name} {'position' if j.unit == 'm' else 'angle'}")
-                for j in self.arm.joints)
+        """Generalized coordinates, paper order: the base's six, then each arm's joints: joint i
+        of a DH arm as ``th<i>``, a URDF arm's joints by their own names (in m for a prismatic
+        joint); with several arms each name is prefixed by its arm's (``left.th1``)."""
         return BASE_COORDINATES + tuple(
-            Coordinate(f"th{i}", "rad", f"joint {i} angle") for i in range(1, self.n_joints + 1))
+            Coordinate(name, unit, f"joint {label} {'position' if unit == 'm' else 'angle'}")
+            for name, unit, label in self._joint_names("th"))
 
     def channels(self) -> tuple[Coordinate, ...]:
-        """Actuation (and disturbance) channels: base force, base torque, joint i torque
-        (``tau<i>``; a URDF arm: the joint's name, a force in N for a prismatic joint)."""
-        if self.arm is not None:
-            return BASE_CHANNELS + tuple(
-                Coordinate(j.name, "N" if j.unit == "m" else "N.m",
-                           f"joint {j.name} {'force' if j.unit == 'm' else 'torque'}")
-                for j in self.arm.joints)
+        """Actuation (and disturbance) channels: base force, base torque, then per joint its
+        torque (``tau<i>``; a URDF arm: the joint's name, a force in N for a prismatic joint;
+        prefixed by the arm's name as the coordinates are)."""
         return BASE_CHANNELS + tuple(
-            Coordinate(f"tau{i}", "N.m", f"joint {i} torque") for i in range(1, self.n_joints + 1))
+            Coordinate(name, "N" if unit == "m" else "N.m",
+                       f"joint {label} {'force' if unit == 'm' else 'torque'}")
+            for name, unit, label in self._joint_names("tau"))
+
+    def _joint_names(self, dh_stem: str) -> list[tuple[str, str, str]]:
+        """``(name, unit of the coordinate, label in descriptions)`` of every arm joint, in
+        coordinate order."""
+        out = []
+        for arm, links, _ in self.arm_links():
+            prefix = f"{arm.name}." if arm.name else ""
+            of = f" of the arm {arm.name}" if arm.name else ""
+            if arm.urdf is not None:
+                out += [(prefix + j.name, j.unit, j.name + of) for j in arm.urdf.joints]
+            else:
+                out += [(f"{prefix}{dh_stem}{i}", "rad", f"{i}{of}")
+                        for i in range(1, len(links) + 1)]
+        return out
 
     # -- named scalar parameters (used by the FMUs) -------------------------------------
     def parameters(self) -> list[Parameter]:
         """Every scalar parameter of the description, in FMU declaration order."""
         out = [dataclasses.replace(p, path=("base",) + p.path)
                for p in self.base.parameters("base", "base body frame")]
-        out += [Parameter(f"base.mount_{a}", "m",
-                          f"Joint-1 mount point, {a} coordinate in the base body frame",
-                          float(self.mount[k]), ("mount", k)) for k, a in enumerate("xyz")]
+        if not self.arms:
+            out += [Parameter(f"base.mount_{a}", "m",
+                              f"Joint-1 mount point, {a} coordinate in the base body frame",
+                              float(self.mount[k]), ("mount", k)) for k, a in enumerate("xyz")]
+        for j, arm in enumerate(self.arms):
+            out += [Parameter(f"{arm.name}.mount_{a}", "m",
+                              f"Mount point of the arm {arm.name}, {a} coordinate in the base "
+                              "body frame", float(arm.mount[k]), ("arms", j, "mount", k))
+                    for k, a in enumerate("xyz")]
         for i, link in enumerate(self.links, start=1):
             frame = f"DH frame {i}" if link.dh is not None else f"frame of joint {i}"
             name, at = f"link{i}", ("links", i - 1)
@@ -258,9 +356,9 @@ class RobotDescription:
         if n differs, no task: its per-coordinate values would not fit)."""
         if n == self.n_joints:
             return self
-        if self.arm is not None:
-            raise ParameterError(f"link<i>: {n} links given, the URDF arm {self.arm.path} has "
-                                 f"{self.n_joints}")
+        if self.arm is not None or self.arms:
+            what = f"the URDF arm {self.arm.path}" if self.arm is not None else "the arms"
+            raise ParameterError(f"link<i>: {n} links given, {what} has {self.n_joints}")
         links = tuple(self.links[min(i, self.n_joints - 1)] for i in range(n))
         return dataclasses.replace(self, links=links, task={})
 
@@ -269,8 +367,9 @@ class RobotDescription:
         def vec(v):
             return "[" + ", ".join(repr(float(x)) for x in v) + "]"
 
-        if self.arm is not None:
-            raise ValueError("to_toml: a URDF robot is written as its TOML file and URDF")
+        if self.arm is not None or self.arms:
+            raise ValueError("to_toml: a URDF or several-arm robot is written as its TOML file "
+                             "(and URDF)")
 
         lines = ["[base]", f"mass = {self.base.mass!r}", f"inertia = {vec(self.base.inertia)}",
                  f"products = {vec(self.base.products)}", f"mount = {vec(self.mount)}"]
@@ -292,44 +391,126 @@ class RobotDescription:
         return dataclasses.replace(self, links=tuple(links))
 
 
-def _urdf_links(raw: dict, folder: Path):
-    """(UrdfArm, links) of the ``[arm]`` section: the URDF file relative to the robot file."""
-    from .urdf import read_arm
+#: The keys a robot file may hold (anything else is refused, not silently dropped).
+FILE_SECTIONS = ("base", "links", "arm", "arms", "task")
+ARM_KEYS = ("name", "mount", "rotation", "rpy", "urdf", "end_effector", "fixed_joints", "links")
 
-    section = raw["arm"]
-    arm, bodies = read_arm(folder / section["urdf"], section.get("end_effector"),
+
+def _urdf_links(section: dict, folder: Path, where: str):
+    """(UrdfArm, links) of an arm section naming a URDF file (relative to the robot file)."""
+    from .urdf import read_arm, resolve
+
+    arm, bodies = read_arm(resolve(section["urdf"], folder), section.get("end_effector"),
                            tuple(section.get("fixed_joints", ())))
-    links = tuple(Link(body=RigidBody(m, (i[0, 0], i[1, 1], i[2, 2]), (i[0, 1], i[0, 2], i[1, 2])),
-                       com=tuple(map(float, com))) for m, com, i in bodies)
-    return arm, links
+    links = []
+    for joint, (m, com, i) in zip(arm.joints, bodies):
+        body = RigidBody(float(m), (i[0, 0], i[1, 1], i[2, 2]), (i[0, 1], i[0, 2], i[1, 2]))
+        body.validate(f"{arm.path}: <link> of joint {joint.name!r} ({where})")
+        links.append(Link(body=body, com=tuple(map(float, com))))
+    return arm, tuple(links)
+
+
+def _dh_links(rows) -> tuple[Link, ...]:
+    """The links of DH rows (``[[links]]`` tables)."""
+    return tuple(
+        Link(body=RigidBody(float(l["mass"]), tuple(map(float, l["inertia"])),
+                            tuple(map(float, l.get("products", (0, 0, 0))))),
+             com=tuple(map(float, l["com"])),
+             dh=DH(float(l["dh"]["alpha"]), float(l["dh"]["l"]), float(l["dh"]["d"])))
+        for l in rows)
+
+
+def rpy_rotation(rpy) -> tuple:
+    """Rotation matrix Rz(yaw) Ry(pitch) Rx(roll) of ``rpy = (roll, pitch, yaw)`` (rad), the
+    URDF convention, as a 3x3 tuple."""
+    r, p, y = map(float, rpy)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    m = (np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]]) @ np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+         @ np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]]))
+    return tuple(tuple(float(v) for v in row) for row in m)
+
+
+def _arm(section, k: int, folder: Path) -> tuple[Arm, tuple[Link, ...]]:
+    """One ``[[arms]]`` table: its Arm and links."""
+    if not isinstance(section, dict):
+        raise ParameterError(f"arms[{k}]: must be a table")
+    name = section.get("name")
+    where = f"arms[{k}] ({name!r})" if name else f"arms[{k}]"
+    unknown = sorted(set(section) - set(ARM_KEYS))
+    if unknown:
+        raise ParameterError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(ARM_KEYS)})")
+    if not isinstance(name, str):
+        raise ParameterError(f"{where}.name: missing (every arm needs a name)")
+    if "rotation" in section and "rpy" in section:
+        raise ParameterError(f"{where}: give rotation or rpy, not both")
+    if ("urdf" in section) == ("links" in section):
+        raise ParameterError(f"{where}: give either urdf = \"FILE\" or [[arms.links]] DH rows")
+    if "rpy" in section:
+        rotation = rpy_rotation(section["rpy"])
+    else:
+        rotation = tuple(tuple(map(float, row)) for row in section.get("rotation", IDENTITY))
+    urdf = None
+    if "urdf" in section:
+        urdf, links = _urdf_links(section, folder, where)
+    else:
+        links = _dh_links(section["links"])
+    mount = tuple(map(float, section.get("mount", (0.0, 0.0, 0.0))))
+    return Arm(name, mount, rotation, len(links), urdf), links
+
+
+def _from_urdf(path: Path) -> RobotDescription:
+    """A URDF arm alone: the paper's base, the arm's root frame at the paper's mount point (on
+    the base's top face), no [task] (default manoeuvre and gains)."""
+    arm, links = _urdf_links({"urdf": path.name}, path.parent, path.name)
+    paper = nominal()
+    return RobotDescription(base=paper.base, mount=paper.mount, links=links, arm=arm)
 
 
 def load(path: Path | str = NOMINAL_FILE) -> RobotDescription:
-    """Load and validate a robot description TOML file (default: the paper's Tables 2 and 3).
+    """Load and validate a robot description (default: the paper's Tables 2 and 3).
 
-    The arm is either a list of DH ``[[links]]`` or an ``[arm]`` section naming a URDF file
-    (``urdf``, relative to the robot file; optional ``end_effector`` frame and
-    ``fixed_joints`` to lock), read with pinocchio's parser (``spacerobot.urdf``)."""
+    A robot file (TOML) has a ``[base]`` and either one arm: a list of DH ``[[links]]`` or an
+    ``[arm]`` section naming a URDF file (``urdf``, relative to the robot file; optional
+    ``end_effector`` frame and ``fixed_joints`` to lock), read with pinocchio's parser
+    (``spacerobot.urdf``), mounted at ``base.mount``; or several ``[[arms]]``, each with a
+    ``name``, its ``mount`` point and orientation (``rotation``, a 3x3 matrix, or ``rpy``) in
+    the base frame and either ``urdf`` or DH ``[[arms.links]]``. A ``.urdf`` file alone is
+    the arm on the paper's base (``_from_urdf``)."""
+    path = Path(path)
+    if path.suffix.lower() == ".urdf":
+        if not path.is_file():
+            raise ParameterError(f"{path}: no such URDF file")
+        return _from_urdf(path)
     try:
         with open(path, "rb") as f:
             raw = tomllib.load(f)
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ParameterError(f"{path}: not a readable robot file ({exc})") from None
     try:
+        unknown = sorted(set(raw) - set(FILE_SECTIONS))
+        if unknown:
+            raise ParameterError(f"unknown section [{unknown[0]}] (allowed: "
+                                 f"{', '.join(FILE_SECTIONS)})")
         base = RigidBody(float(raw["base"]["mass"]), tuple(map(float, raw["base"]["inertia"])),
                          tuple(map(float, raw["base"].get("products", (0, 0, 0)))))
+        task = raw.get("task", {})
+        if "arms" in raw:
+            if "arm" in raw or "links" in raw:
+                raise ParameterError("[[arms]] and [arm] / [[links]]: give one arm or several, "
+                                     "not both")
+            if not isinstance(raw["arms"], list) or not raw["arms"]:
+                raise ParameterError("arms: must be one or more [[arms]] tables")
+            parts = [_arm(section, k, path.parent) for k, section in enumerate(raw["arms"])]
+            return RobotDescription(base=base, mount=(0.0, 0.0, 0.0),
+                                    links=tuple(l for _, links in parts for l in links),
+                                    task=task, arms=tuple(a for a, _ in parts))
         arm = None
         if "arm" in raw:
-            arm, links = _urdf_links(raw, Path(path).parent)
+            arm, links = _urdf_links(raw["arm"], path.parent, "[arm]")
         else:
-            links = tuple(
-                Link(body=RigidBody(float(l["mass"]), tuple(map(float, l["inertia"])),
-                                    tuple(map(float, l.get("products", (0, 0, 0))))),
-                     com=tuple(map(float, l["com"])),
-                     dh=DH(float(l["dh"]["alpha"]), float(l["dh"]["l"]), float(l["dh"]["d"])))
-                for l in raw["links"])
+            links = _dh_links(raw["links"])
         return RobotDescription(base=base, mount=tuple(map(float, raw["base"]["mount"])),
-                                links=links, task=raw.get("task", {}), arm=arm)
+                                links=links, task=task, arm=arm)
     except KeyError as exc:
         raise ParameterError(f"{path}: missing field {exc}") from None
     except (TypeError, ValueError) as exc:

@@ -65,6 +65,35 @@ class UrdfArm:
     fixed_joints: tuple[str, ...] = ()
 
 
+def package_dirs() -> list[Path]:
+    """Where ``package://<package>/...`` URDF paths are looked up: the folders of
+    $ROS_PACKAGE_PATH, then example-robot-data's robots folder (a cmeel package beside
+    pinocchio, when installed)."""
+    import os
+
+    dirs = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    for parent in Path(pin.__file__).resolve().parents:
+        candidate = parent / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+        if candidate.is_dir():
+            dirs.append(candidate)
+            break
+    return dirs
+
+
+def resolve(value: str, folder: Path) -> Path:
+    """The file a robot file's ``urdf = value`` names: relative to the robot file's ``folder``,
+    or ``package://<package>/<path>`` found in ``package_dirs()``. Raises ParameterError."""
+    if not value.startswith("package://"):
+        return Path(folder) / value
+    rel = value.removeprefix("package://")
+    for d in package_dirs():
+        if (d / rel).is_file():
+            return d / rel
+    searched = ", ".join(map(str, package_dirs())) or "none ($ROS_PACKAGE_PATH is empty and " \
+        "example-robot-data is not installed)"
+    raise ParameterError(f"urdf = {value!r}: not found in the package folders ({searched})")
+
+
 def _mimic_joints(path: Path) -> set[str]:
     """Names of the joints that carry a <mimic> element (pinocchio's parser ignores it)."""
     return {j.get("name") for j in ET.parse(path).getroot().iter("joint")

@@ -1,7 +1,7 @@
 """Plant FMU: the free-flying space robot (equations: fmus/plant/README.md, spacerobot.dynamics).
 
 Inputs: physical actuation u and disturbance d (the same 6 + n channels, added). Outputs: q,
-qd, end-effector position, and diagnostics (linear momentum, angular momentum about the system
+qd, per arm the end effector's position, orientation and velocity (END_EFFECTOR), and diagnostics (linear momentum, angular momentum about the system
 CoM, kinetic energy). Integrates internally with RK4 (spacerobot.integrator). The robot (and so
 n) is the one this FMU was built for (``spacerobot.robot.nominal``).
 """
@@ -18,6 +18,16 @@ from spacerobot.integrator import (PlantDomain, SimulationError, check_state, in
 from spacerobot.robot import N_BASE, nominal
 
 XYZ = ("x", "y", "z")
+#: Each arm's end-effector outputs (group, components, unit, description): the 12 numbers of
+#: RobotDynamics.end_effector_state, in its order. One arm: ``ee.x``; several: ``ee.left.x``.
+END_EFFECTOR = (
+    ("ee", XYZ, "m", "End-effector position {c}{of} (inertial frame)"),
+    ("ee_attitude", ("phi", "theta", "psi"), "rad",
+     "End-effector orientation{of}, Euler angle {c} as the base's (R = Rz(psi) Ry(theta) Rx(phi), "
+     "inertial frame)"),
+    ("ee_velocity", XYZ, "m/s", "End-effector velocity {c}{of} (inertial frame)"),
+    ("ee_angular_velocity", XYZ, "rad/s", "End-effector angular velocity {c}{of} (inertial frame)"),
+)
 
 
 class Plant(ArraySlave):
@@ -35,9 +45,7 @@ class Plant(ArraySlave):
             self.add_vector(group, channels, C.input, "", lambda m, w=what: f"{w}: {m}")
         self.add_vector("q", coords, C.output, "", lambda m: f"Generalized coordinate: {m}")
         self.add_vector("qd", coords, C.output, "/s", lambda m: f"Rate of the {m}")
-        self.add_group("ee", XYZ, C.output, ("m",) * 3,
-                       [f"End-effector position {a} (inertial frame)" for a in XYZ],
-                       derived=True)
+        self.ee_groups = [self._add_end_effector(arm.name) for arm in robot.chains()]
         self.add_group("momentum", XYZ, C.output, ("kg.m/s",) * 3,
                        [f"Total linear momentum {a} (inertial frame)" for a in XYZ],
                        derived=True)
@@ -48,6 +56,17 @@ class Plant(ArraySlave):
                                                 "Total kinetic energy", derived=True)
         self.state_vector = None
         self._outside: set[int] = set()
+
+    def _add_end_effector(self, arm: str) -> list[str]:
+        """Declare one arm's end-effector outputs; return their group names."""
+        groups = []
+        for stem, components, unit, text in END_EFFECTOR:
+            group = f"{stem}.{arm}" if arm else stem
+            of = f" of the arm {arm}" if arm else ""
+            self.add_group(group, components, C.output, (unit,) * 3,
+                           [text.format(c=c, of=of) for c in components], derived=True)
+            groups.append(group)
+        return groups
 
     def configure(self):
         self.config = cfg.PlantConfig.from_parameters(self.parameters())
@@ -63,7 +82,10 @@ class Plant(ArraySlave):
 
     def compute_derived(self):
         q, qd = self.state_vector[:self.nq], self.state_vector[self.nq:]
-        self.group("ee")[:] = self.dynamics.end_effector_position(q)
+        for k, groups in enumerate(self.ee_groups):
+            state = self.dynamics.end_effector_state(q, qd, k)
+            for i, group in enumerate(groups):
+                self.group(group)[:] = state[3 * i:3 * i + 3]
         linear, angular = self.dynamics.momentum(q, qd)
         self.group("momentum")[:] = linear
         self.group("angular_momentum")[:] = angular
