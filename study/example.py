@@ -4,10 +4,13 @@ an interactive 3D page (``viewer``; the URDF's visual meshes where the arm has t
 
     python -m study.example --robot panda [--stop 6] [--out results/example-panda]
     python -m study.example --robot ur5
+    python -m study.example --robot dual-paper --stop 12   # two arms: the paper's future work
     python -m study.example --robot my_robot.toml
 
 ``panda`` and ``ur5`` are arms of the PyPI package example-robot-data, mounted on the paper's
-base (Panda's two fingers locked at 0); a path is any robot file (docs/architecture.md,
+base (Panda's two fingers locked at 0); ``dual-paper`` and ``dual-ur5`` the dual-arm presets of
+spacerobot/data/ (two paper arms, two UR5 arms), whose report adds a section per arm
+(``study.arms``); a path is any robot file (docs/architecture.md,
 README "Bring your own robot"). The manoeuvre is the robot file's [task] (default: base held
 at the origin, every joint from 0 to 0.5 rad in ``--tf`` seconds).
 """
@@ -26,6 +29,17 @@ ERD_ARMS = {
     "panda": ("panda_description/urdf/panda.urdf", "panda_hand_tcp",
               ("panda_finger_joint1", "panda_finger_joint2")),
 }
+
+
+#: name -> robot file of the presets checked in (spacerobot/data/): the dual-arm robots
+PRESETS = {"dual-paper": "dual_paper.toml", "dual-ur5": "dual_ur5.toml"}
+
+
+def preset_file(name: str) -> Path:
+    """The robot file of preset ``name`` (PRESETS)."""
+    from spacerobot import robot
+
+    return Path(robot.__file__).resolve().parent / "data" / PRESETS[name]
 
 
 def erd_robots() -> Path | None:
@@ -126,6 +140,9 @@ def run(robot_file: Path, out: Path, stop: float) -> dict:
         lines.append(f"| {c.name} [{c.unit}] | "
                      + " | ".join(f"{f['itae'][k]:.4g}" for f in facts.values()) + " |")
     lines += ["", f"![joint tracking]({png.name})", ""]
+    if len(desc.chains()) > 1:
+        from . import arms
+        lines += arms.report_lines(desc, results, out)
     # a frame every 0.2 s of simulation: the manoeuvre lasts a few seconds
     lines += write_motion(out, results, {"nominal": tuple(results)}, gifs=("nominal",),
                           robot=Robot.from_description(desc), speed=2.0)
@@ -137,7 +154,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m study.example",
                                      description=__doc__.splitlines()[0])
     parser.add_argument("--robot", required=True,
-                        help=f"one of {', '.join(ERD_ARMS)} (example-robot-data) or a robot file")
+                        help=f"one of {', '.join(ERD_ARMS)} (example-robot-data), "
+                             f"{', '.join(PRESETS)} (dual-arm presets) or a robot file")
     parser.add_argument("--stop", type=float, default=6.0, help="horizon [s] (default 6)")
     parser.add_argument("--tf", type=float, default=3.0,
                         help="end of the manoeuvre for the example-robot-data arms [s]")
@@ -147,6 +165,7 @@ def main(argv=None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     try:
         robot_file = (erd_robot_file(out, args.robot, args.tf) if args.robot in ERD_ARMS
+                      else preset_file(args.robot) if args.robot in PRESETS
                       else Path(args.robot))
         if not robot_file.is_file():
             raise FileNotFoundError(f"--robot {args.robot}: no such robot file")

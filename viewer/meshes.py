@@ -58,29 +58,37 @@ def _triangles(geometry) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def urdf_meshes(desc, model: pin.Model) -> tuple[LinkMesh, ...]:
-    """The visual meshes of ``desc``'s URDF arm on ``model`` (built from ``desc`` by the core).
+    """The visual meshes of ``desc``'s URDF arms on ``model`` (built from ``desc`` by the core).
 
-    ``()`` when the robot has no URDF arm (the paper's DH arm) or no mesh; when the meshes
-    cannot be read (a missing file), a warning and ``()``: the viewers then draw sticks.
+    ``()`` when the robot has no URDF arm (the paper's DH arm) or no mesh; when the meshes of an
+    arm cannot be read (a missing file), a warning and none for that arm: the viewers then draw
+    sticks.
     """
-    arm = getattr(desc, "arm", None)
-    if arm is None:
-        return ()
-    path = Path(arm.path)
+    out = []
+    for arm in desc.chains():
+        if arm.urdf is not None:
+            out += _arm_meshes(arm, model)
+    return tuple(out)
+
+
+def _arm_meshes(arm, model: pin.Model) -> list[LinkMesh]:
+    """The meshes of one URDF arm, each fixed to its joint of ``model``."""
+    path = Path(arm.urdf.path)
     try:
         urdf = pin.buildModelFromUrdf(str(path))
         geom = pin.buildGeomFromUrdf(urdf, str(path), pin.GeometryType.VISUAL,
                                      package_dirs=_package_dirs(path))
     except (RuntimeError, ValueError, OSError) as exc:
-        warnings.warn(f"{path}: visual meshes not read, drawing sticks ({exc})", stacklevel=2)
-        return ()
-    if arm.fixed_joints:
+        warnings.warn(f"{path}: visual meshes not read, drawing sticks ({exc})", stacklevel=3)
+        return []
+    if arm.urdf.fixed_joints:
         urdf, geom = pin.buildReducedModel(urdf, geom, [urdf.getJointId(j)
-                                                        for j in arm.fixed_joints],
+                                                        for j in arm.urdf.fixed_joints],
                                            pin.neutral(urdf))
-    roots = [j for j in arm.joints if j.parent < 0]
-    base_joint = int(model.parents[model.getJointId(roots[0].name)])
-    mount = pin.SE3(np.eye(3), np.asarray(desc.mount, dtype=float))
+    prefix = f"{arm.name}." if arm.name else ""
+    roots = [j for j in arm.urdf.joints if j.parent < 0]
+    base_joint = int(model.parents[model.getJointId(prefix + roots[0].name)])
+    mount = pin.SE3(np.array(arm.rotation, dtype=float), np.asarray(arm.mount, dtype=float))
     out = []
     for obj in geom.geometryObjects:
         mesh = _triangles(obj.geometry)
@@ -89,9 +97,10 @@ def urdf_meshes(desc, model: pin.Model) -> tuple[LinkMesh, ...]:
         if obj.parentJoint == 0:  # the URDF's root link: fixed to the base, at the mount
             joint, placement = base_joint, mount * obj.placement
         else:
-            joint, placement = model.getJointId(urdf.names[obj.parentJoint]), obj.placement
-        out.append(LinkMesh(obj.name, int(joint), pin.SE3(placement), *mesh))
-    return tuple(out)
+            joint = model.getJointId(prefix + urdf.names[obj.parentJoint])
+            placement = obj.placement
+        out.append(LinkMesh(f"{prefix}{obj.name}", int(joint), pin.SE3(placement), *mesh))
+    return out
 
 
 def decimate(vertices: np.ndarray, faces: np.ndarray, cell: float):

@@ -125,8 +125,8 @@ class Robot:
         from .meshes import urdf_meshes
         desc = desc if desc is not None else robot_mod.nominal()
         dyn = RobotDynamics(desc)
-        return cls(Skeleton(dyn.model, "end_effector", urdf_meshes(desc, dyn.model)),
-                   dyn.model_order)
+        first_ee = dyn.model.frames[dyn.ee_frame].name  # several arms: the first arm's
+        return cls(Skeleton(dyn.model, first_ee, urdf_meshes(desc, dyn.model)), dyn.model_order)
 
     def model_q(self, q) -> np.ndarray:
         """Configurations in model order, for ``q`` of shape (nq,) or (T, nq) in recorded order."""
