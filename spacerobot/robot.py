@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -147,6 +148,7 @@ class Link:
 
 
 IDENTITY = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
 
 @dataclass(frozen=True)
@@ -268,9 +270,25 @@ class RobotDescription:
                                      f"{len(arm.urdf.joints)} joints of {arm.urdf.path}")
             _check_finite([f"{arm.name}.mount_{a}" for a in "xyz"], arm.mount)
             _check_rotation(arm.name, arm.rotation)
+        self._validate_names()
         if self.arms and sum(a.links for a in self.arms) != len(self.links):
             raise ParameterError(f"arms: {sum(a.links for a in self.arms)} links in the arms, "
                                  f"{len(self.links)} in the robot")
+
+    def _validate_names(self) -> None:
+        """Joint names become FMI variable names (``q.<name>``) and CSV headers: each part
+        between dots must be a plain identifier, and no two coordinates may share a name."""
+        seen = {}
+        for c in self.coordinates():
+            if not all(_NAME.fullmatch(part) for part in c.name.split(".")):
+                raise ParameterError(f"joint {c.name!r}: not a usable name (letters, digits and "
+                                     "_, not starting with a digit; it becomes the FMU variable "
+                                     f"q.{c.name})")
+            if c.name in seen:
+                what = "a base coordinate" if seen[c.name] < N_BASE else "another joint"
+                raise ParameterError(f"joint {c.name!r}: same name as {what} (rename it or its "
+                                     "arm)")
+            seen[c.name] = len(seen)
 
     # -- names and sizes ---------------------------------------------------------------
     def coordinates(self) -> tuple[Coordinate, ...]:
@@ -396,6 +414,50 @@ FILE_SECTIONS = ("base", "links", "arm", "arms", "task")
 ARM_KEYS = ("name", "mount", "rotation", "rpy", "urdf", "end_effector", "fixed_joints", "links")
 
 
+def _number(table, key: str, where: str, default=None) -> float:
+    """``table[key]`` as a float: a TOML integer or float, nothing else (no bool, no text)."""
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where}: must be a table")
+    value = table.get(key, default)
+    if value is None:
+        raise ParameterError(f"{where}.{key}: missing")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{where}.{key} = {value!r}: must be a number")
+    return float(value)
+
+
+def _vector(table, key: str, where: str, n: int = 3, default=None) -> tuple[float, ...]:
+    """``table[key]`` as a tuple of n floats (a TOML array of n numbers)."""
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where}: must be a table")
+    value = table.get(key, default)
+    if value is None:
+        raise ParameterError(f"{where}.{key}: missing")
+    if not isinstance(value, (list, tuple)) or len(value) != n:
+        raise ParameterError(f"{where}.{key} = {value!r}: must be a list of {n} numbers")
+    return tuple(_number({key: v}, key, where) for v in value)
+
+
+BASE_KEYS = ("mass", "inertia", "products", "mount")
+LINK_KEYS = ("mass", "inertia", "products", "com", "dh")
+
+
+def _known_keys(table, allowed, where: str) -> None:
+    """Raise ParameterError for a key of ``table`` not in ``allowed`` (a typo is not dropped)."""
+    if not isinstance(table, dict):
+        raise ParameterError(f"{where}: must be a table")
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ParameterError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(allowed)})")
+
+
+def _body(table, where: str) -> RigidBody:
+    """The mass properties of a ``[base]`` or ``[[links]]`` table."""
+    _known_keys(table, BASE_KEYS if where == "base" else LINK_KEYS, where)
+    return RigidBody(_number(table, "mass", where), _vector(table, "inertia", where),
+                     _vector(table, "products", where, default=(0.0, 0.0, 0.0)))
+
+
 def _urdf_links(section: dict, folder: Path, where: str):
     """(UrdfArm, links) of an arm section naming a URDF file (relative to the robot file)."""
     from .urdf import read_arm, resolve
@@ -410,14 +472,20 @@ def _urdf_links(section: dict, folder: Path, where: str):
     return arm, tuple(links)
 
 
-def _dh_links(rows) -> tuple[Link, ...]:
+def _dh_links(rows, where: str = "links") -> tuple[Link, ...]:
     """The links of DH rows (``[[links]]`` tables)."""
-    return tuple(
-        Link(body=RigidBody(float(l["mass"]), tuple(map(float, l["inertia"])),
-                            tuple(map(float, l.get("products", (0, 0, 0))))),
-             com=tuple(map(float, l["com"])),
-             dh=DH(float(l["dh"]["alpha"]), float(l["dh"]["l"]), float(l["dh"]["d"])))
-        for l in rows)
+    if not isinstance(rows, list) or not rows:
+        raise ParameterError(f"{where} = {rows!r}: must be one or more [[{where}]] tables")
+    links = []
+    for i, row in enumerate(rows):
+        at = f"{where}[{i}]"
+        if not isinstance(row, dict):
+            raise ParameterError(f"{at}: must be a table")
+        dh = row.get("dh")
+        links.append(Link(body=_body(row, at), com=_vector(row, "com", at),
+                          dh=DH(_number(dh, "alpha", f"{at}.dh"), _number(dh, "l", f"{at}.dh"),
+                                _number(dh, "d", f"{at}.dh"))))
+    return tuple(links)
 
 
 def rpy_rotation(rpy) -> tuple:
@@ -446,15 +514,20 @@ def _arm(section, k: int, folder: Path) -> tuple[Arm, tuple[Link, ...]]:
     if ("urdf" in section) == ("links" in section):
         raise ParameterError(f"{where}: give either urdf = \"FILE\" or [[arms.links]] DH rows")
     if "rpy" in section:
-        rotation = rpy_rotation(section["rpy"])
+        rotation = rpy_rotation(_vector(section, "rpy", where))
     else:
-        rotation = tuple(tuple(map(float, row)) for row in section.get("rotation", IDENTITY))
+        rows = section.get("rotation", IDENTITY)
+        if not isinstance(rows, (list, tuple)) or len(rows) != 3:
+            raise ParameterError(f"{where}.rotation = {rows!r}: must be 3 rows of 3 numbers")
+        rotation = tuple(_vector({"rotation": row}, "rotation", where) for row in rows)
     urdf = None
     if "urdf" in section:
+        if not isinstance(section["urdf"], str):
+            raise ParameterError(f"{where}.urdf = {section['urdf']!r}: must be a file name")
         urdf, links = _urdf_links(section, folder, where)
     else:
-        links = _dh_links(section["links"])
-    mount = tuple(map(float, section.get("mount", (0.0, 0.0, 0.0))))
+        links = _dh_links(section["links"], f"arms[{k}].links")
+    mount = _vector(section, "mount", where, default=(0.0, 0.0, 0.0))
     return Arm(name, mount, rotation, len(links), urdf), links
 
 
@@ -491,8 +564,7 @@ def load(path: Path | str = NOMINAL_FILE) -> RobotDescription:
         if unknown:
             raise ParameterError(f"unknown section [{unknown[0]}] (allowed: "
                                  f"{', '.join(FILE_SECTIONS)})")
-        base = RigidBody(float(raw["base"]["mass"]), tuple(map(float, raw["base"]["inertia"])),
-                         tuple(map(float, raw["base"].get("products", (0, 0, 0)))))
+        base = _body(raw.get("base"), "base")
         task = raw.get("task", {})
         if "arms" in raw:
             if "arm" in raw or "links" in raw:
@@ -506,10 +578,17 @@ def load(path: Path | str = NOMINAL_FILE) -> RobotDescription:
                                     task=task, arms=tuple(a for a, _ in parts))
         arm = None
         if "arm" in raw:
+            if "links" in raw:
+                raise ParameterError("[arm] and [[links]]: give the arm as a URDF or as DH rows, "
+                                     "not both")
+            if not isinstance(raw["arm"], dict) or not isinstance(raw["arm"].get("urdf"), str):
+                raise ParameterError("arm.urdf: missing (the URDF file of the arm)")
             arm, links = _urdf_links(raw["arm"], path.parent, "[arm]")
-        else:
+        elif "links" in raw:
             links = _dh_links(raw["links"])
-        return RobotDescription(base=base, mount=tuple(map(float, raw["base"]["mount"])),
+        else:
+            raise ParameterError("no arm: give [[links]] DH rows, an [arm] URDF or [[arms]]")
+        return RobotDescription(base=base, mount=_vector(raw["base"], "mount", "base"),
                                 links=links, task=task, arm=arm)
     except KeyError as exc:
         raise ParameterError(f"{path}: missing field {exc}") from None

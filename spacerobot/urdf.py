@@ -94,10 +94,43 @@ def resolve(value: str, folder: Path) -> Path:
     raise ParameterError(f"urdf = {value!r}: not found in the package folders ({searched})")
 
 
-def _mimic_joints(path: Path) -> set[str]:
+def _read_xml(path: Path) -> ET.Element:
+    """The URDF's XML root, checked before pinocchio's parser sees the file: it exists, is
+    well-formed XML without a DTD (no entities: no entity bomb, no external file), and its
+    joints form a tree (each link the child of at most one joint). Raises ParameterError."""
+    if not path.is_file():
+        raise ParameterError(f"{path}: no such URDF file")
+    try:
+        text = path.read_bytes()
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read the URDF ({exc.strerror})") from None
+    if b"<!DOCTYPE" in text or b"<!ENTITY" in text:
+        raise ParameterError(f"{path}: a URDF with a DTD or entities is refused (no <!DOCTYPE> "
+                             "or <!ENTITY> is needed in a URDF)")
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise ParameterError(f"{path}: not well-formed XML ({exc})") from None
+    if root.tag != "robot":
+        raise ParameterError(f"{path}: the root element is <{root.tag}>, a URDF's is <robot>")
+    parents: dict[str, str] = {}
+    for joint in root.findall("joint"):  # <robot>'s own (a <transmission> names joints too)
+        child = joint.find("child")
+        link = child.get("link") if child is not None else None
+        if link is None:
+            continue  # pinocchio's parser reports a joint without a child
+        if link in parents:
+            raise ParameterError(
+                f"{path}: link {link!r} is the child of joints {parents[link]!r} and "
+                f"{joint.get('name')!r}: a closed kinematic chain (a loop), which is not "
+                "supported (a URDF describes a tree)")
+        parents[link] = joint.get("name")
+    return root
+
+
+def _mimic_joints(root: ET.Element) -> set[str]:
     """Names of the joints that carry a <mimic> element (pinocchio's parser ignores it)."""
-    return {j.get("name") for j in ET.parse(path).getroot().iter("joint")
-            if j.find("mimic") is not None}
+    return {j.get("name") for j in root.findall("joint") if j.find("mimic") is not None}
 
 
 def _kind_and_axis(joint, name: str) -> tuple[str, tuple]:
@@ -127,6 +160,7 @@ def read_arm(path: Path | str, ee_frame: str | None = None,
     unreadable file or an unsupported joint.
     """
     path = Path(path)
+    root = _read_xml(path)
     try:
         model = pin.buildModelFromUrdf(str(path))
     except (RuntimeError, ValueError, OSError) as exc:
@@ -137,7 +171,7 @@ def read_arm(path: Path | str, ee_frame: str | None = None,
     if fixed_joints:
         model = pin.buildReducedModel(model, [model.getJointId(j) for j in fixed_joints],
                                       pin.neutral(model))
-    mimic = _mimic_joints(path) - set(fixed_joints)
+    mimic = _mimic_joints(root) - set(fixed_joints)
     joints, bodies = [], []
     for j in range(1, model.njoints):
         name = model.names[j]

@@ -201,7 +201,8 @@ def test_urdf_defects_are_refused_naming_the_element(tmp_path):
                         '<child link="link3"/><axis xyz="0 0 1"/>'
                         '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>')
     (tmp_path / "arm.urdf").write_text(loop)
-    with pytest.raises(ParameterError, match=r"arm.urdf: not a URDF pinocchio can read"):
+    with pytest.raises(ParameterError, match=r"arm.urdf: link 'link3' is the child of joints "
+                       r"'th3' and 'closing': a closed kinematic chain"):
         robot.load(robot_file)
 
 

@@ -65,5 +65,5 @@ def test_any_number_of_links_round_trips(n):
 def test_load_reports_missing_field(tmp_path):
     path = tmp_path / "robot.toml"
     path.write_text("[base]\nmass = 1.0\n")
-    with pytest.raises(ParameterError, match="missing field"):
+    with pytest.raises(ParameterError, match="base.inertia: missing"):
         robot.load(path)
