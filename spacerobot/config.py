@@ -20,8 +20,9 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from . import robot as robot_mod
-from .control import MODES, Gains
+from .control import MODES, Gains, ReachingLaw, SlidingModeController
 from .disturbance import DisturbanceProfile
+from .fuzzy import LABELS as FUZZY_LABELS
 from .fuzzy import FuzzyMap
 from .parameters import Parameter, ParameterError, apply, prefixed, values
 from .robot import Coordinate, RobotDescription
@@ -204,12 +205,14 @@ def default_gains(desc: RobotDescription) -> Gains:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Controller: mode (FSMC or SMC), gains, fuzzy map, its own nominal robot model."""
+    """Controller: mode (``spacerobot.control.MODES``), gains, fuzzy map, the parameters of the
+    reaching laws beyond the paper, its own nominal robot model."""
 
     mode: str = "FSMC"
     gains: Gains = None
     fuzzy: FuzzyMap = field(default_factory=FuzzyMap)
     model: RobotDescription = field(default_factory=robot_mod.nominal)
+    reaching: ReachingLaw = field(default_factory=ReachingLaw)
 
     #: gain field -> (FMU name, unit, description)
     GAINS = {"kp": ("Kp", "1/s", "Sliding-surface gain Kp,"), "ki": ("Ki", "1/s2", "Integral gain Ki,"),
@@ -224,12 +227,25 @@ class ControllerConfig:
             raise ParameterError(f"mode = {self.mode!r}: must be one of {', '.join(MODES)}")
         self.gains.validate({key: [f"{label}.{c}" for c in names]
                              for key, (label, _, _) in self.GAINS.items()})
+        try:
+            self.reaching.validate()
+        except ValueError as exc:
+            raise ParameterError(str(exc)) from None
+
+    def law(self) -> SlidingModeController:
+        """The control law of this configuration, with its own nominal model."""
+        from .dynamics import RobotDynamics
+
+        return SlidingModeController(RobotDynamics(self.model), self.gains, self.mode,
+                                     self.fuzzy, self.reaching)
 
     def parameters(self) -> list[Parameter]:
         """mode, Kp.*, Ki.*, Ks.*, G.*, fuzzy.*, model.* (the controller's own robot)."""
         coords = self.model.coordinates()
-        out = [Parameter("mode", "", "Switching law: FSMC (fuzzy) or SMC (sign)", self.mode,
-                         ("mode",))]
+        out = [Parameter("mode", "", "Reaching law: FSMC (the paper's fuzzy map), SMC (sign), "
+                         "BLSMC (boundary layer), NFSMC (nonlinear fuzzy map), STSMC "
+                         "(super-twisting) or FREE (free-floating: base thrusters off)",
+                         self.mode, ("mode",))]
         for key, (label, unit, text) in self.GAINS.items():
             out += vector_table(label, getattr(self.gains, key), coords, lambda c, u=unit: u,
                                 lambda c, t=text: f"{t} {c.meaning}", ("gains", key))
@@ -241,6 +257,16 @@ class ControllerConfig:
                 Parameter("fuzzy.output_range", "1",
                           "Fuzzy output range: outer singletons at +-range",
                           float(self.fuzzy.output_range), ("fuzzy", "output_range"))]
+        r = self.reaching
+        out.append(Parameter("boundary_layer", "1/s", "BLSMC: boundary-layer width phi of "
+                             "sat(s / phi)", float(r.boundary_layer), ("reaching", "boundary_layer")))
+        out += [Parameter(f"nonlinear_fuzzy.{label}", "1", f"NFSMC: output singleton {label} of "
+                          "the nonlinear fuzzy map", float(c), ("reaching", "singletons", k))
+                for k, (label, c) in enumerate(zip(FUZZY_LABELS, r.singletons))]
+        out += [Parameter("supertwisting.lambda", "1", "STSMC: gain lambda of |s|^(1/2) sgn(s)",
+                          float(r.st_lambda), ("reaching", "st_lambda")),
+                Parameter("supertwisting.alpha", "1/s", "STSMC: gain alpha of dv/dt = alpha sgn(s)",
+                          float(r.st_alpha), ("reaching", "st_alpha"))]
         out += prefixed(self.model.parameters(), "model.", ("model",),
                         "Controller nominal model: ")
         return out

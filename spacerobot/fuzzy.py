@@ -26,11 +26,15 @@ class FuzzyMap:
     width: float = 5.0 / 3.0
     output_range: float = 5.0
     n_sets: int = 7
+    #: explicit output singletons NL..PL (then ``output_range`` is not used); None: evenly
+    #: spaced on [-output_range, output_range], the paper's
+    singletons: tuple | None = None
 
     def __post_init__(self):
         self.validate()
         centres = np.linspace(-self.input_range, self.input_range, self.n_sets)
-        singletons = np.linspace(-self.output_range, self.output_range, self.n_sets)
+        singletons = (np.linspace(-self.output_range, self.output_range, self.n_sets)
+                      if self.singletons is None else np.array(self.singletons, dtype=float))
         object.__setattr__(self, "_centres", (centres, singletons))
         object.__setattr__(self, "is_partition",
                            abs(self.width - self.spacing) <= 1e-12 * self.spacing)
@@ -43,6 +47,8 @@ class FuzzyMap:
                 raise ValueError(f"fuzzy {name} = {value!r}: must be a finite number > 0")
         if self.n_sets < 2:
             raise ValueError(f"fuzzy n_sets = {self.n_sets!r}: must be >= 2")
+        if self.singletons is not None and len(self.singletons) != self.n_sets:
+            raise ValueError(f"fuzzy singletons = {self.singletons!r}: need {self.n_sets}")
         if self.width <= self.spacing / 2.0:
             raise ValueError(
                 f"fuzzy width = {self.width!r}: must exceed half the set spacing "

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .config import ControllerConfig, DisturbanceConfig, PlantConfig, TrajectoryConfig
-from .control import SlidingModeController, integrate_error
+from .control import advance_twisting, integrate_error
 from .disturbance import DisturbanceProfile
 from .dynamics import RobotDynamics
 from .integrator import PlantDomain, check_state, integrate, plant_rhs
@@ -41,11 +41,11 @@ def simulate(scenario: ClosedLoop, stop: float, step: float = 1e-3, start: float
     n_steps = int(round((stop - start) / step))
     plant_dyn = RobotDynamics(scenario.plant.robot)
     ctrl = scenario.controller
-    law = SlidingModeController(RobotDynamics(ctrl.model), ctrl.gains, ctrl.mode, ctrl.fuzzy)
+    law = ctrl.law()
     traj = scenario.trajectory
     x = np.concatenate((scenario.plant.q0, scenario.plant.qd0)).astype(float)
     nq = len(scenario.plant.q0)
-    e_int = np.zeros(nq)
+    e_int, twist = np.zeros(nq), np.zeros(nq)
     keys = ("q", "qd", "q_des", "qd_des", "qdd_des", "u", "d", "s")
     out = {k: np.empty((n_steps + 1, nq)) for k in keys}
     out["ee"] = np.empty((n_steps + 1, 3))
@@ -55,7 +55,7 @@ def simulate(scenario: ClosedLoop, stop: float, step: float = 1e-3, start: float
         q, qd = x[:nq], x[nq:]
         q_des, qd_des, qdd_des = quintic(t, traj.q_start, traj.q_end, traj.t0, traj.tf)
         d = scenario.disturbance(t)
-        u, s = law.output(q, qd, q_des, qd_des, qdd_des, e_int)
+        u, s = law.output(q, qd, q_des, qd_des, qdd_des, e_int, twist)
         for k, v in zip(keys, (q, qd, q_des, qd_des, qdd_des, u, d, s)):
             out[k][n] = v
         out["ee"][n] = plant_dyn.end_effector_position(q)
@@ -65,5 +65,6 @@ def simulate(scenario: ClosedLoop, stop: float, step: float = 1e-3, start: float
         x = integrate(plant_rhs, t, x, u + d, step, scenario.plant.max_step, plant_dyn,
                       PlantDomain(plant_dyn.angles))
         check_state(x, t + step, x_prev)
+        twist = advance_twisting(twist, s, step, ctrl.mode, ctrl.reaching)
         e_int = integrate_error(e_int, q_des - q, step)
     return out

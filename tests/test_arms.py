@@ -209,7 +209,7 @@ def test_urdf_defects_are_refused_naming_the_element(tmp_path):
 def test_a_urdf_alone_is_the_arm_on_the_papers_base():
     desc = robot.load(DATA / "paper_arm.urdf")
     assert desc.base == robot.nominal().base and desc.mount == robot.nominal().mount
-    q, qd = np.linspace(-0.5, 0.5, 9), np.linspace(0.3, -0.3, 9)
+    q = np.linspace(-0.5, 0.5, 9)
     a, b = RobotDynamics(desc), RobotDynamics(robot.nominal())
     np.testing.assert_allclose(a.mass_matrix(q), b.mass_matrix(q), rtol=0, atol=1e-12)
 

@@ -79,6 +79,9 @@ RULES = [
     (r"^fuzzy\.width$", lambda v, p, n: 2.2),
     (r"^fuzzy\.output_range$", lambda v, p, n: 4.0),
     (r"^mode$", lambda v, p, n: "SMC"),
+    (r"^boundary_layer$", lambda v, p, n: 0.8),
+    (r"^nonlinear_fuzzy\.", lambda v, p, n: v + 0.1),   # keeps the singletons increasing
+    (r"^supertwisting\.(lambda|alpha)$", lambda v, p, n: 1.2 * v),
     (r"^q_(start|end)\.", lambda v, p, n: v + 0.05),
     (r"^t0$", lambda v, p, n: 2.0),
     (r"^tf$", lambda v, p, n: 15.0),
@@ -96,6 +99,13 @@ NO_EFFECT = {
           "inertia is symmetric about x3 (Iyy = Izz), so neither H nor any output changes"
     for name in ("link3.dh_alpha", "model.link3.dh_alpha")
 }
+# The reaching laws beyond the paper read their parameters only in their own mode; this
+# experiment runs the default FSMC. Their effect in their mode: tests/test_controller_modes.py.
+NO_EFFECT.update({name: "read only in its own mode (BLSMC, NFSMC, STSMC); the experiment runs "
+                        "the default FSMC"
+                  for name in DECLARED["Controller"]
+                  if name == "boundary_layer" or name.startswith(("nonlinear_fuzzy.",
+                                                                  "supertwisting."))})
 
 
 def rules_for(name):

@@ -25,7 +25,6 @@ from pathlib import Path
 import numpy as np
 
 from spacerobot import attitude, config, kinematics, robot
-from spacerobot.control import SlidingModeController
 from spacerobot.dynamics import RobotDynamics, generalized_force
 from spacerobot.integrator import integrate, plant_rhs
 
@@ -388,7 +387,7 @@ def check_controller_model(n: int = 20) -> list[Check]:
         for name, ref in models.items():
             params = {**defaults, **oracle.to_parameters(ref, prefix="model.")}
             c = config.ControllerConfig.from_parameters(params)
-            law = SlidingModeController(RobotDynamics(c.model), c.gains, c.mode, c.fuzzy)
+            law = c.law()
             u, _ = law.output(q, qd, q_des, qd_des, qdd_des, e_int)
             expected, _ = references.control_law(ref, q, qd, q_des, qd_des, qdd_des, e_int)
             errors[name] = max(errors[name], _rel(u, expected))

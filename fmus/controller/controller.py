@@ -1,7 +1,9 @@
-"""Controller FMU: SMC / FSMC tracking law with its own nominal model (spacerobot.control).
+"""Controller FMU: the SMC / FSMC tracking law and the reaching laws beyond the paper, with its
+own nominal model (spacerobot.control).
 
 Direct feedthrough: the outputs at t depend on the inputs at t. The integral of the tracking
-error advances in doStep (forward Euler over the communication step).
+error and the super-twisting state advance in doStep (forward Euler over the communication
+step); both are part of the FMU state.
 """
 import numpy as np
 from pythonfmu import Fmi2Causality as C
@@ -9,8 +11,7 @@ from pythonfmu.default_experiment import DefaultExperiment
 
 from fmus.common.slave import ArraySlave
 from spacerobot import config as cfg
-from spacerobot.control import SlidingModeController, integrate_error
-from spacerobot.dynamics import RobotDynamics
+from spacerobot.control import advance_twisting, integrate_error, sliding_surface
 from spacerobot.robot import nominal
 
 
@@ -32,23 +33,30 @@ class Controller(ArraySlave):
         self.add_vector("u", robot.channels(), C.output, "", lambda m: f"Actuation: {m}")
         self.add_vector("s", coords, C.output, "/s", lambda m: f"Sliding surface of the {m}")
         self.e_int = np.zeros(len(coords))
+        self.twist = np.zeros(len(coords))  # STSMC's v
         self.output_dependencies = {"s": ("q", "qd", "q_des", "qd_des")}
 
     def configure(self):
-        c = cfg.ControllerConfig.from_parameters(self.parameters())
-        self.law = SlidingModeController(RobotDynamics(c.model), c.gains, c.mode, c.fuzzy)
+        self.config = cfg.ControllerConfig.from_parameters(self.parameters())
+        self.law = self.config.law()
 
     def compute_outputs(self):
         g = self.group
-        u, s = self.law.output(g("q"), g("qd"), g("q_des"), g("qd_des"), g("qdd_des"), self.e_int)
+        u, s = self.law.output(g("q"), g("qd"), g("q_des"), g("qd_des"), g("qdd_des"), self.e_int,
+                               self.twist)
         g("u")[:] = u
         g("s")[:] = s
 
     def advance(self, t, h):
+        c, g = self.config, self.group
+        if c.mode == "STSMC":  # s at t from the held inputs (the outputs may not be computed)
+            s = sliding_surface(g("q_des") - g("q"), g("qd_des") - g("qd"), self.e_int, c.gains)
+            self.twist = advance_twisting(self.twist, s, h, c.mode, c.reaching)
         self.e_int = integrate_error(self.e_int, self.group("q_des") - self.group("q"), h)
 
     def internal_state(self):
-        return {"e_int": self.e_int.tolist()}
+        return {"e_int": self.e_int.tolist(), "twist": self.twist.tolist()}
 
     def restore_internal_state(self, state):
         self.e_int = np.array(state["e_int"])
+        self.twist = np.array(state["twist"])
