@@ -4,7 +4,7 @@ A campaign file names it with ``campaign.preset = "study.campaign:FSMC_VS_SMC"``
 (``campaigns/examples/fsmc-vs-smc.toml`` does); the campaigns engine knows no robot, this
 supplies what is the study's:
 
-- designs: one per controller mode (``spacerobot.control.MODES``), set through ``Controller.mode``;
+- designs: one per controller mode of the paper (``spacerobot.control.PAPER_MODES``), set through ``Controller.mode``;
 - signals: ``e = q_des - q``, the tracking error per coordinate (m or rad), and ``u``, the
   actuation per channel (N or N.m);
 - metrics: ``itae`` (the paper's ITAE, ∫ t |e| dt over the run, per coordinate),
@@ -18,13 +18,13 @@ A campaign file may override any of these entries (docs/campaigns.md).
 """
 from __future__ import annotations
 
-from spacerobot.control import MODES
+from spacerobot.control import PAPER_MODES
 
 WINDOW = 5.0   # s: peak, RMS and chattering over the last 5 s of the run
 CUTOFF = 10.0  # Hz: hf_u = share of the actuation's power above this
 
 FSMC_VS_SMC = {
-    "designs": {mode: {"Controller.mode": mode} for mode in MODES},
+    "designs": {mode: {"Controller.mode": mode} for mode in PAPER_MODES},
     "signals": {"e": "Trajectory.q_des.* - Plant.q.*", "u": "Controller.u.*"},
     "metrics": {
         "itae": {"function": "itae", "signal": "e"},
