@@ -94,6 +94,11 @@ class Transfers:
         if problems:
             raise SystemDescriptionError(problems)
 
+    def reads(self, name: str) -> list[tuple]:
+        """The planned reads of FMU ``name``: ``(type, variable names, slice of outputs)`` per
+        get call, in call order (what ``read_calls`` prepares; an exporter lowers them)."""
+        return list(self._reads[name])
+
     def read_calls(self, name: str) -> list[tuple]:
         """Prepared (name, "get", call) triples reading the FMU's planned outputs into its
         slices of ``outputs`` (and ``strings``). Call after instantiation."""

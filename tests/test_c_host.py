@@ -335,8 +335,64 @@ def test_system_mode_names_what_is_wrong_with_a_plan(c_host, tmp_path):
                                str(tmp_path / "o.csv")], env={}, capture_output=True, text=True,
                               timeout=TIMEOUT)
     proc = run("experiment 0 1 0.1\n")
-    assert proc.returncode == 1 and "the first directive must be `fmi2host-plan 1`" in proc.stderr
-    proc = run("fmi2host-plan 1\nexperiment 0 1 0.1\nget Plant Real q.x\n")
+    assert proc.returncode == 1 and "the first directive must be `fmi2host-plan 2`" in proc.stderr
+    proc = run("fmi2host-plan 2\nexperiment 0 1 0.1\nget Plant Real q.x\n")
     assert proc.returncode == 1 and "p.plan:3: no fmu Plant before this line" in proc.stderr
-    proc = run("fmi2host-plan 2\n")
-    assert proc.returncode == 1 and "plan version 2, this host reads 1" in proc.stderr
+    proc = run("fmi2host-plan 1\n")
+    assert proc.returncode == 1 and "plan version 1, this host reads 2" in proc.stderr
+
+
+#: (id, plan text after its first line (the Trajectory FMU, start values, ...), message).
+#: Each is a hostile or broken plan that must be refused before anything runs, exit 1.
+_FMU_LINE = "fmu Trajectory {fmu}\n"
+HOSTILE_PLANS = [
+    ("truncated", "experiment 0 1 0.1\n" + _FMU_LINE + "record Trajectory.q_des.x\n",
+     "no `end` line: the plan is truncated"),
+    ("after end", "experiment 0 1 0.1\n" + _FMU_LINE + "end\nrecord Trajectory.q_des.x\n",
+     "record after `end`"),
+    ("start is text", "experiment abc 1 0.1\n" + _FMU_LINE + "end\n",
+     "experiment START = abc: not a finite number"),
+    ("step with garbage", "experiment 0 1 0.1s\n" + _FMU_LINE + "end\n",
+     "experiment STEP = 0.1s: not a finite number"),
+    ("stop nan", "experiment 0 nan 0.1\n" + _FMU_LINE + "end\n", "STOP = nan: not a finite"),
+    ("stop infinite", "experiment 0 1e400 0.1\n" + _FMU_LINE + "end\n",
+     "STOP = 1e400: not a finite number"),
+    ("step zero", "experiment 0 1 0\n" + _FMU_LINE + "end\n", "need START < STOP and STEP > 0"),
+    ("stop before start", "experiment 1 0 0.1\n" + _FMU_LINE + "end\n",
+     "need START < STOP and STEP > 0"),
+    ("unbounded: tiny step", "experiment 0 1e300 1e-300\n" + _FMU_LINE + "end\n",
+     "more than this host's limit"),
+    ("unbounded: long run", "experiment 0 1e12 1e-3\n" + _FMU_LINE + "end\n",
+     "more than this host's limit"),
+    ("extra field", "experiment 0 1 0.1 7\n" + _FMU_LINE + "end\n", "experiment START STOP STEP"),
+    ("real start value is text", "experiment 0 1 0.1\n" + _FMU_LINE
+     + "start Trajectory Real t0 abc\nend\n", "Trajectory.t0 = abc: not a finite number"),
+]
+
+
+@pytest.mark.parametrize("text, message", [c[1:] for c in HOSTILE_PLANS],
+                         ids=[c[0] for c in HOSTILE_PLANS])
+def test_hostile_plans_are_refused_before_anything_runs(c_host, libpy, fmu_dir, tmp_path, text,
+                                                       message):
+    """The pythonfmu Trajectory, run with the recipe for a host without Python (recipe())."""
+    plan = tmp_path / "p.plan"
+    plan.write_text("fmi2host-plan 2\n" + text.format(fmu=fmu_dir / "Trajectory.fmu"))
+    out = tmp_path / "o.csv"
+    proc = subprocess.run([str(c_host), "--system", str(plan), "--output-file", str(out)],
+                          env=recipe(libpy), capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 1 and message in proc.stderr, (proc.returncode, proc.stderr)
+    assert not out.exists() or out.stat().st_size < 100
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--stop-time", "1e12", "--output-interval", "1e-3"], "more than this host's limit"),
+    (["--stop-time", "abc"], "--stop-time = abc: not a finite number"),
+    (["--instances", "two"], "--instances = two: not an integer"),
+    (["--start-value", "enabled", "yes"], "enabled = yes: not a Boolean"),
+    (["--start-value", "gain", "1.5x"], "gain = 1.5x: not a finite number"),
+], ids=["unbounded", "stop text", "instances text", "boolean yes", "real garbage"])
+def test_hostile_command_lines_are_refused(c_host, libpy, fmu_dir, tmp_path, args, message):
+    proc = subprocess.run([str(c_host), str(fmu_dir / "Disturbance.fmu"), "--output-file",
+                           str(tmp_path / "o.csv"), *args], env=recipe(libpy),
+                          capture_output=True, text=True, timeout=TIMEOUT)
+    assert proc.returncode == 1 and message in proc.stderr, (proc.returncode, proc.stderr)

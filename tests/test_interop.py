@@ -178,7 +178,7 @@ def test_c_host_plan_is_our_gauss_seidel_schedule(ssp):
     system = cosim.read_system_description(ssp, "smc-disturbance")
     order = cosim.CoSimulation(system).order
     lines = plan(system, 0.0, 2.0, H).splitlines()
-    assert lines[0] == "fmi2host-plan 1" and f"experiment 0.0 2.0 {H!r}" in lines
+    assert lines[0] == "fmi2host-plan 2" and lines[-1] == "end" and f"experiment 0.0 2.0 {H!r}" in lines
     assert [ln.split()[1] for ln in lines if ln.startswith("fmu ")] == order
     starts = [ln for ln in lines if ln.startswith("start ")]
     assert len(starts) == sum(len(c.parameters) for c in system.components.values())

@@ -29,7 +29,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 #: fmi2host's plan format version (tests/hosts/fmi2host.c, system mode).
-PLAN_VERSION = 1
+PLAN_VERSION = 2
 #: The plan's type of each FMI type (an Enumeration is set and read as an Integer).
 PLAN_TYPES = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer",
               "Boolean": "Boolean", "String": "String"}
@@ -92,7 +92,7 @@ def plan(system, start: float, stop: float, step: float, fmu_paths: dict[str, st
     lines.append("# exchange (Gauss-Seidel): feedthrough inputs, outputs; then the other inputs")
     for name in sim.order:
         lines += writes(name, through[name].__contains__)
-        for kind, names, _ in sim._reads[name]:
+        for kind, names, _ in sim.transfers.reads(name):
             if kind == "String":
                 raise ValueError(f"{name}: String outputs cannot be read by fmi2host")
             lines.append(f"get {name} {PLAN_TYPES[kind]} " + " ".join(names))
@@ -101,6 +101,7 @@ def plan(system, start: float, stop: float, step: float, fmu_paths: dict[str, st
     probes = [f"{c.end_element}.{c.end_connector}" for c in system.connections
               if c.end_element in probe]
     lines.append("record " + " ".join(sim.record_columns + probes if record is None else record))
+    lines.append("end")  # the host refuses a plan without it: a truncated file is not run
     return "\n".join(lines) + "\n"
 
 

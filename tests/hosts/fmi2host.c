@@ -326,6 +326,35 @@ static char *xstrdup(const char *s) {
     return d;
 }
 
+/* The whole of ``text`` as a finite double, or exit 1 naming ``what`` (no "abc" read as 0, no
+ * trailing garbage, no NaN or infinity). */
+static double strict_real(const char *text, const char *what) {
+    char *end = NULL;
+    errno = 0;
+    double x = text ? strtod(text, &end) : NAN;
+    if (!text || end == text || *end || errno == ERANGE || !isfinite(x))
+        die(1, "%s = %s: not a finite number", what, text ? text : "(missing)");
+    return x;
+}
+
+/* The whole of ``text`` as an integer that fits fmi2Integer, or exit 1 naming ``what``. */
+static long strict_integer(const char *text, const char *what) {
+    char *end = NULL;
+    errno = 0;
+    long x = text ? strtol(text, &end, 10) : 0;
+    if (!text || end == text || *end || errno == ERANGE || x < INT_MIN || x > INT_MAX)
+        die(1, "%s = %s: not an integer", what, text ? text : "(missing)");
+    return x;
+}
+
+/* "true"/"1" or "false"/"0", or exit 1 naming ``what`` (no "yes" read as false). */
+static int strict_boolean(const char *text, const char *what) {
+    if (text && (!strcmp(text, "true") || !strcmp(text, "1"))) return 1;
+    if (text && (!strcmp(text, "false") || !strcmp(text, "0"))) return 0;
+    die(1, "%s = %s: not a Boolean (true, false, 1 or 0)", what, text ? text : "(missing)");
+    return 0;
+}
+
 static char *attr(xmlNode *n, const char *name) {
     xmlChar *v = xmlGetProp(n, (const xmlChar *)name);
     char *s = v ? xstrdup((const char *)v) : NULL;
@@ -595,14 +624,16 @@ static void *sym(void *lib, const char *name, int required) {
 static void set_value_in(const Fmi2Api *a, fmi2Component c, const char *who, int strict,
                          Variable *v, const char *text) {
     fmi2ValueReference vr = v->vr;
+    char what[512];
+    snprintf(what, sizeof what, "%s%s%s", who ? who : "", who ? "." : "", v->name);
     if (v->type == T_REAL) {
-        fmi2Real x = strtod(text, NULL);
+        fmi2Real x = strict_real(text, what);
         check_call(a, c, who, strict, a->SetReal(c, &vr, 1, &x), "fmi2SetReal");
     } else if (v->type == T_INTEGER || v->type == T_ENUM) {
-        fmi2Integer x = (fmi2Integer)strtol(text, NULL, 10);
+        fmi2Integer x = (fmi2Integer)strict_integer(text, what);
         check_call(a, c, who, strict, a->SetInteger(c, &vr, 1, &x), "fmi2SetInteger");
     } else if (v->type == T_BOOLEAN) {
-        fmi2Boolean x = !strcmp(text, "true") || !strcmp(text, "1");
+        fmi2Boolean x = strict_boolean(text, what);
         check_call(a, c, who, strict, a->SetBoolean(c, &vr, 1, &x), "fmi2SetBoolean");
     } else {
         fmi2String x = text;
@@ -710,8 +741,9 @@ static void resource_uri(const char *dir, char *uri) {
  * c-host); this host only executes it. The plan is plain text, one directive a line, fields
  * separated by blanks ('#' starts a comment line):
  *
- *   fmi2host-plan 1
+ *   fmi2host-plan 2
  *   experiment START STOP STEP            t_n = START + n STEP, n = 0 .. round((STOP-START)/STEP)
+ *                                         (finite, START < STOP, STEP > 0, at most MAX_STEPS)
  *   fmu NAME PATH                         instantiation, initialization and fmi2DoStep order
  *                                         (PATH: a .fmu or an unzipped folder; relative to PLAN)
  *   start NAME TYPE VARIABLE VALUE        set after fmi2EnterInitializationMode, in plan order
@@ -723,6 +755,8 @@ static void resource_uri(const char *dir, char *uri) {
  *                                         inputs from slots (Real, Integer, Boolean)
  *   record COLUMN...                      CSV columns: a slot, or NAME.VARIABLE of any numeric
  *                                         variable, read with fmi2Get<TYPE> at each row
+ *   end                                   the last line: a plan without it is truncated and
+ *                                         refused (nothing may follow it)
  *
  * The run, as our master's (cosim/algorithm.py, Gauss-Seidel): per FMU in order fmi2Instantiate
  * (visible false, loggingOn true), fmi2SetupExperiment(no tolerance, START, STOP),
@@ -868,6 +902,22 @@ static int read_line(FILE *f, char **line, size_t *cap) {
     return len > 0;
 }
 
+#define PLAN_VERSION "2"
+/* The most communication steps a run may take: bounds the work and the CSV (a plan or a
+ * command line of `0 1e12 1e-3` is refused, not run for days into terabytes). */
+#define MAX_STEPS 100000000L
+
+static void check_experiment(const char *where, size_t line, double start, double stop,
+                             double step) {
+    if (!(stop > start) || !(step > 0))
+        die(1, "%s:%zu: experiment %.17g %.17g %.17g: need START < STOP and STEP > 0", where, line,
+            start, stop, step);
+    double n = (stop - start) / step;
+    if (!(n <= (double)MAX_STEPS))
+        die(1, "%s:%zu: experiment %.17g %.17g %.17g: %.3g steps, more than this host's limit "
+            "of %ld", where, line, start, stop, step, n, MAX_STEPS);
+}
+
 static void read_plan(const char *plan, Plan *p) {
     FILE *f = fopen(plan, "r");
     if (!f) die(1, "%s: %s", plan, strerror(errno));
@@ -877,23 +927,34 @@ static void read_plan(const char *plan, Plan *p) {
     if (slash) *slash = '\0'; else snprintf(base, sizeof base, ".");
     size_t cap = 4096, lineno = 0;
     char *line = malloc(cap);
-    int version = 0, experiment = 0;
+    int version = 0, experiment = 0, ended = 0;
     while (read_line(f, &line, &cap)) {
         lineno++;
         line[strcspn(line, "\r\n")] = '\0';
         char *rest = line, *what = next_field(&rest);
         if (!what || what[0] == '#') continue;
+        if (ended) die(1, "%s:%zu: %s after `end`", plan, lineno, what);
         if (!strcmp(what, "fmi2host-plan")) {
             char *v = next_field(&rest);
-            if (!v || strcmp(v, "1")) die(1, "%s:%zu: plan version %s, this host reads 1", plan,
-                                          lineno, v ? v : "?");
+            if (!v || strcmp(v, PLAN_VERSION)) die(1, "%s:%zu: plan version %s, this host reads "
+                                                   PLAN_VERSION, plan, lineno, v ? v : "?");
             version = 1;
         } else if (!version) {
-            die(1, "%s:%zu: the first directive must be `fmi2host-plan 1`", plan, lineno);
+            die(1, "%s:%zu: the first directive must be `fmi2host-plan " PLAN_VERSION "`", plan,
+                lineno);
+        } else if (!strcmp(what, "end")) {
+            ended = 1;
         } else if (!strcmp(what, "experiment")) {
             char *a = next_field(&rest), *b = next_field(&rest), *c = next_field(&rest);
-            if (!c) die(1, "%s:%zu: experiment START STOP STEP", plan, lineno);
-            p->start = strtod(a, NULL), p->stop = strtod(b, NULL), p->step = strtod(c, NULL);
+            if (!c || next_field(&rest)) die(1, "%s:%zu: experiment START STOP STEP", plan, lineno);
+            char where[64];
+            snprintf(where, sizeof where, "line %zu: experiment START", lineno);
+            p->start = strict_real(a, where);
+            snprintf(where, sizeof where, "line %zu: experiment STOP", lineno);
+            p->stop = strict_real(b, where);
+            snprintf(where, sizeof where, "line %zu: experiment STEP", lineno);
+            p->step = strict_real(c, where);
+            check_experiment(plan, lineno, p->start, p->stop, p->step);
             experiment = 1;
         } else if (!strcmp(what, "fmu")) {
             char *name = next_field(&rest), *path = next_field(&rest);
@@ -976,7 +1037,9 @@ static void read_plan(const char *plan, Plan *p) {
     free(line);
     fclose(f);
     if (!version || !experiment || !p->nunits)
-        die(1, "%s: needs `fmi2host-plan 1`, an experiment and at least one fmu", plan);
+        die(1, "%s: needs `fmi2host-plan " PLAN_VERSION "`, an experiment and at least one fmu",
+            plan);
+    if (!ended) die(1, "%s: no `end` line: the plan is truncated", plan);
 }
 
 static void sys_check(Plan *p, size_t k, fmi2Status s, const char *call) {
@@ -1079,7 +1142,7 @@ static int run_system(const char *plan_file, const char *output_file, const char
     if (!isnan(start)) p.start = start;
     if (!isnan(stop)) p.stop = stop;
     if (!isnan(step)) p.step = step;
-    if (!(p.step > 0) || !(p.stop > p.start)) die(1, "need stop > start and a step > 0");
+    check_experiment("the run", 0, p.start, p.stop, p.step);
     long n_steps = lround((p.stop - p.start) / p.step);
     FILE *out = fopen(output_file, "wb"); /* "\n" line ends on Windows too */
     if (!out) die(1, "%s: %s", output_file, strerror(errno));
@@ -1175,16 +1238,16 @@ int main(int argc, char **argv) {
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         int more = i + 1 < argc;
-        if (!strcmp(a, "--start-time") && more) start = strtod(argv[++i], NULL);
-        else if (!strcmp(a, "--stop-time") && more) stop = strtod(argv[++i], NULL);
-        else if (!strcmp(a, "--output-interval") && more) step = strtod(argv[++i], NULL);
-        else if (!strcmp(a, "--tolerance") && more) tolerance = strtod(argv[++i], NULL);
+        if (!strcmp(a, "--start-time") && more) start = strict_real(argv[++i], "--start-time");
+        else if (!strcmp(a, "--stop-time") && more) stop = strict_real(argv[++i], "--stop-time");
+        else if (!strcmp(a, "--output-interval") && more) step = strict_real(argv[++i], "--output-interval");
+        else if (!strcmp(a, "--tolerance") && more) tolerance = strict_real(argv[++i], "--tolerance");
         else if (!strcmp(a, "--input-file") && more) input_file = argv[++i];
         else if (!strcmp(a, "--output-file") && more) output_file = argv[++i];
         else if (!strcmp(a, "--output-variable") && more) out_names[nout++] = argv[++i];
         else if (!strcmp(a, "--instance-name") && more) instance = argv[++i];
         else if (!strcmp(a, "--teardown") && more) teardown = argv[++i];
-        else if (!strcmp(a, "--instances") && more) instances = strtol(argv[++i], NULL, 10);
+        else if (!strcmp(a, "--instances") && more) instances = strict_integer(argv[++i], "--instances");
         else if (!strcmp(a, "--system") && more) system_plan = argv[++i];
         else if (!strcmp(a, "--start-values-out") && more) read_back = argv[++i];
         else if (!strcmp(a, "--start-value") && i + 2 < argc) {
@@ -1233,6 +1296,9 @@ int main(int argc, char **argv) {
     if (isnan(stop)) stop = m.has_stop ? m.stop : 1.0;
     if (isnan(step)) step = m.has_step ? m.step : (stop - start) / 500;
     if (!(step > 0) || !(stop >= start)) die(1, "need stop >= start and a step > 0");
+    if (!((stop - start) / step <= (double)MAX_STEPS))
+        die(1, "--stop-time %.17g, --output-interval %.17g: %.3g steps, more than this host's "
+            "limit of %ld", stop, step, (stop - start) / step, MAX_STEPS);
 
     Variable **outs;
     if (nout) {
