@@ -13,12 +13,18 @@ steps them with a fixed-step algorithm and records the outputs. Modules, one con
                    runs the loop (in Python, or in C: ``kernel``)
     ``recorder``   the ``Recorder`` interface and two recorders: CSV (streaming,
                    block-formatted, atomic, locked) and memory
-    ``__main__``   the command line, ``python -m cosim run ...``
+    ``fmulog``     what the FMUs log: printed as it happens, repeats counted, kept in the
+                   run's status
+    ``info``       what a system holds: variants, FMUs, parameters per variant, connections,
+                   the step order (``python -m cosim info``)
+    ``__main__``   the command line, ``python -m cosim run ...`` and ``info``
 
 Typical use::
 
     from cosim import simulate
-    result = simulate("build/SpaceRobot.ssp", variant="smc-nominal", stop=30)
+    result = simulate("build/SpaceRobot.ssp", variant="smc-nominal", stop=30,
+                      parameters={"Controller.Ks.th2": 6.0})
+    result["Plant.q.th2"], result.status["warnings"], result.log
 """
 from __future__ import annotations
 
@@ -27,23 +33,34 @@ from pathlib import Path
 from .algorithm import ALGORITHMS, Algorithm, GaussSeidel, Jacobi
 from .execution import CoSimulation, Interrupted, RecordingError, check_run_arguments
 from .fmu import FmiError, NonFiniteOutput, SimulationError
-from .recorder import CsvRecorder, MemoryRecorder, OutputError, Recorder, read_csv
-from .ssd import SystemDescriptionError, read_system_description
+from .fmulog import LogOptions
+from .recorder import CsvRecorder, MemoryRecorder, OutputError, Recorder, Result, read_csv
+from .ssd import SystemDescriptionError, read_system_description, with_parameters
 
 __all__ = ["ALGORITHMS", "Algorithm", "CoSimulation", "CsvRecorder", "FmiError", "GaussSeidel",
-           "Interrupted", "Jacobi", "MemoryRecorder", "NonFiniteOutput", "OutputError",
-           "Recorder", "RecordingError", "SimulationError", "SystemDescriptionError",
-           "check_run_arguments", "read_csv", "read_system_description", "simulate"]
+           "Interrupted", "Jacobi", "LogOptions", "MemoryRecorder", "NonFiniteOutput",
+           "OutputError", "Recorder", "RecordingError", "Result", "SimulationError",
+           "SystemDescriptionError", "check_run_arguments", "read_csv",
+           "read_system_description", "simulate", "with_parameters"]
 
 
 def simulate(system: str | Path, variant: str | None = None, stop: float | None = None,
              step: float | None = None, record: list[str] | None = None,
-             algorithm: str | Algorithm = "gauss-seidel", start: float | None = None) -> dict:
-    """Run an SSP system (variant) and return ``{"time": ..., "Component.variable": ...}`` arrays.
+             algorithm: str | Algorithm = "gauss-seidel", start: float | None = None,
+             parameters: dict | None = None, log=None) -> Result:
+    """Run an SSP system (variant) and return ``{"time": ..., "Component.variable": ...}`` arrays
+    (a ``Result``: also ``.status``, the run's status with its ``warnings`` count, and
+    ``.log``, what the FMUs logged).
 
     ``algorithm`` is ``"gauss-seidel"`` (default: feedthrough order, no hidden delay) or
     ``"jacobi"`` (libcosim's schedule); times in s; defaults from the SSD's DefaultExperiment.
+    ``parameters`` ``{"Component.variable": value}`` override the variant's parameter sets
+    (checked against the FMU's variables as .ssv values are; an unknown name is refused with
+    the nearest ones). ``log``: what of the FMUs' logs is printed (``cosim.fmulog``; default
+    ``"warning"``: warnings and errors on stderr as they happen, repeats counted).
     """
-    sim = CoSimulation(read_system_description(system, variant), record=record,
-                       algorithm=algorithm)
+    description = read_system_description(system, variant)
+    if parameters:
+        description = with_parameters(description, parameters, origin="parameters=")
+    sim = CoSimulation(description, record=record, algorithm=algorithm, log=log)
     return sim.run(stop=stop, step=step, start=start, recorder=MemoryRecorder()).result()

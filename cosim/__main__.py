@@ -1,10 +1,17 @@
 """Command line of the master.
 
     python -m cosim run build/SpaceRobot.ssp --variant fsmc-nominal --stop 30 --step 1e-3 \
-        --out results/ [--algorithm gauss-seidel|jacobi] [--record Plant.q.x ...]
+        --out results/ [--algorithm gauss-seidel|jacobi] [--record Plant.q.x ...] \
+        [--set Controller.Ks.th2=6 ...] [--log warning|info|error|none[:CATEGORY,...]]
+    python -m cosim info build/SpaceRobot.ssp [--json]
 
-writes ``results/<variant>.csv`` (+ ``.json`` status sidecar); the name is the variant's (the
-.ssd file's name), ``SystemStructure`` for the default one.
+``run`` writes ``results/<variant>.csv`` (+ ``.json`` status sidecar); the name is the
+variant's (the .ssd file's name), ``SystemStructure`` for the default one. ``--set`` overrides
+a parameter (read as its variable's type, as an .ssv value; an unknown name is refused with the
+nearest ones). What the FMUs log at ``--log``'s level or above (default warning) is printed on
+stderr as it comes, each distinct message once, the repeats counted and summed up at the end;
+the sidecar keeps every warning and error (``warnings``, ``errors``, ``log``). ``info`` lists
+the variants, FMUs, parameters with their values per variant, connections and the step order.
 Exit status: 0 on success; 1 if the simulation failed (the CSV holds the rows up to the failure
 and the sidecar says why); 2 if the run was refused before it started (bad arguments, an
 invalid system description, an output that another run is writing or that cannot be written);
@@ -25,7 +32,8 @@ from .algorithm import ALGORITHMS
 from .execution import CoSimulation, Interrupted, check_run_arguments
 from .fmu import SimulationError
 from .recorder import CsvRecorder, OutputError
-from .ssd import SystemDescriptionError, read_system_description
+from .fmulog import log_options
+from .ssd import SystemDescriptionError, read_system_description, with_parameters
 
 INTERRUPTED = 130  # the shell's status for a process ended by SIGINT
 
@@ -45,7 +53,32 @@ def _parser() -> argparse.ArgumentParser:
                           "hidden delay; jacobi: libcosim's schedule)")
     run.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     run.add_argument("--record", nargs="*", help="Component.variable names (default: all outputs)")
+    run.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                     dest="overrides", help="override a parameter, Component.variable=value "
+                     "(repeatable), e.g. --set Controller.Ks.th2=6")
+    run.add_argument("--log", default="warning", metavar="LEVEL[:CATEGORY,...]",
+                     help="FMU messages printed as they come: info, warning (default), error or "
+                          "none; after a colon the fmi2SetDebugLogging categories, e.g. "
+                          "info:logStatusWarning,logAll")
+    info = sub.add_parser("info", help="list a system's variants, FMUs, parameters per "
+                                       "variant, connections and step order")
+    info.add_argument("system", type=Path, help=".ssp, folder with .ssd files, or .ssd")
+    info.add_argument("--json", action="store_true", help="print it as JSON")
     return parser
+
+
+def overrides(items: list[str]) -> dict[str, str]:
+    """``--set NAME=VALUE`` items as ``{NAME: VALUE}`` (texts; ValueError naming a bad one)."""
+    out = {}
+    for item in items:
+        name, eq, value = item.partition("=")
+        if not eq or not name.strip() or "." not in name:
+            raise ValueError(f"--set {item!r}: give Component.variable=value, e.g. "
+                             "--set Controller.Ks.th2=6")
+        if name.strip() in out:
+            raise ValueError(f"--set {name.strip()}: given twice")
+        out[name.strip()] = value
+    return out
 
 
 def _check_out(folder: Path) -> None:
@@ -59,7 +92,11 @@ def _check_out(folder: Path) -> None:
 
 
 def run(args) -> int:
+    log = log_options(args.log)
+    values = overrides(args.overrides)
     system = read_system_description(args.system, args.variant)
+    if values:
+        system = with_parameters(system, values, origin="--set", texts=True)
     exp = system.experiment
     start = exp.start_time if args.start is None else args.start
     stop = exp.stop_time if args.stop is None else args.stop
@@ -68,22 +105,35 @@ def run(args) -> int:
         raise ValueError(f"{'stop time' if stop is None else 'step'}: the SSD gives none; "
                          f"pass --{'stop' if stop is None else 'step'}")
     check_run_arguments(start, stop, step)
-    sim = CoSimulation(system, record=args.record, algorithm=args.algorithm)
+    sim = CoSimulation(system, record=args.record, algorithm=args.algorithm, log=log)
     sim.algorithm.clock(start, step)  # the algorithm's own time base may refuse the step
     _check_out(args.out)
     name = system.path.stem
     recorder = CsvRecorder(args.out / f"{name}.csv")
     tic = time.perf_counter()
     sim.run(stop, step, start, recorder, signals=(signal.SIGINT, signal.SIGTERM))
+    counts = sim.fmu_log.status() if sim.fmu_log is not None else {}
+    said = [f"{counts[k]} {k[:-1] if counts[k] == 1 else k}" for k in ("warnings", "errors")
+            if counts.get(k)]
     print(f"{name}: {stop - start:g} s simulated in {time.perf_counter() - tic:.2f} s wall -> "
-          f"{recorder.path}")
+          f"{recorder.path}" + (f"; completed with {' and '.join(said)} logged by the FMUs "
+                                f"(listed in {recorder.sidecar.name})" if said else ""))
+    return 0
+
+
+def info(args) -> int:
+    import json
+
+    from .info import describe, text
+    description = describe(args.system)
+    print(json.dumps(description, indent=2) if args.json else text(description))
     return 0
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return run(args)
+        return run(args) if args.command == "run" else info(args)
     except (SystemDescriptionError, ValueError) as exc:  # OutputError is a ValueError
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -46,15 +46,18 @@ typedef struct {
  * h[k], then (if ``rows`` is not NULL) copies the ``n_outputs`` doubles of ``outputs`` into row
  * k of ``rows``. Returns the number of steps completed; if that is less than ``n_steps``,
  * ``*failed_op`` is the index of the op that failed in the next step and ``*failed_status``
- * its fmi2Status (> fmi2Warning), or -1 for a non-finite value. */
+ * its fmi2Status (> fmi2Warning), or -1 for a non-finite value. Before each op, ``*position``
+ * is set to k * n_ops + i: an FMU's log message that arrives during the call tells the master
+ * (cosim.kernel.Program.time) at which communication point it came. */
 long cosim_run_steps(const cosim_op *ops, long n_ops, const double *t, const double *h,
                      long n_steps, const double *outputs, long n_outputs, double *rows,
-                     long *failed_op, int *failed_status)
+                     long *failed_op, int *failed_status, volatile long *position)
 {
     for (long k = 0; k < n_steps; ++k) {
         for (long i = 0; i < n_ops; ++i) {
             const cosim_op *op = &ops[i];
             int status = 0;
+            *position = k * n_ops + i;
             switch (op->kind) {
             case COSIM_STEP:
                 status = ((cosim_do_step)op->function)(op->component, t[k], h[k], 1);
@@ -103,6 +106,9 @@ long cosim_run_steps(const cosim_op *ops, long n_ops, const double *t, const dou
 
 /* The size of ``cosim_op``, so that cosim/kernel.py can check its mirror of the layout. */
 size_t cosim_op_size(void) { return sizeof(cosim_op); }
+
+/* The version of cosim_run_steps' arguments, so that cosim/kernel.py refuses a stale build. */
+int cosim_abi(void) { return 2; }
 
 static struct PyModuleDef kernel_module = {
     PyModuleDef_HEAD_INIT, "_kernel",

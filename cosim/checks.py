@@ -7,10 +7,13 @@ and that parameter values fit the variables they go to. Every problem is reporte
 """
 from __future__ import annotations
 
+import dataclasses
+import difflib
+
 import numpy as np
 
 from .fmu import FmuInstance, enumeration_value, unit_of
-from .ssd import SystemDescription, display
+from .ssd import ParameterSource, SystemDescription, display, typed_value
 
 #: SSP value types (from an .ssv) each FMI type accepts.
 _SSV_TYPES = {"Real": {"Real"}, "Integer": {"Integer"}, "Boolean": {"Boolean"},
@@ -55,6 +58,57 @@ def _value_problem(var, value, source) -> str | None:
     return None
 
 
+def settable(fmu: FmuInstance) -> list[str]:
+    """The variables of ``fmu`` a parameter set may give a value to (parameters and inputs
+    that are not constant)."""
+    return [v.name for v in fmu.model.modelVariables
+            if v.causality in ("parameter", "input") and v.variability != "constant"]
+
+
+def nearest(name: str, component: str, fmu: FmuInstance) -> str:
+    """"; nearest: C.a, C.b" (difflib) among the settable variables of ``fmu``, or ""."""
+    near = difflib.get_close_matches(name, settable(fmu), n=3, cutoff=0.6)
+    return f"; nearest: {', '.join(f'{component}.{n}' for n in near)}" if near else ""
+
+
+def typed_texts(system: SystemDescription, fmus: dict[str, FmuInstance]):
+    """``system`` with every value given as text (``with_parameters(..., texts=True)``, the
+    command line's ``--set``) read as its variable's type, as an .ssv value of that type is
+    (``typed_value``: xs:double, xs:int, xs:boolean; an Enumeration by item name or number);
+    and the problems, one line per value that does not read (dropped from the system, so that
+    ``check_against_models`` does not report it again; unknown names are left to it)."""
+    problems, components = [], dict(system.components)
+    for name, comp in system.components.items():
+        texts = {p: s for p, s in comp.parameter_sources.items() if s.text}
+        if not texts:
+            continue
+        parameters, sources = dict(comp.parameters), dict(comp.parameter_sources)
+        for pname, source in texts.items():
+            var = fmus[name].variables.get(pname)
+            if var is None:
+                continue
+            text = parameters[pname]
+            kind = var.type
+            try:
+                if kind == "Enumeration":
+                    value = (typed_value("Integer", text) if text.strip().lstrip("+-").isdigit()
+                             else text.strip())
+                elif kind in ("Real", "Integer", "Boolean"):
+                    value = typed_value(kind, text)
+                else:
+                    value = text
+            except ValueError as exc:
+                problems.append(f"{name}.{pname} ({source.origin}): {text!r} {exc}, the type "
+                                f"of {kind} variable {pname}")
+                del parameters[pname], sources[pname]  # reported once, here
+                continue
+            parameters[pname] = value
+            sources[pname] = ParameterSource(kind, None, source.origin)
+        components[name] = dataclasses.replace(comp, parameters=parameters,
+                                               parameter_sources=sources)
+    return dataclasses.replace(system, components=components), problems
+
+
 def check_against_models(system: SystemDescription, fmus: dict[str, FmuInstance]) -> list[str]:
     """Problems between the SSD and the model descriptions, one line each (empty if none).
 
@@ -89,7 +143,8 @@ def check_against_models(system: SystemDescription, fmus: dict[str, FmuInstance]
             if var is None:
                 problems.append(f"{name}: parameter set names {pname!r}, which is not a "
                                 f"variable of {display(comp.source)}"
-                                + (f" ({source.origin})" if source else ""))
+                                + (f" ({source.origin})" if source else "")
+                                + nearest(pname, name, fmus[name]))
                 continue
             if var.causality not in ("parameter", "input") or var.variability == "constant":
                 problems.append(f"{where}: parameter set gives a value to a "

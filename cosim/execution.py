@@ -28,8 +28,9 @@ import numpy as np
 
 from . import kernel
 from .algorithm import Algorithm, algorithm_named
-from .checks import check_against_models
+from .checks import check_against_models, typed_texts
 from .fmu import FmuInstance, SimulationError
+from .fmulog import LogOptions, RunLog, debug_categories, log_options
 from .recorder import Recorder, check_recorder
 from .ssd import SystemDescription, SystemDescriptionError
 from .transfer import Transfers
@@ -141,15 +142,23 @@ class CoSimulation:
         recorded (the recorders take rows of numbers).
     algorithm : str or Algorithm
         ``"gauss-seidel"`` (default) or ``"jacobi"``, see ``cosim.algorithm``.
+    log : str, dict or LogOptions, optional
+        What of the FMUs' logs reaches the console and which categories they log
+        (``cosim.fmulog.log_options``: ``"warning"``, the default, ``"info"``, ``"error"``,
+        ``"none"``, ``"info:logStatusWarning,logAll"``). Whatever it says, every warning and
+        error is counted and kept in the run's status, and ``fmu_log`` holds the last run's
+        ``RunLog``.
     """
 
     #: The loop ``run`` uses by default (``LOOPS``).
     loop = "auto"
 
     def __init__(self, system: SystemDescription, record: list[str] | None = None,
-                 algorithm: str | Algorithm = "gauss-seidel"):
-        self.system = system
+                 algorithm: str | Algorithm = "gauss-seidel",
+                 log: str | dict | LogOptions | None = None):
         self.algorithm = algorithm_named(algorithm)
+        self.log_options = log_options(log)
+        self.fmu_log: RunLog | None = None
         self.fmus: dict[str, FmuInstance] = {}
         problems = []
         for name, comp in system.components.items():
@@ -157,9 +166,18 @@ class CoSimulation:
                 self.fmus[name] = FmuInstance(name, comp.source)
             except ValueError as exc:
                 problems.append(f"component {name}: {exc}")
-        problems = problems or check_against_models(system, self.fmus)
+        if not problems:
+            system, problems = typed_texts(system, self.fmus)
+            problems += check_against_models(system, self.fmus)
+        self.system = system
         if problems:
             raise SystemDescriptionError(problems)
+        categories, problems = debug_categories(
+            self.log_options, {name: fmu.log_categories for name, fmu in self.fmus.items()})
+        if problems:
+            raise ValueError("; ".join(problems))
+        for name, fmu in self.fmus.items():
+            fmu.debug_categories = categories[name]
         self.order = self.algorithm.order(system, self.fmus)
         self.transfers = Transfers(system, self.fmus, self.order, record)
         self.algorithm.attach(self.fmus, self.order, self.transfers)
@@ -222,6 +240,9 @@ class CoSimulation:
         status = {"complete": False, "algorithm": self.algorithm.name, "start": start,
                   "stop": stop, "step": step}
         at = _Position(clock.time(0))
+        journal = self.fmu_log = RunLog(self.log_options, lambda: at.t)
+        for fmu in self.fmus.values():
+            fmu.journal = journal
         rows = None if recorder is None else _RowBlock(
             recorder, self.outputs, None if self.transfers.record_all
             else self.transfers.record_index)
@@ -235,7 +256,10 @@ class CoSimulation:
                 if program is None:
                     self._python_steps(at, n_steps, clock, rows, progress, signals)
                 else:
-                    self._compiled_steps(program, at, n_steps, clock, rows, progress, signals)
+                    times = np.empty(_RowBlock.BLOCK_ROWS + 1)
+                    journal.time = lambda: program.time(times)
+                    self._compiled_steps(program, at, n_steps, clock, rows, progress, signals,
+                                         times)
                 status["complete"] = True
             except (SimulationError, KeyboardInterrupt) as exc:
                 # a second Ctrl-C raises inside an FMU call, which then fails: still the user's
@@ -256,7 +280,12 @@ class CoSimulation:
                 raise
             finally:
                 status["last_time"] = at.last
-                self._finish(recorder, rows, status, failure)
+                journal.time = lambda: at.t
+                try:
+                    self._finish(recorder, rows, status, failure, journal)
+                finally:
+                    for line in journal.summary():
+                        journal.print(line)
         return recorder
 
     def _check_loop(self, loop: str) -> None:
@@ -307,11 +336,12 @@ class CoSimulation:
                 call()
 
     def _compiled_steps(self, program: kernel.Program, at: _Position, n_steps: int, clock, rows,
-                        progress, signals) -> None:
+                        progress, signals, times: np.ndarray) -> None:
         """The same steps in C, a block of rows at a time (``cosim.kernel``); the times, the
-        rows, progress and signals are handled here between blocks."""
+        rows, progress and signals are handled here between blocks. ``times`` holds a block's
+        communication points (BLOCK_ROWS + 1), which the FMU log reads its times from."""
         size = _RowBlock.BLOCK_ROWS
-        times, sizes = np.empty(size + 1), np.empty(size)
+        sizes = np.empty(size)
         time_at, step_size = clock.time, clock.step_size
         if rows is not None:
             rows.keep(at.t)
@@ -341,12 +371,14 @@ class CoSimulation:
                 raise SimulationError(None, "run", at.t, what=f"the compiled loop stopped "
                                       f"with status {status} and no error")  # pragma: no cover
 
-    def _finish(self, recorder, rows, status: dict, failure) -> None:
-        """Free the FMUs, then hand the last rows to the recorder and close it; a recorder
-        error is raised as RecordingError, or noted on the failure already on its way."""
+    def _finish(self, recorder, rows, status: dict, failure, journal: RunLog) -> None:
+        """Free the FMUs, then hand the last rows to the recorder and close it with the status
+        and the FMUs' log (``RunLog.status``); a recorder error is raised as RecordingError, or
+        noted on the failure already on its way."""
         try:
             self.close()
         finally:
+            status.update(journal.status())
             if recorder is not None:
                 problems = []
                 try:

@@ -38,14 +38,14 @@ NUMERIC = {"Real": (np.float64, "Real"), "Integer": (np.int32, "Integer"),
 # fmpy's native logger proxy (which formats printf-style messages) keeps ONE Python logger for
 # the whole process, the last one registered. So every instance registers the same dispatcher
 # and tells itself apart by its componentEnvironment, an id into this table.
-_LOGS: dict[int, collections.deque] = {}
+_LOGS: dict[int, "FmuInstance"] = {}
 
 
 def _dispatch(env, instance, status, category, message):
-    text = message.decode("utf-8", "replace") if message else ""
-    log = _LOGS.get(env or 0)
-    if log is not None:
-        log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] {text}")
+    fmu = _LOGS.get(env or 0)
+    if fmu is not None:
+        fmu.logged(status, category.decode("utf-8", "replace") if category else "",
+                   message.decode("utf-8", "replace") if message else "")
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_dispatch)
@@ -137,6 +137,10 @@ class FmuInstance:
         self.variables = {v.name: v for v in self.model.modelVariables}
         self.units = {u.name: u.baseUnit for u in self.model.unitDefinitions}
         self.log = collections.deque(maxlen=log_size)
+        #: where every message also goes (``cosim.fmulog.RunLog``; set by the execution)
+        self.journal = None
+        #: fmi2SetDebugLogging categories after instantiation (None: leave every category on)
+        self.debug_categories: list[str] | None = None
         self.time: float | None = None
         self.fatal = False
         self.slave: FMU2Slave | None = None
@@ -161,7 +165,7 @@ class FmuInstance:
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = _LOGGER
         self._callbacks.componentEnvironment = id(self)
-        _LOGS[id(self)] = self.log
+        _LOGS[id(self)] = self
         self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -175,6 +179,22 @@ class FmuInstance:
             self.slave = None
             raise FmiError(self.name, "fmi2Instantiate", FATAL, None, list(self.log)) from exc
         self.component = self.slave.component
+        if self.debug_categories is not None:
+            names = [c.encode() for c in self.debug_categories]
+            self.call("fmi2SetDebugLogging", 1 if names else 0, len(names),
+                      (c_char_p * max(1, len(names)))(*names))
+
+    def logged(self, status: int, category: str, text: str) -> None:
+        """A message from the FMU's logger callback: kept in ``log`` (the last ``log_size``,
+        for failure reports) and handed to ``journal``."""
+        self.log.append(f"[{STATUS[status] if 0 <= status < 6 else status}] {text}")
+        if self.journal is not None:
+            self.journal.add(self.name, status, category, text)
+
+    @property
+    def log_categories(self) -> list[str]:
+        """The LogCategories of the model description."""
+        return [c.name for c in getattr(self.model, "logCategories", None) or []]
 
     def _check(self, function: str, status: int) -> None:
         if status > 1:

@@ -26,6 +26,8 @@ import numpy as np
 STEP, CALL, FINITE, TO_DOUBLE, TO_INT, COPY = range(6)
 #: Status the C loop reports for a non-finite value (FINITE).
 NON_FINITE = -1
+#: The version of cosim_run_steps' arguments this module calls (``cosim_abi`` in the C file).
+ABI = 2
 
 
 class Op(ctypes.Structure):
@@ -44,10 +46,12 @@ def _load():
     lib.cosim_op_size.restype = c_size_t
     if lib.cosim_op_size() != ctypes.sizeof(Op):  # pragma: no cover - a stale build
         return None
+    if getattr(lib, "cosim_abi", None) is None or lib.cosim_abi() != ABI:  # pragma: no cover
+        return None  # a stale build (``make kernel`` rebuilds it)
     run = lib.cosim_run_steps
     run.restype = c_long
     run.argtypes = [c_void_p, c_long, c_void_p, c_void_p, c_long, c_void_p, c_long, c_void_p,
-                    POINTER(c_long), POINTER(c_int)]
+                    POINTER(c_long), POINTER(c_int), POINTER(c_long)]
     return run
 
 
@@ -92,8 +96,11 @@ def around(inner: Compiled | None, before=(), after=(), fail=None, keep=()) -> C
 class Program:
     """The ops of a communication step (steppers, then the exchange) as one C array."""
 
-    def __init__(self, parts: list[Compiled]):
+    def __init__(self, parts: list[Compiled], n_step_parts: int = 0):
         ops = [o for p in parts for o in p.ops]
+        #: the first ``n_step_ops`` ops are the fmi2DoStep calls, the rest the exchange
+        self.n_step_ops = sum(len(p.ops) for p in parts[:n_step_parts])
+        self._position = c_long(0)
         self.owner = [p for p in parts for _ in p.ops]
         self.ops = (Op * max(1, len(ops)))(*ops)
         self.n_ops = len(ops)
@@ -108,7 +115,14 @@ class Program:
         failed: ``failure()`` says where."""
         return _RUN_STEPS(self.ops, self.n_ops, times.ctypes.data, sizes.ctypes.data, n_steps,
                           outputs.ctypes.data, len(outputs), rows, self._failed_op,
-                          self._failed_status)
+                          self._failed_status, self._position)
+
+    def time(self, times: np.ndarray) -> float:
+        """During ``run(times, ...)``: the communication point of the call in progress (s):
+        ``times[k]`` during step k's fmi2DoStep calls, ``times[k + 1]`` during the exchange
+        after them (as the Python loop's time)."""
+        k, i = divmod(self._position.value, max(1, self.n_ops))
+        return float(times[k] if i < self.n_step_ops else times[k + 1])
 
     def failure(self) -> tuple[Compiled, int, bool]:
         """(the failed call, its status, whether it was a stepper) of the last ``run``."""
@@ -125,4 +139,4 @@ def program(steppers: list, calls: list) -> Program | None:
     parts = [getattr(f, "compiled", None) for f in [*steppers, *calls]]
     if any(p is None for p in parts):
         return None
-    return Program(parts)
+    return Program(parts, len(steppers))

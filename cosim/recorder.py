@@ -71,8 +71,29 @@ def check_recorder(recorder) -> None:
                         "close)")
 
 
+class Result(dict):
+    """``{"time": array, "Component.variable": array, ...}`` with the run's ``status`` (the
+    dict a CSV's sidecar holds: ``complete``, ``warnings``, ``errors``, ...) and ``log``, what
+    the FMUs logged (``cosim.fmulog``: one dict per distinct message, with its count and first
+    and last time). The keys are the columns only, so it compares and iterates as before."""
+
+    status: dict
+    log: list
+
+    def __init__(self, columns: dict, status: dict | None = None):
+        super().__init__(columns)
+        self.status = dict(status or {})
+        self.log = list(self.status.get("log", []))
+
+    @property
+    def warnings(self) -> int:
+        """How many fmi2Warning messages the FMUs logged during the run."""
+        return int(self.status.get("warnings", 0))
+
+
 class MemoryRecorder:
-    """Keeps every row in memory; ``result()`` returns ``{column: array}`` plus ``time``."""
+    """Keeps every row in memory; ``result()`` returns ``{column: array}`` plus ``time`` (a
+    ``Result``, which also carries the run's status and the FMUs' log)."""
 
     def open(self, columns: list[str], units: list[str]) -> None:
         self.columns, self.units = list(columns), list(units)
@@ -89,13 +110,13 @@ class MemoryRecorder:
     def close(self, status: dict) -> None:
         self.status = status
 
-    def result(self) -> dict[str, np.ndarray]:
-        """Columns as arrays, ``time`` first."""
+    def result(self) -> Result:
+        """Columns as arrays, ``time`` first, with the status of ``close`` (``Result``)."""
         n = len(self.columns)
         data = np.concatenate(self._rows) if self._rows else np.zeros((0, n))
         out = {"time": np.concatenate(self._time) if self._time else np.zeros(0)}
         out.update({c: data[:, i] for i, c in enumerate(self.columns)})
-        return out
+        return Result(out, self.status)
 
 
 def atomic_write_text(path: Path, text: str) -> Path:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import atexit
 import dataclasses
+import difflib
 import functools
 import math
 import re
@@ -74,11 +75,13 @@ class Connector:
 class ParameterSource:
     """Where a parameter value came from: the SSV element's type (Real, Integer, ...; None for
     a value given through ``with_parameters``), its unit attribute, and the file and element
-    (``origin``), for error messages."""
+    (``origin``), for error messages. ``text``: the value is a text still to be read as the
+    variable's type (``--set``; ``cosim.checks.typed_texts`` does it once the FMUs are known)."""
 
     type: str | None
     unit: str | None
     origin: str
+    text: bool = False
 
 
 @dataclass(frozen=True)
@@ -559,22 +562,38 @@ def _check_connections(components: dict, connections) -> list[str]:
     return problems
 
 
-def with_parameters(system: SystemDescription, values: dict) -> SystemDescription:
+def with_parameters(system: SystemDescription, values: dict, origin: str = "override",
+                    texts: bool = False) -> SystemDescription:
     """A copy of ``system`` with parameter values overridden, given as
     ``{"Component.variable": value}`` (applied after the component's own parameter sets; the
-    values are checked against the FMUs' types when a CoSimulation is made of it)."""
+    values are checked against the FMUs' types when a CoSimulation is made of it, as .ssv
+    values are, and a name that is not a variable of the FMU is refused with the nearest
+    names). ``texts``: the values are texts (``--set``), read as the variable's type then
+    (xs:double, xs:int, xs:boolean, an enumeration's item or number; ``typed_value``).
+    ``origin`` names where the values came from in error messages."""
     components = dict(system.components)
     problems = []
     for key, value in values.items():
         name, _, variable = key.partition(".")
         comp = components.get(name)
-        if comp is None or not variable:
-            problems.append(f"parameter {key!r}: no component {name!r} in {system.name}")
+        if comp is not None and not variable:
+            problems.append(f"parameter {key!r} ({origin}): names a component, not one of its "
+                            f"variables ({name}.<variable>)")
             continue
+        if comp is None:
+            near = difflib.get_close_matches(name, list(components), n=3)
+            problems.append(f"parameter {key!r} ({origin}): no component {name!r} in "
+                            f"{system.name}" + (f"; nearest: {', '.join(near)}" if near else "")
+                            + f" (components: {', '.join(components)}; a parameter is "
+                            "named Component.variable)")
+            continue
+        if texts and not isinstance(value, str):
+            raise TypeError(f"parameter {key!r}: texts=True takes text values, not "
+                            f"{type(value).__name__}")
         components[name] = dataclasses.replace(
             comp, parameters={**comp.parameters, variable: value},
             parameter_sources={**comp.parameter_sources,
-                               variable: ParameterSource(None, None, f"override {key}")})
+                               variable: ParameterSource(None, None, f"{origin} {key}", texts)})
     if problems:
         raise SystemDescriptionError(problems)
     return dataclasses.replace(system, components=components)

@@ -122,7 +122,11 @@ def test_a_fault_names_the_fmu_the_variable_and_the_time_and_keeps_the_rows(
     out = tmp_path / "out"
     assert cli(["run", str(ssd), "--out", str(out), "--algorithm", algorithm]) == 1
     err = capsys.readouterr().err
-    first = err.splitlines()[0]
+    lines = err.splitlines()
+    first = next(line for line in lines if line.startswith("simulation failed"))
+    if mode == 1:  # the FMU's error was printed when it came, before the failure's report
+        assert lines[0] == ("Fault: FMU error at t = 0.05 s: refusing the step from "
+                            "t = 0.05 s: t_fail = 0.05 s")
     if mode == 3:  # the NaN is blamed on the FMU whose output it is, not on the Gain it feeds
         assert first == ("simulation failed: Fault: output y = nan at t = 0.05 s is not finite "
                          "(fmi2GetReal); FMU log:")
@@ -133,6 +137,7 @@ def test_a_fault_names_the_fmu_the_variable_and_the_time_and_keeps_the_rows(
     sidecar = json.loads((out / "SystemStructure.json").read_text())
     assert sidecar["complete"] is False and sidecar["failed_component"] == "Fault"
     assert sidecar["function"] == function and sidecar["time"] == pytest.approx(0.05, abs=1e-12)
+    assert sidecar["errors"] == (mode != 3) and sidecar["warnings"] == 0
     data = read_csv(out / "SystemStructure.csv")
     # rows of every communication point reached: 0 .. 0.05 s (the failing step's start), or
     # 0 .. 0.04 s when the output read at 0.05 s is the bad one
@@ -322,8 +327,11 @@ def test_parameter_overrides_make_a_new_system(mocks, tmp_path):
     np.testing.assert_array_equal(r["Gain.y"], 5.0 * r["Ramp.y"])
     with pytest.raises(cosim.SystemDescriptionError) as info:
         with_parameters(system, {"Nope.k": 1.0, "Gain": 2.0, "Gain.k": 3.0})
-    assert info.value.problems == [f"parameter 'Nope.k': no component 'Nope' in {system.name}",
-                                   f"parameter 'Gain': no component 'Gain' in {system.name}"]
+    assert info.value.problems == [
+        f"parameter 'Nope.k' (override): no component 'Nope' in {system.name} (components: "
+        "Int, Gain, Ramp; a parameter is named Component.variable)",
+        "parameter 'Gain' (override): names a component, not one of its variables "
+        "(Gain.<variable>)"]
 
 
 def test_a_variable_recorded_twice_is_refused(mocks, tmp_path):

@@ -675,7 +675,11 @@ def test_a_controller_nan_is_blamed_on_the_controller(ssp, tmp_path, capsys):
                                    "</ssv:Parameter></ssv:Parameters>")
     out = tmp_path / "out"
     assert cli(["run", str(folder), "--stop", "0.1", "--out", str(out)]) == 1
-    first = capsys.readouterr().err.splitlines()[0]
+    lines = capsys.readouterr().err.splitlines()
+    # the Controller's own error, printed when it came (cosim.fmulog), then the master's report
+    assert lines[0].startswith("Controller: FMU error at t = 0 s: outputs at t = 0.0 are "
+                               "invalid: u."), lines[0]
+    first = next(line for line in lines if line.startswith("simulation failed"))
     assert re.fullmatch(r"simulation failed: Controller: output u\.\w+ = (nan|inf|-inf) at "
                         r"t = 0 s is not finite \(fmi2GetReal\); FMU log:", first), first
     side = json.loads((out / "SystemStructure.json").read_text())

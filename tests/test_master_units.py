@@ -77,11 +77,27 @@ def test_a_recording_error_is_the_masters_and_an_interruption_a_keyboard_interru
 
 
 # -- the FMU side ----------------------------------------------------------------------------
+class _Logged:
+    """What the dispatcher needs of an FmuInstance: its log, its journal, ``logged``."""
+
+    logged = fmu.FmuInstance.logged
+
+    def __init__(self, name, journal=None):
+        self.name, self.log, self.journal = name, collections.deque(), journal
+
+
+class _Journal(list):
+    def add(self, *message):
+        self.append(message)
+
+
 def test_the_log_dispatcher_files_each_message_under_its_instance():
-    logs = {0: collections.deque(), 7: collections.deque()}
+    journal = _Journal()
+    instances = {0: _Logged("A"), 7: _Logged("B", journal)}
+    logs = {k: v.log for k, v in instances.items()}
     saved = dict(fmu._LOGS)
     fmu._LOGS.clear()
-    fmu._LOGS.update(logs)
+    fmu._LOGS.update(instances)
     try:
         fmu._dispatch(7, None, 3, b"logStatusError", b"bad \xff byte")
         fmu._dispatch(7, None, 0, b"", None)
@@ -94,6 +110,9 @@ def test_the_log_dispatcher_files_each_message_under_its_instance():
         fmu._LOGS.update(saved)
     assert list(logs[7]) == ["[Error] bad \ufffd byte", "[OK] ", "[Pending] pending", "[6] odd"]
     assert list(logs[0]) == ["[Warning] no environment"]
+    # and each message, with its status and category, to the run's journal (cosim.fmulog)
+    assert journal == [("B", 3, "logStatusError", "bad \ufffd byte"), ("B", 0, "", ""),
+                       ("B", 5, "", "pending"), ("B", 6, "", "odd")]
 
 
 def test_units_come_from_the_variable_or_its_declared_type():
