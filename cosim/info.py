@@ -40,6 +40,23 @@ def _value(value):
     return value if isinstance(value, (bool, int, float, str)) else repr(value)
 
 
+def _start(var):
+    """The start value of a model variable as its type (fmpy keeps the XML text)."""
+    text = var.start
+    if text is None:
+        return None
+    try:
+        if var.type == "Real":
+            return float(text)
+        if var.type in ("Integer", "Enumeration"):
+            return int(text)
+        if var.type == "Boolean":
+            return str(text).strip() in ("true", "1")
+    except ValueError:
+        pass
+    return str(text)
+
+
 def describe(path: Path | str) -> dict:
     """The dict described in the module docstring (SystemDescriptionError if a variant or an
     FMU cannot be read)."""
@@ -85,7 +102,7 @@ def describe(path: Path | str) -> dict:
                     values[v] = _value(comp.parameters[var.name])
             out["parameters"].append({
                 "name": f"{name}.{var.name}", "type": var.type, "unit": unit_of(var),
-                "start": _value(var.start) if var.start is not None else None,
+                "start": _start(var),
                 "variants": values})
     try:
         out["order"] = evaluation_order(first, {n: fmus[n] for n in first.components})
