@@ -2,8 +2,11 @@
 
 ``analyse(campaign, out)`` writes ``results.parquet``/``.csv`` (all rows), ``summary.csv``
 (statistics per metric column and design, and the paired comparisons ``results.compare``),
-``worst.csv`` (the worst samples with their exact parameter values, and every failed run) and
-PNG plots laid out from the metric columns; it reports failed runs grouped by message.
+``worst.csv`` (the worst samples with their exact parameter values, and every failed run),
+``answer.csv``/``answer.txt`` (the comparisons the campaign was defined for, ``results.compare``:
+per metric column the paired difference A - B with its spread and a verdict computed from the
+samples, printed at the end of the campaign) and PNG plots laid out from the metric columns; it
+reports failed runs grouped by message.
 """
 from __future__ import annotations
 
@@ -55,6 +58,63 @@ def summarize(campaign, table):
                 row[f"{a}_equal_share"] = float(np.mean(x == y))
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def answer(campaign, table):
+    """answer.csv: per ``compare`` pair (A, B) and metric column, over the samples where both
+    designs ran ok (paired by sample): n, the means of A and B, the difference d = A - B (mean,
+    std, p5, p95), the ratio of means A/B, the share of samples where A is lower, and a verdict
+    chosen by the samples: "A lower in every sample", "B lower in every sample", "equal in every
+    sample", "A lower in k of n samples", or "no paired samples"."""
+    import pandas as pd
+    ok = table[table["status"] == "ok"]
+    units = campaign.metric_units()
+    rows = []
+    for a, b in campaign.compare:
+        both = ok[ok["design"].isin([a, b])]
+        for col in campaign.metric_columns():
+            pair = both.pivot(index="sample", columns="design", values=col).dropna() \
+                if len(both) else pd.DataFrame()
+            row = {"A": a, "B": b, "metric": col, "unit": units[col], "n": 0}
+            if len(pair) and {a, b} <= set(pair.columns):
+                x, y = pair[a].to_numpy(float), pair[b].to_numpy(float)
+                d = x - y
+                p5, p95 = np.percentile(d, (5, 95))
+                lower = int(np.sum(x < y))
+                n = len(d)
+                verdict = (f"{a} lower in every sample" if lower == n
+                           else f"{b} lower in every sample" if np.all(x > y)
+                           else "equal in every sample" if np.all(x == y)
+                           else f"{a} lower in {lower} of {n} samples")
+                row.update(n=n, A_mean=x.mean(), B_mean=y.mean(), diff_mean=d.mean(),
+                           diff_std=d.std(ddof=1) if n > 1 else 0.0, diff_p5=p5, diff_p95=p95,
+                           ratio=x.mean() / y.mean() if y.mean() else float("nan"),
+                           A_lower_share=lower / n, verdict=verdict)
+            else:
+                row["verdict"] = "no paired samples"
+            rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def answer_text(campaign, frame) -> str:
+    """The answer for the console and answer.txt: one block per compare pair."""
+    if frame.empty:
+        return (f"campaign {campaign.name}: no comparison defined (results.compare is empty); "
+                "see summary.csv")
+    lines = []
+    for (a, b), part in frame.groupby(["A", "B"], sort=False):
+        n = int(part["n"].max())
+        lines.append(f"campaign {campaign.name}: {a} against {b}, paired by sample ({n} "
+                     f"samples); difference d = {a} - {b}: mean +- std [p5, p95]")
+        for r in part.to_dict("records"):
+            head = f"  {r['metric']} [{r['unit']}]: "
+            if not r["n"]:
+                lines.append(head + r["verdict"])
+                continue
+            lines.append(head + f"{a} {r['A_mean']:.4g}, {b} {r['B_mean']:.4g}; d = "
+                         f"{r['diff_mean']:+.3g} +- {r['diff_std']:.2g} [{r['diff_p5']:+.3g}, "
+                         f"{r['diff_p95']:+.3g}], {a}/{b} = {r['ratio']:.3g}; {r['verdict']}")
+    return "\n".join(lines)
 
 
 def _case(campaign, r: dict, ranked_by: str, rank: int, value: float) -> dict:
@@ -169,6 +229,10 @@ def analyse(campaign, out: Path | str) -> dict:
     atomic_write_text(out / "results.csv", table.to_csv(index=False))
     atomic_write_text(out / "summary.csv", summarize(campaign, table).to_csv(index=False))
     atomic_write_text(out / "worst.csv", worst(campaign, table).to_csv(index=False))
+    answered = answer(campaign, table)
+    atomic_write_text(out / "answer.csv", answered.to_csv(index=False))
+    said = answer_text(campaign, answered)
+    atomic_write_text(out / "answer.txt", said + "\n")
     n_ok = int((table["status"] == "ok").sum())
     figures = plots(campaign, table, out) if n_ok else []
     if len(table) < expected:
@@ -178,5 +242,7 @@ def analyse(campaign, out: Path | str) -> dict:
     if lines:
         log.warning(f"warning: {len(table) - n_ok} of {len(table)} runs failed (listed in "
                     "worst.csv as ranked_by = failed):\n  " + "\n  ".join(lines))
+    log.info(said)
     return {"rows": len(table), "expected": expected, "ok": n_ok,
-            "failed": len(table) - n_ok, "figures": [str(p) for p in figures]}
+            "failed": len(table) - n_ok, "figures": [str(p) for p in figures],
+            "answer": str(out / "answer.txt")}

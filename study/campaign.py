@@ -11,8 +11,10 @@ supplies what is the study's:
   ``final_error`` (|e(T)|), and over the last ``WINDOW`` s ``peak_u``, ``rms_u``, ``tv_u``
   (total variation per second) and ``hf_u`` (share of u's power above ``CUTOFF``): the
   chattering measures;
-- the comparison FSMC against SMC in summary.csv (ratio of means, share of samples where FSMC's
-  value is lower / equal).
+- the comparison FSMC against SMC: in summary.csv (ratio of means, share of samples where FSMC's
+  value is lower / equal) and as the campaign's answer, printed at its end and written to
+  answer.csv / answer.txt (per metric the paired difference FSMC - SMC with its spread, and
+  the verdict the samples give).
 
 A campaign file may override any of these entries (docs/campaigns.md).
 """

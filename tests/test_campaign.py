@@ -343,6 +343,46 @@ def test_metrics_of_a_known_signal():
     assert FUNCTIONS["total_variation_rate"].unit("N") == "N/s"
 
 
+def _answer_of(a_values, b_values):
+    from types import SimpleNamespace
+
+    from campaigns.analysis import answer, answer_text
+    camp = SimpleNamespace(name="toy", compare=(("FSMC", "SMC"),),
+                           metric_columns=lambda: ["itae.x"],
+                           metric_units=lambda: {"itae.x": "m·s²"})
+    n = len(a_values)
+    table = pd.DataFrame({"sample": list(range(n)) * 2 + [n],
+                          "design": ["FSMC"] * n + ["SMC"] * n + ["FSMC"],
+                          "status": ["ok"] * (2 * n) + ["failed"],
+                          "itae.x": [*a_values, *b_values, 0.0]})  # the failed run is left out
+    frame = answer(camp, table)
+    return frame.iloc[0], answer_text(camp, frame)
+
+
+def test_the_answer_is_the_paired_difference_with_its_spread_and_a_computed_verdict():
+    row, said = _answer_of([1.0, 2.0, 3.0, 4.0], [2.0, 2.5, 4.0, 6.0])
+    d = np.array([-1.0, -0.5, -1.0, -2.0])
+    assert row["n"] == 4 and row["A_mean"] == 2.5 and row["B_mean"] == 3.625
+    assert row["diff_mean"] == d.mean() and row["diff_std"] == pytest.approx(d.std(ddof=1))
+    assert (row["diff_p5"], row["diff_p95"]) == tuple(np.percentile(d, (5, 95)))
+    assert row["ratio"] == 2.5 / 3.625 and row["A_lower_share"] == 1.0
+    assert row["verdict"] == "FSMC lower in every sample"
+    assert said.splitlines() == [
+        "campaign toy: FSMC against SMC, paired by sample (4 samples); difference d = FSMC - SMC: "
+        "mean +- std [p5, p95]",
+        f"  itae.x [m·s²]: FSMC 2.5, SMC 3.625; d = -1.12 +- {d.std(ddof=1):.2g} "
+        f"[{np.percentile(d, 5):+.3g}, {np.percentile(d, 95):+.3g}], FSMC/SMC = 0.69; "
+        "FSMC lower in every sample"]
+    # one sample the other way round flips the verdict, and the sentence with it
+    row, said = _answer_of([1.0, 2.0, 3.0, 7.0], [2.0, 2.5, 4.0, 6.0])
+    assert row["verdict"] == "FSMC lower in 3 of 4 samples" and said.endswith(row["verdict"])
+    assert _answer_of([3.0, 4.0], [1.0, 2.0])[0]["verdict"] == "SMC lower in every sample"
+    assert _answer_of([1.0, 2.0], [1.0, 2.0])[0]["verdict"] == "equal in every sample"
+    row, said = _answer_of([], [])
+    assert row["verdict"] == "no paired samples" and row["n"] == 0
+    assert said.endswith("itae.x [m·s²]: no paired samples")
+
+
 # -- running, resuming ----------------------------------------------------------------------
 def _cli(*args, env=None, **kwargs):
     return subprocess.Popen([sys.executable, "-m", "campaigns", *map(str, args)], cwd=ROOT,
@@ -400,6 +440,13 @@ def test_resume_after_kill(tmp_path, ssp):
     pd.testing.assert_frame_equal(summary, pd.read_csv(fresh / "summary.csv"))
     for name in ("worst.csv", "box_itae.png", "scatter_Plant.base.mass.png"):
         assert (killed / name).is_file()
+    # the campaign's answer: the comparison it was defined for, printed and beside summary.csv
+    said = (killed / "answer.txt").read_text()
+    assert said.startswith("campaign ") and "FSMC against SMC, paired by sample (6 samples)" in said
+    assert said.rstrip().splitlines()[-1] in err
+    answered = pd.read_csv(killed / "answer.csv")
+    assert list(answered["metric"]) == camp.metric_columns() and (answered["n"] == 6).all()
+    np.testing.assert_allclose(answered["ratio"], summary["FSMC/SMC_mean"], rtol=1e-12)
 
     # a third run computes nothing; another seed in the same folder is refused
     stats = runner.run(camp, killed, jobs=2, progress=False)
@@ -584,6 +631,7 @@ def test_every_run_failing_ends_with_a_summary(tmp_path, ssp, case, extra, head,
     assert "2 of 2 runs failed" in err and re.search(message, err), err
     summary = pd.read_csv(out / "summary.csv")
     assert (summary["FSMC_n"] == 0).all() and (summary["SMC_n"] == 0).all()
+    assert (pd.read_csv(out / "answer.csv")["verdict"] == "no paired samples").all()
     worst = pd.read_csv(out / "worst.csv")
     assert list(worst["ranked_by"]) == ["failed", "failed"]
     assert worst["rerun"].str.contains("--design").all()
