@@ -247,3 +247,23 @@ def test_a_joint_leaving_its_limits_is_on_the_console_in_the_sidecar_and_in_the_
                            log="warning:logStatusError")
     assert quiet.warnings == 0 and quiet.log == []
     np.testing.assert_array_equal(quiet["Plant.q.th2"], r["Plant.q.th2"])  # same numbers
+
+
+def test_a_block_logs_in_the_category_of_its_status_and_only_in_declared_ones():
+    from pythonfmu import Fmi2Causality
+    from pythonfmu.enums import Fmi2Status
+
+    from fmus.common.slave import LOG_CATEGORIES, ArraySlave
+
+    class Tiny(ArraySlave):
+        def declare(self):
+            self.add_real("y", Fmi2Causality.output, "", "an output")
+
+    block = Tiny(instance_name="tiny")
+    block.log("a warning", Fmi2Status.warning)
+    block.log("an error", Fmi2Status.error)
+    assert [(m.category, m.msg) for m in block.log_queue] == [
+        ("logStatusWarning", "a warning"), ("logStatusError", "an error")]
+    assert set(LOG_CATEGORIES) >= {"logStatusWarning", "logStatusError", "logAll"}
+    with pytest.raises(ValueError, match="log category 'logLimits' is not declared by Tiny"):
+        block.log("outside", Fmi2Status.warning, "logLimits")

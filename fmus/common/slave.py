@@ -20,6 +20,12 @@ Status mapping (pythonfmu can express only these): a check that fails in ``do_st
 fmi2Error message and returns False, which pythonfmu reports as fmi2Discard; an invalid parameter
 at ``exit_initialization_mode`` logs the message and raises, which pythonfmu reports as
 fmi2Fatal (the instance must then be freed). See docs/fmus.md.
+
+Log messages (``self.log(message, status)``) carry the category of their status
+(``logStatusWarning``, ``logStatusError``, ...; ``LOG_CATEGORIES``, declared in the model
+description); pythonfmu's C layer passes a message to the host only if logging is on and, after
+fmi2SetDebugLogging with categories, only if its category is one of them. ``log`` refuses a
+category the model description does not declare, so every message stays selectable.
 """
 from __future__ import annotations
 
@@ -76,9 +82,15 @@ ALLOWED: dict[str, set[ModelState]] = {
 }
 
 
+#: The log categories every block declares: pythonfmu's, one per status, and logAll.
+LOG_CATEGORIES = dict(Fmi2Slave.log_categories)
+
+
 class ArraySlave(Fmi2Slave):
     """A pythonfmu slave whose Real variables live in one numpy array. Subclasses set
     ``feedthrough`` and implement ``declare``, ``configure``, ``compute_outputs``, ``advance``."""
+
+    log_categories = LOG_CATEGORIES
 
     #: True if outputs depend on inputs of the same instant (direct feedthrough).
     feedthrough = False
@@ -124,6 +136,16 @@ class ArraySlave(Fmi2Slave):
         self._derived_stale = True
         self._views = {g: self.values[sl] for g, sl in self._groups.items()}
         self._dirty = True
+
+    def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: str | None = None,
+            debug=None):
+        """Log ``msg`` with ``status``, in ``category`` (default: the status's own,
+        ``logStatusWarning``...); a category this FMU does not declare is a programming error
+        (ValueError), not a message no host can select."""
+        if category is not None and category not in self.log_categories:
+            raise ValueError(f"log category {category!r} is not declared by {self.modelName} "
+                             f"({', '.join(self.log_categories)})")
+        super().log(msg, status, category)
 
     # -- declaration -----------------------------------------------------------------------
     def declare(self) -> None:
