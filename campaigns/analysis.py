@@ -159,6 +159,26 @@ def failures(table) -> list[str]:
     return [text for _, text in sorted(lines, key=lambda x: -x[0])]
 
 
+def logged(table) -> list[str]:
+    """The runs whose FMUs logged warnings or errors, grouped by what they logged (numbers
+    replaced by #, as the master counts repeats), most frequent first."""
+    from cosim.fmulog import message_key
+    if "fmu_log" not in table.columns:
+        return []
+    texts = table["fmu_log"].fillna("").astype(str)
+    some = table[texts != ""]
+    if some.empty:
+        return []
+    lines = []
+    for _, group in some.groupby(texts[texts != ""].map(message_key), sort=False):
+        runs = [f"{int(s)}/{a}" for s, a in zip(group["sample"], group["design"])]
+        more = f", ... ({len(runs)} runs)" if len(runs) > 6 else ""
+        first = " | ".join(str(group["fmu_log"].iloc[0]).splitlines())[:300]
+        lines.append((len(runs), f"{len(runs)} x {first} [sample/design {', '.join(runs[:6])}"
+                                 f"{more}]"))
+    return [text for _, text in sorted(lines, key=lambda x: -x[0])]
+
+
 def _save(fig, path: Path) -> Path:
     import matplotlib.pyplot as plt
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.png")
@@ -238,6 +258,11 @@ def analyse(campaign, out: Path | str) -> dict:
     if len(table) < expected:
         log.warning(f"warning: {len(table)} of {expected} runs stored; the summary is partial "
                     "(run again to resume)")
+    noted = logged(table)
+    if noted:
+        n_logged = sum(int(line.split(" x ", 1)[0]) for line in noted)
+        log.warning(f"warning: the FMUs logged warnings or errors in {n_logged} of {len(table)} "
+                    "runs (results.csv: warnings, fmu_log):\n  " + "\n  ".join(noted))
     lines = failures(table)
     if lines:
         log.warning(f"warning: {len(table) - n_ok} of {len(table)} runs failed (listed in "

@@ -45,16 +45,20 @@ def _system(ssp: str, variant: str | None):
 def run_one(ssp: str, variant: str | None, params: dict, stop: float, step: float, metrics,
             keep_data: bool = False) -> dict:
     """One co-simulation of ``ssp`` (``variant``) with ``params`` applied, 0 to ``stop`` s at
-    ``step`` s; returns ``status`` ("ok"/"failed"), ``error``, ``wall`` (s) and the metric
-    columns (absent if it failed; a non-finite metric marks the run failed). With
-    ``keep_data`` the recorded arrays come back under ``data``."""
+    ``step`` s; returns ``status`` ("ok"/"failed"), ``error``, ``wall`` (s), the metric
+    columns (absent if it failed; a non-finite metric marks the run failed) and what the FMUs
+    logged: ``warnings`` (fmi2Warning messages, repeats included) and ``fmu_log`` (the first
+    text of each distinct warning or error, one a line; the worker prints none, the campaign
+    reports them grouped, ``analysis.logged``). With ``keep_data`` the recorded arrays come
+    back under ``data``."""
     from cosim import CoSimulation
     from cosim.recorder import MemoryRecorder
     from cosim.ssd import with_parameters
     tic = time.perf_counter()
+    sim = None
     try:
         sim = CoSimulation(with_parameters(_system(ssp, variant), params),
-                           record=record(metrics))
+                           record=record(metrics), log={"console": False})
         data = sim.run(stop=stop, step=step, start=0.0, recorder=MemoryRecorder()).result()
         values = compute_metrics(data, metrics)
         bad = [f"{k} = {v!r}" for k, v in values.items() if not math.isfinite(v)]
@@ -66,6 +70,10 @@ def run_one(ssp: str, variant: str | None, params: dict, stop: float, step: floa
     except Exception as exc:  # noqa: BLE001 - a failed run is a result, not a crash
         row = {"status": "failed", "error": f"{type(exc).__name__}: {exc}"[:4000]}
     row["wall"] = time.perf_counter() - tic
+    logged = sim.fmu_log.status() if sim is not None and sim.fmu_log is not None else None
+    row["warnings"] = logged["warnings"] if logged else 0
+    row["fmu_log"] = "\n".join(f"{e['component']}: {e['status']}: {e['message']}"
+                                for e in logged["log"])[:4000] if logged else ""
     return row
 
 

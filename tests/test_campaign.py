@@ -383,6 +383,19 @@ def test_the_answer_is_the_paired_difference_with_its_spread_and_a_computed_verd
     assert said.endswith("itae.x [m·s²]: no paired samples")
 
 
+def test_runs_whose_fmus_logged_are_grouped_by_their_message():
+    from campaigns.analysis import logged
+    table = pd.DataFrame({
+        "sample": [0, 0, 1, 1, 2], "design": ["A", "B", "A", "B", "A"],
+        "fmu_log": ["Plant: warning: t = 0.1 s: joint th2 = 0.3 rad", "",
+                    "Plant: warning: t = 0.7 s: joint th2 = 0.25 rad", None,
+                    "Plant: warning: t = 0.2 s: joint th3 = 0.3 rad"]})
+    assert logged(table) == [
+        "2 x Plant: warning: t = 0.1 s: joint th2 = 0.3 rad [sample/design 0/A, 1/A]",
+        "1 x Plant: warning: t = 0.2 s: joint th3 = 0.3 rad [sample/design 2/A]"]
+    assert logged(table.drop(columns="fmu_log")) == []  # rows stored before the column
+
+
 # -- running, resuming ----------------------------------------------------------------------
 def _cli(*args, env=None, **kwargs):
     return subprocess.Popen([sys.executable, "-m", "campaigns", *map(str, args)], cwd=ROOT,

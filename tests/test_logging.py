@@ -267,3 +267,13 @@ def test_a_block_logs_in_the_category_of_its_status_and_only_in_declared_ones():
     assert set(LOG_CATEGORIES) >= {"logStatusWarning", "logStatusError", "logAll"}
     with pytest.raises(ValueError, match="log category 'logLimits' is not declared by Tiny"):
         block.log("outside", Fmi2Status.warning, "logLimits")
+
+
+@pytest.mark.fmu
+def test_a_campaign_run_keeps_what_its_fmus_logged_in_its_row(tight_arm, capsys):
+    from campaigns.worker import run_one
+    row = run_one(str(tight_arm), "fsmc-nominal", {"Controller.mode": "SMC"}, 0.02, 1e-3, [])
+    assert row["status"] == "ok" and row["warnings"] == 2
+    assert [line.split(": joint ")[1].split()[0] for line in row["fmu_log"].splitlines()] == \
+        ["th2", "th3"]
+    assert capsys.readouterr().err == ""  # the worker prints nothing; analyse groups them
