@@ -164,14 +164,15 @@ class RunLog:
     def __post_init__(self):
         self.entries: dict[tuple, Entry] = {}
         self.overflow = 0
+        self.keep_ok = LEVELS[self.options.level] == 0  # fmi2OK messages: at level info only
         self.threshold = LEVELS[self.options.level] if self.options.console else LEVELS["none"]
         if self.print is None:
             self.print = lambda line: print(line, file=sys.stderr, flush=True)
 
     def add(self, component: str, status: int, category: str, text: str) -> None:
         """One message from an FMU's logger callback."""
-        if status < 1 and self.threshold > 0:
-            return  # fmi2OK messages are kept at level info only
+        if status < 1 and not self.keep_ok:
+            return
         key = (component, status, category, message_key(text))
         entry = self.entries.get(key)
         t = self.time()

@@ -66,6 +66,9 @@ def test_the_level_chooses_what_is_printed_never_what_is_counted(spec, shown):
     assert [line.split("FMU ")[1].split(":")[0] for line in printed] == shown
     assert log.status()["warnings"] == 1 and log.status()["errors"] == 1
     assert len(log.status()["log"]) == (3 if spec == "info" else 2)
+    quiet = RunLog(LogOptions("info", console=False), print=printed.append)
+    quiet.add("F", 0, "logAll", "an ok message")
+    assert len(quiet.status()["log"]) == 1 and quiet.summary() == [] and len(printed) == len(shown)
 
 
 def test_distinct_messages_beyond_the_bound_are_only_counted(monkeypatch):
