@@ -110,7 +110,7 @@ class Plant(ArraySlave):
             k = i - N_BASE  # index among the arm joints
             self.log(f"{self.instance_name}: t = {t!r} s: joint {c.name} = "
                      f"{float(self.state_vector[i])!r} {c.unit} is outside its limits "
-                     f"[{self.dynamics.lower[k]!r}, {self.dynamics.upper[k]!r}]",
+                     f"[{float(self.dynamics.lower[k])!r}, {float(self.dynamics.upper[k])!r}]",
                      Fmi2Status.warning)
         self._outside = outside
 
