@@ -65,7 +65,7 @@ native: build/native/SpaceRobot.ssp
 build/native/SpaceRobot.ssp: build/SpaceRobot.ssp $(NATIVE_SOURCES)
 	@command -v $${CXX:-c++} >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1 || \
 		{ echo "make native: no C++ compiler found (install g++, or set CXX)" >&2; exit 1; }
-	$(PY) native/build.py --jobs 2
+	$(PY) -m native.build --jobs 2
 
 # The same native FMUs with a win64 DLL besides the linux64 .so (opt-in, not in `make test`):
 # cross-compiled with PyPI's zig (pip install -e '.[cross]'), into build/native-win64/
@@ -73,7 +73,7 @@ native-win64: build/native-win64/SpaceRobot.ssp
 
 build/native-win64/SpaceRobot.ssp: build/native/SpaceRobot.ssp $(NATIVE_SOURCES)
 	@$(PY) -c 'import ziglang' 2>/dev/null || $(PY) -m pip install --quiet -e '.[cross]'
-	$(PY) native/cross.py --jobs 1
+	$(PY) -m native.cross --jobs 1
 
 # The win64 tier (on demand, not in `make test`/CI: a cold zig build takes ~10 min on 2 cores):
 # the cross build, wine (Debian's wine64, installed as root), tests/test_native_win64.py

@@ -1,9 +1,10 @@
-# Native (C++) twins of the four pythonfmu FMUs. Driven by native/build.py (`make native`), which
-# generates gen/<Model>/variables.hpp from the pythonfmu FMUs first; a copy of this file and the
-# sources ships in each FMU's sources/ folder, so the FMU can be rebuilt from it:
+# Native (C++) twins of the four pythonfmu FMUs. Driven by native/build.py (`make native`). The
+# binaries do not depend on the robot: each FMU reads its variable table and its robot table from
+# its resources/native/ at fmi2Instantiate, so one build serves every robot. A copy of this file
+# and the sources ships in each FMU's sources/ folder, so the FMU can be rebuilt from it:
 #
 #   cmake -S sources -B build -DNATIVE_PREFIX=<prefix with pinocchio, boost, Eigen headers> \
-#         -DNATIVE_GEN_DIR=sources/gen && cmake --build build --target <Model>
+#         && cmake --build build --target <Model>
 #
 # (pinocchio, boost and Eigen: `pip install pin cmeel-eigen` puts them under
 # <site-packages>/cmeel.prefix; Debian's libpinocchio-dev / libeigen3-dev work too.)
@@ -20,9 +21,8 @@ endif()
 set(CMAKE_CXX_FLAGS_RELEASE "-O2 -DNDEBUG")
 
 set(NATIVE_PREFIX "" CACHE PATH "prefix whose include/ holds pinocchio, boost and eigen3")
-set(NATIVE_GEN_DIR "${CMAKE_CURRENT_SOURCE_DIR}/gen" CACHE PATH "generated <Model>/variables.hpp")
 set(NATIVE_MODELS "Plant;Controller;Trajectory;Disturbance" CACHE STRING "FMUs to build")
-option(NATIVE_SMALL_COLLECTION "instantiate pinocchio for the 8 joint types used, not all 25" ON)
+option(NATIVE_SMALL_COLLECTION "instantiate pinocchio for the 10 joint types used, not all 25" ON)
 option(NATIVE_BASE_SPHERICAL "base as JointModelTranslation + JointModelSphericalZYX" OFF)
 set(NATIVE_PINOCCHIO "headers" CACHE STRING
     "headers: compile pinocchio's templates in; shared: link the wheel's libpinocchio_default.so")
@@ -43,8 +43,9 @@ endif()
 
 # The blocks' cores (no pinocchio) and the FMI layer (an object library: every FMU links all of
 # its objects, the exported fmi2 functions are referenced by nothing else)
-add_library(native_core STATIC ${SRC}/core/robot.cpp ${SRC}/core/blocks.cpp)
-add_library(native_fmi OBJECT ${SRC}/fmi/instance.cpp ${SRC}/fmi/fmi2_functions.cpp)
+add_library(native_robot STATIC ${SRC}/core/robot.cpp)  # the robot table and its parameters
+add_library(native_core STATIC ${SRC}/core/blocks.cpp)
+add_library(native_fmi OBJECT ${SRC}/fmi/instance.cpp ${SRC}/fmi/fmi2_functions.cpp ${SRC}/fmi/variables.cpp)
 
 # The one translation unit with pinocchio in it, shared by the Plant and the Controller
 add_library(native_dynamics STATIC ${SRC}/core/dynamics.cpp)
@@ -61,6 +62,7 @@ if(NATIVE_PINOCCHIO STREQUAL "shared")
   find_library(BOOST_SERIALIZATION_LIBRARY boost_serialization HINTS ${NATIVE_PREFIX}/lib REQUIRED)
   target_link_libraries(native_dynamics PUBLIC ${PINOCCHIO_LIBRARY} ${BOOST_SERIALIZATION_LIBRARY})
 endif()
+target_link_libraries(native_dynamics PUBLIC native_robot)
 target_link_libraries(native_core PUBLIC native_dynamics)
 
 if(WIN32)
@@ -81,7 +83,7 @@ endif()
 foreach(model IN LISTS NATIVE_MODELS)
   string(TOLOWER ${model} block)
   add_library(${model} SHARED ${SRC}/models/${block}.cpp ${SRC}/fmi/model_info.cpp)
-  target_include_directories(${model} PRIVATE ${NATIVE_GEN_DIR}/${model})
+  target_compile_definitions(${model} PRIVATE NATIVE_MODEL_IDENTIFIER="${model}")
   target_link_libraries(${model} PRIVATE native_fmi native_core)
   target_link_options(${model} PRIVATE ${NATIVE_LINK_OPTIONS})
   set_target_properties(${model} PROPERTIES PREFIX "" OUTPUT_NAME ${model} SUFFIX ${NATIVE_SUFFIX}

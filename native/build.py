@@ -1,40 +1,47 @@
-"""Build the native (C++) FMUs and their SSP into build/native/ (``make native``).
+"""Build the native (C++) FMUs and their SSP (``make native``: the paper's robot, build/native/).
 
-    python native/build.py [--python-fmus build] [--out build/native] [--jobs 2]
+    python -m native.build [--robot ROBOT.toml] [--python-fmus DIR] [--out DIR] [--jobs 2]
                            [--base chain|spherical] [--collection small|default]
-                           [--pinocchio headers|shared] [--only Plant ...]
+                           [--pinocchio headers|shared] [--only Plant ...] [--cmake-dir DIR]
 
-1. the pythonfmu FMUs (``build/<Model>.fmu``, built by ``build_fmus.py`` if missing) give each
-   native FMU its interface: ``native/generate.py`` writes ``gen/<Model>/modelDescription.xml``
-   and ``model_variables.hpp``;
-2. CMake builds ``<Model>.so`` from ``native/`` (pinocchio, boost and Eigen headers from the
-   ``pin`` and ``cmeel-eigen`` wheels: ``<site-packages>/cmeel.prefix``);
-3. each FMU is zipped reproducibly: modelDescription.xml, binaries/linux64/<Model>.so, sources/
-   (this CMakeLists.txt, the C++ sources, the FMI headers and the generated table);
-4. ``SpaceRobot.ssp`` is ``build/SpaceRobot.ssp`` with its ``resources/<Model>.fmu`` replaced by
-   the native FMUs (same names, so the system description and parameter sets are unchanged).
+1. the pythonfmu FMUs (``<python-fmus>/<Model>.fmu``; with ``--robot`` built for that robot by
+   ``build_fmus.py`` if missing or made for another robot; default folder: ``build`` without
+   ``--robot``, ``<out>/python`` with it) give each native FMU its interface:
+   ``native/generate.py`` writes ``gen/<Model>/modelDescription.xml`` and ``variables.txt``;
+2. the robot each twin carries in its resources (``spacerobot.robot.load``) is lowered to the
+   robot table (``spacerobot.robot_table``) and checked to rebuild the twin's pinocchio model
+   exactly; a robot the table cannot serve is refused here, with one line naming the robot
+   file, the element and the reason, and nothing is zipped;
+3. CMake builds ``<Model>.so`` from ``native/`` into a shared folder (``build/native-cmake/``,
+   one per build option set): the binaries do not depend on the robot (they read
+   ``resources/native/variables.txt`` and ``robot.txt`` at fmi2Instantiate), so a second robot
+   reuses them and nothing is recompiled;
+4. each FMU is zipped reproducibly (modelDescription.xml, binaries/linux64/<Model>.so,
+   resources/native/, sources/) and instantiated once with fmpy before it is kept;
+5. ``SpaceRobot.ssp`` is the twins' SSP with its ``resources/<Model>.fmu`` replaced by the
+   native FMUs (same names, so the system description and parameter sets are unchanged).
 
 The heavy part is the one pinocchio translation unit (about 1.5 minutes and 1.5 GB with the
-default options); CMake rebuilds only what changed. Without a C++ compiler the script stops
-with one line saying so.
+default options), compiled once. Without a C++ compiler the script stops with one line saying so.
 """
 from __future__ import annotations
 
 import argparse
 import hashlib
+import json
 import os
 import shutil
 import subprocess
 import sys
 import sysconfig
+import tempfile
 import zipfile
 from pathlib import Path
 
+from native import generate
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-
-import generate  # noqa: E402
 
 MODELS = ("Plant", "Controller", "Trajectory", "Disturbance")
 FIXED_ZIP_TIME = (2020, 1, 1, 0, 0, 0)
@@ -42,7 +49,8 @@ SOURCE_DIRS = ("src", "include", "floor", "cmake")
 
 
 class BuildError(RuntimeError):
-    """The native build cannot run here (no compiler, no headers); the message says why."""
+    """The native build cannot run here (no compiler, no headers) or cannot serve the robot;
+    the message says why."""
 
 
 def compiler() -> str:
@@ -81,37 +89,93 @@ def sources_hash(options: dict) -> str:
     return digest.hexdigest()
 
 
-def python_fmus(folder: Path, models) -> dict[str, Path]:
-    """The pythonfmu twins, built with build_fmus.py if any is missing."""
+def twin_robot(fmu: Path, source: str | None = None):
+    """The robot a pythonfmu twin carries (resources/spacerobot_*/data/robot.toml, with its URDF),
+    loaded with spacerobot.robot.load, and its robot table (checked); BuildError if the native
+    build cannot serve it. ``source`` names the robot file in messages."""
+    from spacerobot import robot as robot_module
+    from spacerobot import robot_table
+    from spacerobot.parameters import ParameterError
+
+    with tempfile.TemporaryDirectory(prefix="native_robot_") as tmp, zipfile.ZipFile(fmu) as z:
+        names = [n for n in z.namelist() if n.startswith("resources/spacerobot")
+                 and "/data/" in n and n.endswith((".toml", ".urdf"))]
+        files = [n for n in names if n.endswith("/data/robot.toml")]
+        if len(files) != 1:
+            raise BuildError(f"{fmu}: no robot file in its resources (resources/spacerobot_*/data/robot.toml)")
+        folder = files[0].rsplit("/", 1)[0]
+        for n in names:
+            if n.startswith(folder + "/"):
+                z.extract(n, tmp)
+        where = source or f"{fmu}:{files[0]}"
+        try:
+            desc = robot_module.load(Path(tmp) / files[0])
+            table = robot_table.check(desc, robot_table.robot_table(desc, where))
+        except ParameterError as exc:
+            text = str(exc).replace(str(Path(tmp) / folder), where)
+            raise BuildError(text if text.startswith(where) else f"{where}: {text}") from None
+    table["robot"] = where
+    return desc, table
+
+
+def python_fmus(folder: Path, models, robot_file: Path | None = None) -> dict[str, Path]:
+    """The pythonfmu twins, built with build_fmus.py (for ``robot_file``) if any is missing or,
+    with ``robot_file``, carries another robot."""
     paths = {m: folder / f"{m}.fmu" for m in models}
     missing = [m for m, p in paths.items() if not p.is_file()]
+    if robot_file is not None and not missing:
+        from spacerobot import robot as robot_module
+        wanted = robot_module.load(robot_file)
+        missing = [m for m in models if twin_robot(paths[m], str(robot_file))[0] != wanted]
     if missing:
         cmd = [sys.executable, str(ROOT / "build_fmus.py"), "--out", str(folder)]
-        for m in missing:
-            cmd += ["--only", m]
-        subprocess.run(cmd, check=True, cwd=ROOT)
+        if robot_file is not None:
+            cmd += ["--robot", str(Path(robot_file).resolve())]
+        if set(missing) != set(MODELS):  # a full build writes the SSP too
+            for m in missing:
+                cmd += ["--only", m]
+        proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise BuildError(f"the pythonfmu twins could not be built: "
+                             f"{(proc.stderr or proc.stdout).strip().splitlines()[-1:]}")
     return paths
 
 
-def cmake_build(out: Path, options: dict, models, jobs: int) -> Path:
-    """Configure and build with CMake in out/cmake; return the folder with <Model>.so."""
+def cmake_dir(options: dict) -> Path:
+    """The shared CMake folder of one option set (the binaries serve every robot)."""
+    return ROOT / "build" / "native-cmake" / "-".join(options[k] for k in sorted(options))
+
+
+def cmake_build(work: Path, options: dict, models, jobs: int) -> Path:
+    """Configure (once) and build with CMake in ``work``; return the folder with <Model>.so.
+    After the first build of an option set this compiles nothing."""
     cxx = compiler()
     cmake = shutil.which("cmake")
     if cmake is None:
         raise BuildError("cmake not found: the native FMUs cannot be built (apt-get install cmake)")
-    work = out / "cmake"
     definitions = {
         "CMAKE_CXX_COMPILER": cxx, "CMAKE_BUILD_TYPE": "Release", "NATIVE_PREFIX": str(prefix()),
-        "NATIVE_GEN_DIR": str(out / "gen"), "NATIVE_MODELS": ";".join(models),
+        "NATIVE_MODELS": ";".join(MODELS),
         "NATIVE_SMALL_COLLECTION": "ON" if options["collection"] == "small" else "OFF",
         "NATIVE_BASE_SPHERICAL": "ON" if options["base"] == "spherical" else "OFF",
         "NATIVE_PINOCCHIO": options["pinocchio"],
     }
-    subprocess.run([cmake, "-S", str(HERE), "-B", str(work), "-G", "Unix Makefiles"]
-                   + [f"-D{k}={v}" for k, v in definitions.items()], check=True,
-                   stdout=subprocess.DEVNULL)
-    subprocess.run([cmake, "--build", str(work), "--parallel", str(jobs), "--target",
-                    *models, "native_floor"], check=True)
+    stamp = work / "native-definitions.json"
+    wanted = json.dumps(definitions, sort_keys=True)
+    if not (work / "CMakeCache.txt").is_file() or not stamp.is_file() or stamp.read_text() != wanted:
+        subprocess.run([cmake, "-S", str(HERE), "-B", str(work), "-G", "Unix Makefiles"]
+                       + [f"-D{k}={v}" for k, v in definitions.items()], check=True,
+                       stdout=subprocess.DEVNULL)
+        stamp.write_text(wanted)
+    proc = subprocess.run([cmake, "--build", str(work), "--parallel", str(jobs), "--target",
+                           *models, "native_floor"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        sys.stdout.write(proc.stdout[-20000:])
+        sys.stderr.write(proc.stderr[-20000:])
+        raise subprocess.CalledProcessError(proc.returncode, proc.args)
+    for line in proc.stdout.splitlines():
+        if "Building CXX" in line or "Linking" in line:
+            print(line.strip())
     return work
 
 
@@ -136,22 +200,61 @@ def strip(binary: Path) -> bytes:
     return stripped.read_bytes()
 
 
-def package(model: str, out: Path, work: Path, bundled: list[Path]) -> Path:
-    """Zip one FMU: model description, binary (+ bundled libraries), sources."""
+def package(model: str, out: Path, work: Path, bundled: list[Path], table: dict,
+            stripped: dict | None = None) -> Path:
+    """Zip one FMU: model description, binary (+ bundled libraries), resources/native/ (the
+    variable table and the robot table), sources; instantiate it once before it is kept."""
+    from spacerobot import robot_table
+
     gen = out / "gen" / model
+    binary = stripped[model] if stripped is not None else strip(work / f"{model}.so")
     entries = [("modelDescription.xml", (gen / "modelDescription.xml").read_bytes(), 0o644),
-               (f"binaries/linux64/{model}.so", strip(work / f"{model}.so"), 0o755)]
+               (f"binaries/linux64/{model}.so", binary, 0o755),
+               ("resources/native/variables.txt", (gen / "variables.txt").read_bytes(), 0o644),
+               ("resources/native/robot.txt", robot_table.to_text(table).encode(), 0o644),
+               ("resources/native/robot.json",
+                (json.dumps(table, indent=1) + "\n").encode(), 0o644)]
     for lib in bundled if model in ("Plant", "Controller") else []:  # the ones with pinocchio
         entries.append((f"binaries/linux64/{lib.name}", lib.read_bytes(), 0o755))
     for path in source_files():
         if path.name == "generate.py":
             continue
         entries.append((f"sources/{path.relative_to(HERE).as_posix()}", path.read_bytes(), 0o644))
-    entries.append((f"sources/gen/{model}/model_variables.hpp", (gen / "model_variables.hpp").read_bytes(), 0o644))
     entries.append(("sources/README.md", SOURCES_README.format(model=model).encode(), 0o644))
     fmu = out / f"{model}.fmu"
-    _zip(fmu, entries)
+    staged = out / f".{model}.staged.fmu"
+    _zip(staged, entries)
+    try:
+        smoke_test(staged)
+    except BuildError:
+        staged.unlink()
+        raise
+    staged.replace(fmu)
     return fmu
+
+
+def smoke_test(fmu: Path) -> None:
+    """Instantiate the FMU with fmpy and take it through initialization (BuildError if it
+    refuses): an FMU that fails at fmi2Instantiate is never handed out."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu))
+    folder = extract(str(fmu), unzipdir=tempfile.mkdtemp(prefix="native_smoke_"))
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName="smoke")
+    try:
+        slave.instantiate(loggingOn=False)
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        slave.exitInitializationMode()
+        slave.terminate()
+        slave.freeInstance()
+    except Exception as exc:  # noqa: BLE001 -- fmpy raises plain Exceptions
+        raise BuildError(f"{fmu.name[1:-12] or fmu.name}: the built FMU fails in fmpy ({exc}); "
+                         "it was not kept") from None
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 SOURCES_README = """# Sources of the native {model} FMU
@@ -159,16 +262,17 @@ SOURCES_README = """# Sources of the native {model} FMU
 Rebuild `binaries/linux64/{model}.so` (pinocchio, boost and Eigen headers needed, for example
 from `pip install pin cmeel-eigen`, which puts them under `<site-packages>/cmeel.prefix`):
 
-    cmake -S sources -B build -DNATIVE_PREFIX=<site-packages>/cmeel.prefix \\
-          -DNATIVE_GEN_DIR=$PWD/sources/gen -DNATIVE_MODELS={model}
+    cmake -S sources -B build -DNATIVE_PREFIX=<site-packages>/cmeel.prefix -DNATIVE_MODELS={model}
     cmake --build build --target {model}
 
 For `binaries/win64/{model}.dll`, cross-compiled on Linux with zig (`pip install ziglang`), add
 `-DCMAKE_TOOLCHAIN_FILE=$PWD/sources/cmake/zig-x86_64-windows-gnu.cmake -DZIG=<site-packages>/ziglang/zig`
 to the first command (or use a MinGW-w64 toolchain on Windows).
 
-`gen/{model}/model_variables.hpp` is the variable table generated from the pythonfmu twin's
-modelDescription.xml (native/generate.py in the space-robot-fmi repository).
+The binary holds no robot and no variable table: it reads `resources/native/variables.txt`
+(generated from the pythonfmu twin's modelDescription.xml by native/generate.py in the
+space-robot-fmi repository) and `resources/native/robot.txt` (the robot table,
+spacerobot/robot_table.py; `robot.json` is the same table for people) at fmi2Instantiate.
 """
 
 
@@ -204,22 +308,27 @@ def build_ssp(python_ssp: Path, out: Path, models) -> Path:
 
 
 def build(python_dir: Path, out: Path, options: dict, models=MODELS, jobs: int = 2,
-          ssp: bool = True) -> dict[str, Path]:
-    """Everything above; return the built files by name."""
+          ssp: bool = True, robot_file: Path | None = None,
+          work: Path | None = None) -> dict[str, Path]:
+    """Everything above; return the built files by name. Raises BuildError (nothing zipped)
+    for a robot the native build cannot serve."""
+    twins = python_fmus(python_dir, models, robot_file)
+    tables = {m: twin_robot(twins[m], None if robot_file is None else str(robot_file))[1]
+              for m in models}  # refused here, before anything is compiled or zipped
     out.mkdir(parents=True, exist_ok=True)
-    twins = python_fmus(python_dir, models)
     digest = sources_hash(options)
     for model in models:
         info = generate.generate(twins[model], out / "gen" / model, digest)
-        print(f"generated {model}: {info['variables']} variables, n = {info['joints']}")
-    work = cmake_build(out, options, models, jobs)
+        print(f"generated {model}: {info['variables']} variables, "
+              f"robot {tables[model]['robot']} ({len(tables[model]['joints'])} joints)")
+    work = cmake_build(work or cmake_dir(options), options, models, jobs)
     bundled = shared_libraries(options)
-    built = {m: package(m, out, work, bundled) for m in models}
+    built = {m: package(m, out, work, bundled, tables[m]) for m in models}
     floor = work / "native_floor"
     if floor.is_file():
         shutil.copy2(floor, out / "native_floor")
         built["floor"] = out / "native_floor"
-    if ssp and set(models) == set(MODELS):
+    if ssp and set(models) == set(MODELS) and (python_dir / "SpaceRobot.ssp").is_file():
         built["ssp"] = build_ssp(python_dir / "SpaceRobot.ssp", out, models)
     for path in built.values():
         print(f"built {path}")
@@ -228,20 +337,29 @@ def build(python_dir: Path, out: Path, options: dict, models=MODELS, jobs: int =
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--python-fmus", type=Path, default=ROOT / "build",
-                        help="folder of the pythonfmu FMUs and SpaceRobot.ssp")
+    parser.add_argument("--robot", type=Path, help="robot file (TOML, as spacerobot/data/robot.toml; "
+                        "default: the robot of the pythonfmu FMUs, the paper's)")
+    parser.add_argument("--python-fmus", type=Path,
+                        help="folder of the pythonfmu FMUs and SpaceRobot.ssp (default: build, "
+                             "or OUT/python with --robot)")
     parser.add_argument("--out", type=Path, default=ROOT / "build" / "native")
     parser.add_argument("--jobs", type=int, default=2, help="parallel compile jobs (<= 2 here)")
     parser.add_argument("--base", choices=("chain", "spherical"), default="chain")
     parser.add_argument("--collection", choices=("small", "default"), default="small")
     parser.add_argument("--pinocchio", choices=("headers", "shared"), default="headers")
     parser.add_argument("--only", choices=MODELS, action="append", help="build only this FMU")
+    parser.add_argument("--cmake-dir", type=Path,
+                        help="CMake folder (default: build/native-cmake/<options>, shared by all robots)")
     args = parser.parse_args(argv)
     options = {"base": args.base, "collection": args.collection, "pinocchio": args.pinocchio}
     if args.pinocchio == "shared":
         options["collection"] = "default"
+    python_dir = args.python_fmus or (args.out / "python" if args.robot else ROOT / "build")
     try:
-        build(args.python_fmus, args.out, options, tuple(args.only or MODELS), args.jobs)
+        if args.robot is not None and not args.robot.is_file():
+            raise BuildError(f"{args.robot}: no such robot file")
+        build(python_dir, args.out, options, tuple(args.only or MODELS), args.jobs,
+              robot_file=args.robot, work=args.cmake_dir)
     except BuildError as exc:
         print(f"native build: {exc}", file=sys.stderr)
         return 2

@@ -1,6 +1,6 @@
 """Measure the native build options against each other (the table in docs/fmus.md).
 
-    python native/build_options.py [--out build/native-options] [--stop 30]
+    python -m native.build_options [--out build/native-options] [--stop 30]
 
 For each option: a clean CMake build in its own folder; compile time and peak memory of the one
 pinocchio translation unit (``/usr/bin/time -v``) and of the whole build; stripped FMU sizes and
@@ -19,12 +19,10 @@ import time
 import zipfile
 from pathlib import Path
 
+from native import build as native_build
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-sys.path.insert(0, str(ROOT))
-
-import build as native_build  # noqa: E402
 
 OPTIONS = {
     "headers-small": {"base": "chain", "collection": "small", "pinocchio": "headers"},
@@ -62,7 +60,6 @@ def measure(name: str, options: dict, out: Path, stop: float) -> dict:
         native_build.generate.generate(ROOT / "build" / f"{model}.fmu", folder / "gen" / model, digest)
     definitions = {
         "CMAKE_CXX_COMPILER": native_build.compiler(), "CMAKE_BUILD_TYPE": "Release", "NATIVE_PREFIX": str(native_build.prefix()),
-        "NATIVE_GEN_DIR": str(folder / "gen"),
         "NATIVE_SMALL_COLLECTION": "ON" if options["collection"] == "small" else "OFF",
         "NATIVE_BASE_SPHERICAL": "ON" if options["base"] == "spherical" else "OFF",
         "NATIVE_PINOCCHIO": options["pinocchio"]}
@@ -72,7 +69,7 @@ def measure(name: str, options: dict, out: Path, stop: float) -> dict:
     row["dynamics_tu_s"], row["dynamics_tu_gb"], row["dynamics_tu_cpu_s"] = timed(
         ["cmake", "--build", str(work), "--target", "native_dynamics", "--parallel", "1"])
     tic = time.perf_counter()
-    native_build.build(ROOT / "build", folder, options, jobs=2)
+    native_build.build(ROOT / "build", folder, options, jobs=2, work=work)
     row["rest_of_build_s"] = time.perf_counter() - tic  # the other TUs, generation, packaging
     # 2. sizes and dependencies
     sizes, needs = {}, set()

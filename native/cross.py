@@ -1,6 +1,6 @@
 """Cross-compile the native FMUs for win64 with PyPI's zig toolchain (``make native-win64``).
 
-    python native/cross.py [--native build/native] [--out build/native-win64] [--jobs 1]
+    python -m native.cross [--native build/native] [--out build/native-win64] [--jobs 1]
                            [--only Plant ...]
 
 Opt-in, beside ``make native`` (which it does not change): needs ``pip install -e '.[cross]'``
@@ -8,9 +8,9 @@ Opt-in, beside ``make native`` (which it does not change): needs ``pip install -
 downloaded at build time).
 
 1. every Linux FMU of ``build/native/`` (``make native``) is rebuilt from its own ``sources/``
-   folder, unpacked into ``out/sources`` (the shared files must be equal in all four; each brings
-   its ``gen/<Model>/model_variables.hpp``, so the DLL has the GUID of the FMU it goes into;
-   files that did not change keep their time, so a second run compiles nothing);
+   folder, unpacked into ``out/sources`` (the shared files must be equal in all four; the DLL,
+   like the .so, holds no robot: it reads resources/native/ at fmi2Instantiate; files that did
+   not change keep their time, so a second run compiles nothing);
 2. CMake with ``sources/cmake/zig-x86_64-windows-gnu.cmake`` builds ``<Model>.dll``
    (x86_64-windows-gnu: MinGW-w64 + UCRT, libc++ linked in, -O2, the same sources and flags);
 3. each DLL is read back (native/pe.py): its exports must be the FMI 2.0 functions, nothing
@@ -36,12 +36,10 @@ import time
 import zipfile
 from pathlib import Path
 
+from native import build, pe
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(HERE))
-
-import build  # noqa: E402
-import pe  # noqa: E402
 
 MODELS = build.MODELS
 TARGET = "x86_64-windows-gnu"
@@ -152,7 +150,7 @@ def cmake_build(sources: Path, out: Path, models, jobs: int) -> tuple[Path, floa
     definitions = {
         "CMAKE_TOOLCHAIN_FILE": str(sources / TOOLCHAIN), "ZIG": str(zig()),
         "CMAKE_BUILD_TYPE": "Release", "NATIVE_PREFIX": str(build.prefix()),
-        "NATIVE_GEN_DIR": str(sources / "gen"), "NATIVE_MODELS": ";".join(models),
+        "NATIVE_MODELS": ";".join(models),
     }
     start = time.perf_counter()
     subprocess.run([cmake, "-S", str(sources), "-B", str(work), "-G", "Unix Makefiles"]

@@ -54,13 +54,14 @@ def native_dir(fmu_dir) -> Path:
     if stale or os.environ.get("NATIVE_REBUILD"):
         if not have_compiler():
             pytest.skip("no C++ compiler found: the native FMUs cannot be built here")
-        run_native_script("build.py", "--python-fmus", str(fmu_dir), "--out", str(NATIVE))
+        run_native_module("build", "--python-fmus", str(fmu_dir), "--out", str(NATIVE))
     return NATIVE
 
 
-def run_native_script(script: str, *args: str) -> None:
-    """Run native/<script> from the repository root; fail with the tail of its output."""
-    proc = subprocess.run([sys.executable, str(ROOT / "native" / script), *args], cwd=ROOT,
+def run_native_module(module: str, *args: str) -> None:
+    """Run ``python -m native.<module>`` from the repository root; fail with the tail of its
+    output."""
+    proc = subprocess.run([sys.executable, "-m", f"native.{module}", *args], cwd=ROOT,
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
 

@@ -6,7 +6,6 @@ The native SSP is the pythonfmu SSP with the FMU files replaced (same entry name
 """
 from __future__ import annotations
 
-import sys
 import zipfile
 from xml.etree import ElementTree as ET
 
@@ -14,8 +13,7 @@ import pytest
 
 from native_helpers import MODELS, ROOT, model_description, native_dir, without_identity  # noqa: F401
 
-sys.path.insert(0, str(ROOT / "native"))
-import generate  # noqa: E402
+from native import generate
 
 pytestmark = pytest.mark.fmu
 
@@ -34,18 +32,20 @@ def test_model_description_is_the_twins_but_guid_and_tool(fmu_dir, native_dir, m
 @pytest.mark.parametrize("model", MODELS)
 def test_generated_table_has_every_variable_with_the_twins_start_values(fmu_dir, native_dir, model):  # noqa: F811
     from fmpy import read_model_description
-    header = (native_dir / "gen" / model / "model_variables.hpp").read_text()
+    with zipfile.ZipFile(native_dir / f"{model}.fmu") as z:
+        table = z.read("resources/native/variables.txt").decode()
     md = read_model_description(str(native_dir / f"{model}.fmu"))
-    assert f'kGuid = "{md.guid}"' in header
-    assert f"kVariableCount = {len(md.modelVariables)};" in header
-    for v in md.modelVariables:
-        assert f'{{"{v.name}", {v.valueReference}u, native::Type::{v.type}' in header, v.name
-    # the table holds the twin's exact numbers (pi/2 as hex), and the XML the same ones: the
-    # generator notes "written ... in the XML" where they differ (pythonfmu's own 16 digits
-    # wrote 1.570796326794897; fmus/common/slave.py writes repr)
-    assert "0x1.921fb54442d18p+0 /* 1.5707963267948966 */" \
-        in (native_dir / "gen" / "Plant" / "model_variables.hpp").read_text()
-    assert "in the XML" not in header
+    assert f"\nguid {md.guid}\n" in table
+    rows = [line.split(" ", 6) for line in table.splitlines() if line.startswith("variable ")]
+    assert [(int(r[1]), r[2], r[6]) for r in rows] == \
+        [(v.valueReference, v.type, v.name) for v in md.modelVariables]
+    # the table holds the twin's exact numbers (pi/2 as its IEEE bits), and the XML the same
+    # ones: the generator notes "written ... in the XML" where they differ (pythonfmu's own 16
+    # digits wrote 1.570796326794897; fmus/common/slave.py writes repr)
+    if model == "Plant":
+        assert "# link1.dh_alpha = 1.5707963267948966\n" \
+            "variable " in table and " 3ff921fb54442d18 link1.dh_alpha\n" in table
+    assert "in the XML" not in table
 
 
 def test_native_ssp_differs_only_in_the_fmu_files(fmu_dir, native_dir):  # noqa: F811
@@ -64,7 +64,7 @@ def test_native_ssp_differs_only_in_the_fmu_files(fmu_dir, native_dir):  # noqa:
 def test_fmu_carries_its_sources(native_dir, model):  # noqa: F811
     with zipfile.ZipFile(native_dir / f"{model}.fmu") as z:
         names = set(z.namelist())
-    assert {"sources/CMakeLists.txt", f"sources/gen/{model}/model_variables.hpp",
+    assert {"sources/CMakeLists.txt", "resources/native/variables.txt", "resources/native/robot.txt",
             "sources/src/fmi/fmi2_functions.cpp", f"sources/src/models/{model.lower()}.cpp",
             "sources/include/fmi2/fmi2Functions.h", f"binaries/linux64/{model}.so"} <= names
 
@@ -83,17 +83,11 @@ def _synthetic(n: int) -> str:
 
 
 @pytest.mark.parametrize("n", [1, 3, 6])
-def test_generator_takes_the_number_of_joints_from_the_names(n):
+def test_generator_writes_every_variable_whatever_the_robot(n):
     text = _synthetic(n)
     vs = generate.variables(text)
-    assert generate.joints(vs) == n
-    header = generate.header("M", "{g}", vs, n, [], None)
-    assert f"kJoints = {n};" in header and f'"q.th{n}"' in header
+    table = generate.table("M", "{g}", vs, [], None)
+    assert f"variable {len(vs) - 1} Real output continuous 3fe0000000000000 d.tau{n}\n" in table
+    assert table.startswith(f"native-variables {generate.FORMAT}\n") and "guid {g}\n" in table
     xml, guid = generate.native_xml(text, "h")
     assert guid in xml and generate.GENERATION_TOOL in xml
-
-
-def test_generator_refuses_gaps_in_the_joint_numbers():
-    vs = generate.variables(_synthetic(3).replace("link2.mass", "link5.mass"))
-    with pytest.raises(ValueError, match="not 1..n"):
-        generate.joints(vs)

@@ -21,7 +21,6 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -35,14 +34,12 @@ from fmpy import supported_platforms  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from native_helpers import MODELS, native_dir, run_native_script  # noqa: E402,F401
+from native_helpers import MODELS, native_dir, run_native_module  # noqa: E402,F401
 from test_c_host import (TOL, assert_matches_reference, c_host, experiment, failure,  # noqa: E402,F401
                          max_relative_difference, run_host)
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "native"))
-import cross  # noqa: E402
-import pe  # noqa: E402
+from native import cross, pe  # noqa: E402
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 WIN64 = ROOT / "build" / "native-win64"
@@ -67,7 +64,7 @@ def win64_dir(native_dir) -> Path:  # noqa: F811
     if stale:
         if shutil.which("cmake") is None:
             pytest.skip("cmake not found: the win64 FMUs cannot be built")
-        run_native_script("cross.py", "--native", str(native_dir), "--out", str(WIN64))
+        run_native_module("cross", "--native", str(native_dir), "--out", str(WIN64))
     return WIN64
 
 

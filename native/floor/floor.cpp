@@ -9,6 +9,8 @@
 // reference and the disturbance, read the plant state, compute the controller output from them,
 // then step every block from t_n to t_n + h (plant with u + d held, error integral by Euler).
 #include <chrono>
+#include <cmath>
+#include <string>
 #include <ctime>
 #include <cstdio>
 #include <cstdlib>
@@ -27,27 +29,56 @@ int main(int argc, char** argv) {
     const bool smc = argc > 3 && std::strcmp(argv[3], "smc") == 0;
     const bool disturbed = argc > 4 && std::strcmp(argv[4], "disturbance") == 0;
     const int n = 3, nq = 6 + n;
-    // The paper's robot (spacerobot/data/robot.toml) and Section 5's manoeuvre and gains
+    // The paper's robot (spacerobot/data/robot.toml) as its robot table lowers it
+    // (spacerobot.robot_table: DH joints th1..th3 about z, link i's body in DH frame i)
     core::RobotDescription robot;
+    for (const char* c : {"x", "y", "z"}) robot.table.coordinates.push_back({c, "m"});
+    for (const char* c : {"phi", "theta", "psi"}) robot.table.coordinates.push_back({c, "rad"});
+    robot.table.channels = robot.table.coordinates;  // names unused by the floor, sizes matter
+    core::MountSpec mount;
+    robot.table.mounts.push_back(mount);
+    robot.mounts.push_back({0.0, 0.0, 0.5});
     robot.base.mass = 100.0;
     robot.base.inertia[0] = robot.base.inertia[1] = robot.base.inertia[2] = 30.0;
-    robot.mount[2] = 0.5;
     const double masses[] = {8.0, 10.0, 10.0};
     const double inertias[][3] = {{0.2, 0.0064, 0.2}, {0.008, 0.8, 0.8}, {0.008, 0.8, 0.8}};
     const double coms[][3] = {{-0.5, -0.25, 0.0}, {-0.5, 0.0, 0.0}, {-0.5, 0.0, 0.0}};
     const double dh[][3] = {{1.5707963267948966, 0.5, 0.5}, {0.0, 1.0, 0.0}, {0.0, 1.0, 0.0}};
     for (int i = 0; i < n; ++i) {
+        const std::string name = "link" + std::to_string(i + 1);
+        core::JointSpec joint;
+        joint.name = "joint" + std::to_string(i + 1);
+        joint.coordinate = "th" + std::to_string(i + 1);
+        joint.parent = i - 1;
+        joint.placement.kind = i == 0 ? core::Placement::Mount : core::Placement::DH;
+        joint.placement.mount = i == 0 ? 0 : -1;
+        joint.placement.dh = "link" + std::to_string(i);
+        joint.body = name;
+        joint.body_in_dh = true;
+        joint.lower = -HUGE_VAL;
+        joint.upper = HUGE_VAL;
+        robot.table.joints.push_back(joint);
+        robot.table.coordinates.push_back({joint.coordinate, "rad"});
+        robot.table.channels.push_back({joint.coordinate, "N.m"});
         core::Link link;
         link.body.mass = masses[i];
         for (int a = 0; a < 3; ++a) {
             link.body.inertia[a] = inertias[i][a];
             link.com[a] = coms[i][a];
         }
+        link.has_dh = true;
         link.alpha = dh[i][0];
         link.l = dh[i][1];
         link.d = dh[i][2];
         robot.links.push_back(link);
     }
+    core::FrameSpec ee;
+    ee.name = "end_effector";
+    ee.group = "ee";
+    ee.parent = n - 1;
+    ee.placement.kind = core::Placement::DH;
+    ee.placement.dh = "link" + std::to_string(n);
+    robot.table.end_effectors.push_back(ee);
     const double deg = kPi / 180.0;
     const std::vector<double> q_start = {0.11, 0.2, -0.3, 5 * deg, 20 * deg, 10 * deg, 10 * deg, 10 * deg, 10 * deg};
     const std::vector<double> q_end = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 40 * deg, 60 * deg, -30 * deg};

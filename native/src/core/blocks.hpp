@@ -42,7 +42,8 @@ class PlantCore {
 public:
     explicit PlantCore(const RobotDescription& robot) : dyn(robot), nq(dyn.nq()) {
         for (auto* v : {&k1, &k2, &k3, &k4, &stage, &force, &previous}) v->resize(2 * nq);
-        for (int i = 3; i < nq; ++i) angles.push_back(i);  // phi, theta, psi, th1..thn (rad)
+        for (int i = 0; i < nq; ++i)  // RobotDynamics.angles: phi, theta, psi, the revolute joints
+            if (robot.table.coordinates[i].unit == "rad") angles.push_back(i);
     }
     Dynamics dyn;
     const int nq;

@@ -42,9 +42,10 @@
 namespace core {
 
 #if NATIVE_SMALL_COLLECTION
-// Only the joints this robot can be made of; everything else in pinocchio's default collection
-// (free-flyer, planar, composite, mimic, helical, ...) is left out of the boost::variant, so the
-// algorithms' visitors are instantiated for 8 joint types instead of 25.
+// Only the joints a robot table can name (RX..PZ, RevoluteUnaligned, PrismaticUnaligned) and the
+// spherical base's; everything else in pinocchio's default collection (free-flyer, planar,
+// composite, mimic, helical, ...) is left out of the boost::variant, so the algorithms' visitors
+// are instantiated for 10 joint types instead of 25.
 template <typename _Scalar, int _Options>
 struct SpaceRobotJointCollectionTpl {
     typedef _Scalar Scalar;
@@ -57,8 +58,11 @@ struct SpaceRobotJointCollectionTpl {
     typedef pinocchio::JointModelPrismaticTpl<Scalar, Options, 2> JointModelPZ;
     typedef pinocchio::JointModelTranslationTpl<Scalar, Options> JointModelTranslation;
     typedef pinocchio::JointModelSphericalZYXTpl<Scalar, Options> JointModelSphericalZYX;
+    typedef pinocchio::JointModelRevoluteUnalignedTpl<Scalar, Options> JointModelRevoluteUnaligned;
+    typedef pinocchio::JointModelPrismaticUnalignedTpl<Scalar, Options> JointModelPrismaticUnaligned;
     typedef boost::variant<JointModelRX, JointModelRY, JointModelRZ, JointModelPX, JointModelPY,
-                           JointModelPZ, JointModelTranslation, JointModelSphericalZYX>
+                           JointModelPZ, JointModelTranslation, JointModelSphericalZYX,
+                           JointModelRevoluteUnaligned, JointModelPrismaticUnaligned>
         JointModelVariant;
     typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 0> JointDataRX;
     typedef pinocchio::JointDataRevoluteTpl<Scalar, Options, 1> JointDataRY;
@@ -68,12 +72,15 @@ struct SpaceRobotJointCollectionTpl {
     typedef pinocchio::JointDataPrismaticTpl<Scalar, Options, 2> JointDataPZ;
     typedef pinocchio::JointDataTranslationTpl<Scalar, Options> JointDataTranslation;
     typedef pinocchio::JointDataSphericalZYXTpl<Scalar, Options> JointDataSphericalZYX;
+    typedef pinocchio::JointDataRevoluteUnalignedTpl<Scalar, Options> JointDataRevoluteUnaligned;
+    typedef pinocchio::JointDataPrismaticUnalignedTpl<Scalar, Options> JointDataPrismaticUnaligned;
     typedef boost::variant<JointDataRX, JointDataRY, JointDataRZ, JointDataPX, JointDataPY,
-                           JointDataPZ, JointDataTranslation, JointDataSphericalZYX>
+                           JointDataPZ, JointDataTranslation, JointDataSphericalZYX,
+                           JointDataRevoluteUnaligned, JointDataPrismaticUnaligned>
         JointDataVariant;
 };
 typedef pinocchio::ModelTpl<double, 0, SpaceRobotJointCollectionTpl> Model;
-#define NATIVE_COLLECTION_NAME "8 joint types"
+#define NATIVE_COLLECTION_NAME "10 joint types"
 #else
 typedef pinocchio::Model Model;
 #define NATIVE_COLLECTION_NAME "pinocchio's default joint collection"
@@ -88,7 +95,7 @@ typedef Eigen::VectorXd Vector;
 namespace {
 constexpr int kBase = 6;
 
-// Constant part Tz(d) Tx(l) Rx(alpha) of a DH transform (dynamics._dh_placement).
+// Constant part Tz(d) Tx(l) Rx(alpha) of a DH transform (robot_table._dh, dynamics._dh_placement).
 SE3 dh_placement(const Link& link) {
     const double ca = std::cos(link.alpha), sa = std::sin(link.alpha);
     Eigen::Matrix3d rot;
@@ -103,15 +110,59 @@ Eigen::Matrix3d inertia_matrix(const RigidBody& b) {
          b.products[1], b.products[2], b.inertia[2];
     return m;
 }
+
+// robot_table._mount, _placement
+SE3 mount_placement(const RobotDescription& desc, int m) {
+    const MountSpec& spec = desc.table.mounts[m];
+    Eigen::Matrix3d rot;
+    rot << spec.rotation[0], spec.rotation[1], spec.rotation[2], spec.rotation[3], spec.rotation[4],
+        spec.rotation[5], spec.rotation[6], spec.rotation[7], spec.rotation[8];
+    return SE3(rot, Eigen::Vector3d(desc.mounts[m][0], desc.mounts[m][1], desc.mounts[m][2]));
+}
+
+SE3 placement_of(const RobotDescription& desc, const Placement& p) {
+    switch (p.kind) {
+    case Placement::DH:
+        return dh_placement(desc.link(p.dh));
+    case Placement::Fixed: {
+        Eigen::Matrix4d h;
+        for (int r = 0; r < 4; ++r)
+            for (int c = 0; c < 4; ++c) h(r, c) = p.h[4 * r + c];
+        const SE3 fixed(h);
+        return p.mount < 0 ? fixed : mount_placement(desc, p.mount) * fixed;
+    }
+    case Placement::Mount:
+    default:
+        return mount_placement(desc, p.mount);
+    }
+}
+
+JointModel joint_model(const JointSpec& j) {
+    typedef typename Model::JointCollection JC;
+    if (j.axis < 0) {
+        const Eigen::Vector3d axis(j.axis_vector[0], j.axis_vector[1], j.axis_vector[2]);
+        if (j.prismatic) return JointModel(typename JC::JointModelPrismaticUnaligned(axis));
+        return JointModel(typename JC::JointModelRevoluteUnaligned(axis));
+    }
+    if (j.prismatic) {
+        if (j.axis == 0) return JointModel(typename JC::JointModelPX());
+        if (j.axis == 1) return JointModel(typename JC::JointModelPY());
+        return JointModel(typename JC::JointModelPZ());
+    }
+    if (j.axis == 0) return JointModel(typename JC::JointModelRX());
+    if (j.axis == 1) return JointModel(typename JC::JointModelRY());
+    return JointModel(typename JC::JointModelRZ());
+}
 }  // namespace
 
 struct Dynamics::Impl {
     Model model;
     Data data;
-    pinocchio::FrameIndex ee = 0;
+    std::vector<pinocchio::FrameIndex> ee;
     std::vector<int> perm;  // paper <-> chain, its own inverse
     Vector q, v, w;         // chain-order scratch
 
+    // robot_table.model_from_table, operation by operation
     explicit Impl(const RobotDescription& desc) {
         model.gravity.setZero();
         pinocchio::JointIndex parent = 0;
@@ -129,20 +180,25 @@ struct Dynamics::Impl {
         parent = model.addJoint(parent, JointModel(typename JC::JointModelRY()), SE3::Identity(), "base_pitch");
         parent = model.addJoint(parent, JointModel(typename JC::JointModelRX()), SE3::Identity(), "base_roll");
 #endif
-        model.appendBodyToJoint(parent, Inertia(desc.base.mass, Eigen::Vector3d::Zero(), inertia_matrix(desc.base)),
+        const pinocchio::JointIndex base = parent;
+        model.appendBodyToJoint(base, Inertia(desc.base.mass, Eigen::Vector3d::Zero(), inertia_matrix(desc.base)),
                                 SE3::Identity());
-        SE3 placement(Eigen::Matrix3d::Identity(), Eigen::Vector3d(desc.mount[0], desc.mount[1], desc.mount[2]));
-        int i = 1;
-        for (const Link& link : desc.links) {
-            parent = model.addJoint(parent, JointModel(typename Model::JointCollection::JointModelRZ()), placement,
-                                    "joint" + std::to_string(i++));
-            const SE3 to_dh_frame = dh_placement(link);
-            const Inertia inertia_dh(link.body.mass, Eigen::Vector3d(link.com[0], link.com[1], link.com[2]),
-                                     inertia_matrix(link.body));
-            model.appendBodyToJoint(parent, to_dh_frame.act(inertia_dh), SE3::Identity());
-            placement = to_dh_frame;
+        std::vector<pinocchio::JointIndex> ids;
+        for (int i = 0; i < desc.n_joints(); ++i) {
+            const JointSpec& j = desc.table.joints[i];
+            const Link& link = desc.links[i];
+            const pinocchio::JointIndex id =
+                model.addJoint(j.parent < 0 ? base : ids[j.parent], joint_model(j),
+                               placement_of(desc, j.placement), j.name);
+            Inertia inertia(link.body.mass, Eigen::Vector3d(link.com[0], link.com[1], link.com[2]),
+                            inertia_matrix(link.body));
+            if (j.body_in_dh) inertia = dh_placement(link).act(inertia);
+            model.appendBodyToJoint(id, inertia, SE3::Identity());
+            ids.push_back(id);
         }
-        ee = model.addFrame(Frame("end_effector", parent, placement, pinocchio::OP_FRAME));
+        for (const FrameSpec& f : desc.table.end_effectors)
+            ee.push_back(model.addFrame(Frame(f.name, f.parent < 0 ? base : ids[f.parent],
+                                              placement_of(desc, f.placement), pinocchio::OP_FRAME)));
         data = Data(model);
         perm = {0, 1, 2, 5, 4, 3};
         for (int j = 0; j < desc.n_joints(); ++j) perm.push_back(kBase + j);
@@ -178,11 +234,13 @@ void Dynamics::inverse_dynamics(const double* q, const double* qd, const double*
     m.store(pinocchio::rnea(m.model, m.data, m.q, m.v, m.w), force);
 }
 
-void Dynamics::end_effector_position(const double* q, double* p) {
+int Dynamics::end_effectors() const { return static_cast<int>(impl_->ee.size()); }
+
+void Dynamics::end_effector_position(int k, const double* q, double* p) {
     Impl& m = *impl_;
     m.load(m.q, q);
     pinocchio::forwardKinematics(m.model, m.data, m.q);
-    const Eigen::Vector3d t = pinocchio::updateFramePlacement(m.model, m.data, m.ee).translation();
+    const Eigen::Vector3d t = pinocchio::updateFramePlacement(m.model, m.data, m.ee.at(k)).translation();
     for (int a = 0; a < 3; ++a) p[a] = t[a];
 }
 

@@ -1,9 +1,10 @@
 // Rigid-body dynamics of the free-flying robot in the paper's coordinates (spacerobot/dynamics.py),
 // zero gravity:  H(q) qdd + C(q, qd) qd = Q,  q = [x, y, z, phi, theta, psi, th1..thn].
 //
-// The engine is pinocchio's C++ API; the model is built exactly as build_model does it (base
-// chain PX PY PZ RZ RY RX carrying the base body, revolute joints placed by the DH table, an
-// end-effector frame). pinocchio's chain order is (x, y, z, psi, theta, phi, th...): every method
+// The engine is pinocchio's C++ API; the model is built from the robot table exactly as
+// spacerobot.robot_table.model_from_table does it, which is build_model's model (base chain
+// PX PY PZ RZ RY RX carrying the base body, the table's joints, placements, bodies and
+// end-effector frames). pinocchio's chain order is (x, y, z, psi, theta, phi, th...): every method
 // takes and returns paper-order arrays and permutes at its boundary. The heavy pinocchio headers
 // stay inside dynamics.cpp (one translation unit, shared by the Plant and the Controller).
 #pragma once
@@ -27,8 +28,10 @@ public:
     void forward_dynamics(const double* q, const double* qd, const double* force, double* qdd);
     // Q = H qdd + C qd: recursive Newton-Euler (pinocchio::rnea)
     void inverse_dynamics(const double* q, const double* qd, const double* qdd, double* force);
-    // end-effector position (m, inertial frame): origin of the last DH frame
-    void end_effector_position(const double* q, double* p);
+    // the robot table's end-effector frames (RobotTable::end_effectors, in order)
+    int end_effectors() const;
+    // position (m, inertial frame) of end-effector frame k
+    void end_effector_position(int k, const double* q, double* p);
     // total linear momentum (kg m/s), angular momentum about the system CoM (kg m^2/s), inertial
     void momentum(const double* q, const double* qd, double* linear, double* angular);
     // T = qd^T H qd / 2 (J)

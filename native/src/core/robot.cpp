@@ -1,6 +1,12 @@
 #include "core/robot.hpp"
 
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
 
 #include <Eigen/Eigenvalues>
 
@@ -56,52 +62,237 @@ RigidBody body(const std::function<double(const std::string&)>& value, const std
     return b;
 }
 
+// -- the line format (spacerobot.robot_table.to_text) ------------------------------------------
+class Line {
+public:
+    Line(const std::string& text, const std::string& where) : in_(text), where_(where) {}
+    std::string word(const char* what) {
+        std::string w;
+        if (!(in_ >> w)) fail(std::string("missing ") + what);
+        return w;
+    }
+    double number(const char* what) {  // %016x of the IEEE bits
+        const std::string w = word(what);
+        char* end = nullptr;
+        const unsigned long long bits = std::strtoull(w.c_str(), &end, 16);
+        if (w.size() != 16 || *end) fail(std::string(what) + " '" + w + "' is not 16 hex digits");
+        double v;
+        const std::uint64_t b = bits;
+        std::memcpy(&v, &b, sizeof v);
+        return v;
+    }
+    int integer(const char* what) {
+        const std::string w = word(what);
+        char* end = nullptr;
+        const long v = std::strtol(w.c_str(), &end, 10);
+        if (w.empty() || *end) fail(std::string(what) + " '" + w + "' is not an integer");
+        return static_cast<int>(v);
+    }
+    void end() {
+        std::string w;
+        if (in_ >> w) fail("unexpected '" + w + "'");
+    }
+    [[noreturn]] void fail(const std::string& why) const { throw TableError(where_ + ": " + why); }
+
+private:
+    std::istringstream in_;
+    std::string where_;
+};
+
+Placement placement(Line& line) {
+    Placement p;
+    const std::string kind = line.word("placement");
+    if (kind == "dh") {
+        p.kind = Placement::DH;
+        p.dh = line.word("DH prefix");
+    } else if (kind == "mount") {
+        p.kind = Placement::Mount;
+        p.mount = line.integer("mount");
+    } else if (kind == "fixed") {
+        p.kind = Placement::Fixed;
+        p.mount = line.integer("mount");
+        for (double& x : p.h) x = line.number("placement");
+    } else {
+        line.fail("placement '" + kind + "' is none of dh, mount, fixed");
+    }
+    return p;
+}
+
+void check_placement(const Placement& p, const RobotTable& t, Line& line) {
+    if ((p.kind != Placement::DH && p.mount >= static_cast<int>(t.mounts.size())) ||
+        (p.kind == Placement::Mount && p.mount < 0) || p.mount < -1)
+        line.fail("mount " + std::to_string(p.mount) + " is not one of the table's mounts");
+}
+
 }  // namespace
 
-std::vector<std::string> robot_parameter_names(int n_joints) {
+RobotTable RobotTable::parse(const std::string& text, const std::string& where) {
+    RobotTable t;
+    t.mounts.clear();
+    std::istringstream lines(text);
+    std::string raw;
+    int number = 0;
+    bool header = false;
+    while (std::getline(lines, raw)) {
+        ++number;
+        if (raw.empty() || raw[0] == '#') continue;
+        Line line(raw, where + ", line " + std::to_string(number));
+        const std::string key = line.word("record");
+        if (!header) {
+            if (key != "robot-table" || line.integer("format") != 1)
+                line.fail("not a robot table of format 1 (spacerobot.robot_table.to_text)");
+            header = true;
+        } else if (key == "coordinate" || key == "channel") {
+            Named n;
+            n.name = line.word("name");
+            n.unit = line.word("unit");
+            (key == "coordinate" ? t.coordinates : t.channels).push_back(n);
+        } else if (key == "base") {
+            t.base = line.word("base prefix");
+        } else if (key == "mount") {
+            MountSpec m;
+            m.name = line.word("mount name");
+            for (auto& p : m.position) p = line.word("mount position parameter");
+            for (double& r : m.rotation) r = line.number("mount rotation");
+            t.mounts.push_back(m);
+        } else if (key == "joint") {
+            JointSpec j;
+            j.name = line.word("joint name");
+            j.coordinate = line.word("coordinate");
+            const std::string kind = line.word("kind");
+            if (kind != "revolute" && kind != "prismatic")
+                line.fail("joint " + j.name + ": kind '" + kind + "' is not revolute or prismatic");
+            j.prismatic = kind == "prismatic";
+            const std::string axis = line.word("axis");
+            if (axis == "X" || axis == "Y" || axis == "Z") {
+                j.axis = axis[0] - 'X';
+                for (int a = 0; a < 3; ++a) j.axis_vector[a] = a == j.axis ? 1.0 : 0.0;
+            } else if (axis == "U") {
+                j.axis = -1;
+                for (double& a : j.axis_vector) a = line.number("axis");
+            } else {
+                line.fail("joint " + j.name + ": axis '" + axis + "' is none of X, Y, Z, U");
+            }
+            j.parent = line.integer("parent");
+            if (j.parent < -1 || j.parent >= static_cast<int>(t.joints.size()))
+                line.fail("joint " + j.name + ": parent " + std::to_string(j.parent) + " is not an earlier joint");
+            j.placement = placement(line);
+            check_placement(j.placement, t, line);
+            j.body = line.word("body prefix");
+            const std::string frame = line.word("body frame");
+            if (frame != "dh" && frame != "joint") line.fail("body frame '" + frame + "' is not dh or joint");
+            j.body_in_dh = frame == "dh";
+            j.lower = line.number("lower limit");
+            j.upper = line.number("upper limit");
+            t.joints.push_back(j);
+        } else if (key == "ee") {
+            FrameSpec f;
+            f.name = line.word("frame name");
+            f.group = line.word("output group");
+            f.parent = line.integer("parent");
+            f.placement = placement(line);
+            check_placement(f.placement, t, line);
+            t.end_effectors.push_back(f);
+        } else {
+            line.fail("unknown record '" + key + "'");
+        }
+        line.end();
+    }
+    if (!header) throw TableError(where + ": empty (not a robot table)");
+    const size_t n = t.joints.size();
+    if (n == 0) throw TableError(where + ": the robot has no joint");
+    if (t.coordinates.size() != 6 + n || t.channels.size() != 6 + n)
+        throw TableError(where + ": " + std::to_string(t.coordinates.size()) + " coordinates and " +
+                         std::to_string(t.channels.size()) + " channels for " + std::to_string(n) +
+                         " joints (need 6 + n of each)");
+    for (const FrameSpec& f : t.end_effectors)
+        if (f.parent < -1 || f.parent >= static_cast<int>(n))
+            throw TableError(where + ": end effector " + f.name + ": parent " + std::to_string(f.parent));
+    return t;
+}
+
+RobotTable RobotTable::read(const std::string& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw TableError(path + ": cannot be read (the FMU's robot table, resources/)");
+    std::ostringstream text;
+    text << f.rdbuf();
+    return parse(text.str(), path);
+}
+
+namespace {
+// the prefixes whose DH rows the table uses (body frames, placements), in first use
+bool uses_dh(const RobotTable& t, const std::string& prefix) {
+    for (const JointSpec& j : t.joints) {
+        if (j.body == prefix && j.body_in_dh) return true;
+        if (j.placement.kind == Placement::DH && j.placement.dh == prefix) return true;
+    }
+    for (const FrameSpec& f : t.end_effectors)
+        if (f.placement.kind == Placement::DH && f.placement.dh == prefix) return true;
+    return false;
+}
+}  // namespace
+
+const Link& RobotDescription::link(const std::string& prefix) const {
+    for (size_t i = 0; i < links.size(); ++i)
+        if (table.joints[i].body == prefix) return links[i];
+    throw ParameterError(prefix + ": no such link in the robot table");
+}
+
+std::vector<std::string> robot_parameter_names(const RobotTable& t) {
     std::vector<std::string> out;
     auto body_names = [&](const std::string& p) {
         for (const char* f : {"mass", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz"}) out.push_back(p + "." + f);
     };
-    body_names("base");
-    for (const char* a : {"x", "y", "z"}) out.push_back(std::string("base.mount_") + a);
-    for (int i = 1; i <= n_joints; ++i) {
-        const std::string p = "link" + std::to_string(i);
-        body_names(p);
-        for (const char* a : {"x", "y", "z"}) out.push_back(p + ".com_" + a);
-        for (const char* f : {"dh_alpha", "dh_l", "dh_d"}) out.push_back(p + "." + f);
+    body_names(t.base);
+    for (const MountSpec& m : t.mounts)
+        for (const auto& p : m.position) out.push_back(p);
+    for (const JointSpec& j : t.joints) {
+        body_names(j.body);
+        for (const char* a : {"x", "y", "z"}) out.push_back(j.body + ".com_" + a);
+        if (uses_dh(t, j.body))
+            for (const char* f : {"dh_alpha", "dh_l", "dh_d"}) out.push_back(j.body + "." + f);
     }
     return out;
 }
 
 RobotDescription robot_from_parameters(const std::function<double(const std::string&)>& value,
-                                       int n_joints) {
+                                       const RobotTable& table) {
     RobotDescription r;
-    r.base = body(value, "base");
+    r.table = table;
+    r.base = body(value, table.base);
     const char* axes[] = {"x", "y", "z"};
-    for (int a = 0; a < 3; ++a) r.mount[a] = value(std::string("base.mount_") + axes[a]);
-    for (int i = 1; i <= n_joints; ++i) {
-        const std::string p = "link" + std::to_string(i);
+    for (const MountSpec& m : table.mounts) {
+        std::vector<double> p(3);
+        for (int a = 0; a < 3; ++a) p[a] = value(m.position[a]);
+        r.mounts.push_back(p);
+    }
+    for (const JointSpec& j : table.joints) {
         Link link;
-        link.body = body(value, p);
-        for (int a = 0; a < 3; ++a) link.com[a] = value(p + ".com_" + axes[a]);
-        link.alpha = value(p + ".dh_alpha");
-        link.l = value(p + ".dh_l");
-        link.d = value(p + ".dh_d");
+        link.body = body(value, j.body);
+        for (int a = 0; a < 3; ++a) link.com[a] = value(j.body + ".com_" + axes[a]);
+        link.has_dh = uses_dh(table, j.body);
+        if (link.has_dh) {
+            link.alpha = value(j.body + ".dh_alpha");
+            link.l = value(j.body + ".dh_l");
+            link.d = value(j.body + ".dh_d");
+        }
         r.links.push_back(link);
     }
     // RobotDescription.validate
-    validate_body(r.base, "base");
-    for (int a = 0; a < 3; ++a) check_finite(std::string("base.mount_") + axes[a], r.mount[a]);
+    validate_body(r.base, table.base);
+    for (size_t m = 0; m < table.mounts.size(); ++m)
+        for (int a = 0; a < 3; ++a) check_finite(table.mounts[m].position[a], r.mounts[m][a]);
     if (r.links.empty()) throw ParameterError("links: the robot needs at least one link");
-    for (int i = 1; i <= n_joints; ++i) {
-        const std::string p = "link" + std::to_string(i);
-        const Link& link = r.links[i - 1];
+    for (size_t i = 0; i < r.links.size(); ++i) {
+        const std::string& p = table.joints[i].body;
+        const Link& link = r.links[i];
         validate_body(link.body, p);
         for (int a = 0; a < 3; ++a) check_finite(p + ".com_" + axes[a], link.com[a]);
-        check_finite(p + ".dh_alpha", link.alpha);
-        check_finite(p + ".dh_l", link.l);
-        check_finite(p + ".dh_d", link.d);
+        if (link.has_dh) {
+            check_finite(p + ".dh_alpha", link.alpha);
+            check_finite(p + ".dh_l", link.l);
+            check_finite(p + ".dh_d", link.d);
+        }
     }
     return r;
 }

@@ -40,7 +40,7 @@ Instance* lookup(fmi2Component c, const char* function) {
         if (c && g_instances.count(c)) return static_cast<Instance*>(c);
     }
     std::fprintf(stderr, "%s: %s(%p): not an instance of this FMU (never instantiated, or already freed); "
-                 "returns fmi2Error\n", native::model_info().model_identifier, function, c);
+                 "returns fmi2Error\n", native::model_identifier(), function, c);
     return nullptr;
 }
 
@@ -92,7 +92,7 @@ bool settable(Instance* S, const char* function, const fmi2ValueReference vr[], 
         if (!v || v->type != type) {
             S->log(fmi2Error, std::string(function) + ": value reference " + std::to_string(vr[i]) + " is not a " +
                                   type_names[static_cast<int>(type)] + " variable of " +
-                                  native::model_info().model_identifier);
+                                  native::model_identifier());
             return false;
         }
         if (v->causality == native::Causality::Input) continue;
@@ -117,7 +117,7 @@ bool gettable(Instance* S, const char* function, const fmi2ValueReference vr[], 
             static const char* const type_names[] = {"Real", "Integer", "Boolean", "String"};
             S->log(fmi2Error, std::string(function) + ": value reference " + std::to_string(vr[i]) + " is not a " +
                                   type_names[static_cast<int>(type)] + " variable of " +
-                                  native::model_info().model_identifier);
+                                  native::model_identifier());
             return false;
         }
     }
@@ -153,9 +153,7 @@ const char* fmi2GetVersion(void) { return fmi2Version; }
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions* functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn) {
-    (void)fmuResourceLocation;
     (void)visible;
-    const native::ModelInfo& info = native::model_info();
     fmi2CallbackFunctions callbacks{};
     if (functions) callbacks = *functions;
     auto refuse = [&](const std::string& why) -> fmi2Component {
@@ -166,12 +164,18 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
             std::fprintf(stderr, "%s\n", why.c_str());
         return nullptr;
     };
-    const std::string who = std::string(info.model_identifier) + ": fmi2Instantiate: ";
+    const std::string who = std::string(native::model_identifier()) + ": fmi2Instantiate: ";
     if (!functions) return refuse(who + "functions (the callbacks) must not be NULL");
     if (!instanceName || !*instanceName) return refuse(who + "instanceName must be a non-empty string");
     if (fmuType != fmi2CoSimulation) return refuse(who + "this FMU supports Co-Simulation only");
-    if (!fmuGUID || std::strcmp(fmuGUID, info.guid) != 0)
-        return refuse(who + "fmuGUID " + (fmuGUID ? fmuGUID : "NULL") + " is not this FMU's GUID " + info.guid);
+    std::shared_ptr<const native::ModelInfo> info;
+    try {  // the variables, the GUID and the robot: data in resources/native/
+        info = native::load_model_info(native::resource_directory(fmuResourceLocation));
+    } catch (const std::exception& exc) {
+        return refuse(who + exc.what());
+    }
+    if (!fmuGUID || info->guid != fmuGUID)
+        return refuse(who + "fmuGUID " + (fmuGUID ? fmuGUID : "NULL") + " is not this FMU's GUID " + info->guid);
     try {
         Instance* s = new Instance(info, instanceName, callbacks, loggingOn != fmi2False);
         std::lock_guard<std::mutex> lock(g_mutex);

@@ -30,9 +30,9 @@ std::string state_names(unsigned mask) {
     return out;
 }
 
-Instance::Instance(const ModelInfo& info_, std::string name_, const fmi2CallbackFunctions& callbacks,
+Instance::Instance(std::shared_ptr<const ModelInfo> info_, std::string name_, const fmi2CallbackFunctions& callbacks,
                    bool logging_on)
-    : info(info_), name(std::move(name_)), callbacks_(callbacks), logging_on_(logging_on),
+    : info_owner_(std::move(info_)), info(*info_owner_), name(std::move(name_)), callbacks_(callbacks), logging_on_(logging_on),
       categories_(logging_on ? ~0u : 0u) {
     fmi2ValueReference top = 0;
     for (int i = 0; i < info.variable_count; ++i) top = std::max(top, info.variables[i].vr);
@@ -79,7 +79,7 @@ void Instance::reset() {
         const VariableInfo& v = info.variables[i];
         reals[v.vr] = v.start_real;
         booleans[v.vr] = v.start_boolean;
-        if (v.start_string) strings[v.vr] = v.start_string;
+        if (v.has_start_string) strings[v.vr] = v.start_string;
     }
     state = Instantiated;
     time = 0;
@@ -112,7 +112,7 @@ void Instance::log(fmi2Status status, const std::string& message) const {
                                             "logStatusFatal", "logAll"};
     const char* category = by_status[status >= 0 && status <= 5 ? status : 0];
     for (int i = 0; i < info.log_category_count; ++i) {
-        if (std::strcmp(info.log_categories[i], category) == 0) {
+        if (info.log_categories[i] == category) {
             if (!(categories_ & (1u << i))) return;
             break;
         }
@@ -141,7 +141,7 @@ bool Instance::set_debug_logging(bool on, size_t n, const fmi2String categories[
             const char* c = categories ? categories[k] : nullptr;
             int found = -1;
             for (int i = 0; c && i < info.log_category_count; ++i)
-                if (std::strcmp(info.log_categories[i], c) == 0) found = i;
+                if (info.log_categories[i] == c) found = i;
             if (found < 0) {
                 log(fmi2Error, std::string("fmi2SetDebugLogging: unknown log category ") +
                                    (c ? "'" + std::string(c) + "'" : "NULL") + "; the categories are those of "

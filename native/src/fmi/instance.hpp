@@ -66,8 +66,7 @@ protected:
     Instance& fmu_;
 };
 
-// Defined once per FMU: the generated table (gen/<Model>/model_info.cpp) and the block.
-const ModelInfo& model_info();
+// Defined once per FMU: the block (models/<block>.cpp).
 std::unique_ptr<Model> create_model(Instance& fmu);
 
 // What an instance holds besides its model's internal state: everything a step reads or writes,
@@ -99,9 +98,14 @@ struct Snapshot : StepState {
 
 class Instance : public StepState {
 public:
-    Instance(const ModelInfo& info, std::string name, const fmi2CallbackFunctions& callbacks, bool logging_on);
+    Instance(std::shared_ptr<const ModelInfo> info, std::string name, const fmi2CallbackFunctions& callbacks,
+             bool logging_on);
     ~Instance();
 
+private:
+    std::shared_ptr<const ModelInfo> info_owner_;  // read from resources/native/ at fmi2Instantiate
+
+public:
     const ModelInfo& info;
     const std::string name;
 

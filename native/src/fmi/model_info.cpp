@@ -1,14 +1,13 @@
-// Binds one FMU's generated variable table (gen/<Model>/model_variables.hpp, written by
-// native/generate.py from the pythonfmu twin) to the FMI layer.
-#include "model_variables.hpp"
+// The one line compiled per FMU: its model identifier (CMake: NATIVE_MODEL_IDENTIFIER). The
+// variables, the GUID and the robot are data in the FMU's resources/native/ (variables.cpp).
+#include "fmi/variables.hpp"
+
+#ifndef NATIVE_MODEL_IDENTIFIER
+#error "NATIVE_MODEL_IDENTIFIER must name the FMU (Plant, Controller, Trajectory, Disturbance)"
+#endif
 
 namespace native {
 
-const ModelInfo& model_info() {
-    static const ModelInfo info = {generated::kModelIdentifier, generated::kGuid, generated::kJoints,
-                                   generated::kVariables, generated::kVariableCount, generated::kLogCategories,
-                                   generated::kLogCategoryCount};
-    return info;
-}
+const char* model_identifier() { return NATIVE_MODEL_IDENTIFIER; }
 
 }  // namespace native

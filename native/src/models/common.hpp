@@ -1,4 +1,5 @@
-// What the four blocks share: coordinate and channel names, the finite-parameter check.
+// What the four blocks share: coordinate and channel names (the FMU's robot table), the
+// finite-parameter check.
 #pragma once
 
 #include <cmath>
@@ -11,17 +12,17 @@
 
 namespace native {
 
-// Paper order: x y z phi theta psi th1..thn (spacerobot.config.COORDINATES)
-inline std::vector<std::string> coordinates(int n) {
-    std::vector<std::string> out = {"x", "y", "z", "phi", "theta", "psi"};
-    for (int i = 1; i <= n; ++i) out.push_back("th" + std::to_string(i));
+// Paper order: x y z phi theta psi, then the joints' (desc.coordinates(), from the robot table)
+inline std::vector<std::string> coordinates(const Instance& fmu) {
+    std::vector<std::string> out;
+    for (const core::Named& c : fmu.info.robot.coordinates) out.push_back(c.name);
     return out;
 }
 
-// Actuation / disturbance channels (spacerobot.config.CHANNELS)
-inline std::vector<std::string> channels(int n) {
-    std::vector<std::string> out = {"force_x", "force_y", "force_z", "torque_x", "torque_y", "torque_z"};
-    for (int i = 1; i <= n; ++i) out.push_back("tau" + std::to_string(i));
+// Actuation / disturbance channels (desc.channels(), from the robot table)
+inline std::vector<std::string> channels(const Instance& fmu) {
+    std::vector<std::string> out;
+    for (const core::Named& c : fmu.info.robot.channels) out.push_back(c.name);
     return out;
 }
 

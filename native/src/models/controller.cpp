@@ -11,14 +11,14 @@ namespace {
 class Controller : public Model {
 public:
     explicit Controller(Instance& fmu)
-        : Model(fmu), n_(fmu.info.joints), nq_(6 + n_), coords_(coordinates(n_)),
+        : Model(fmu), n_(fmu.info.robot.n_joints()), nq_(6 + n_), coords_(coordinates(fmu)),
           q_(fmu.group("q", coords_)), qd_(fmu.group("qd", coords_)), q_des_(fmu.group("q_des", coords_)),
           qd_des_(fmu.group("qd_des", coords_)), qdd_des_(fmu.group("qdd_des", coords_)),
-          u_(fmu.group("u", channels(n_))), s_(fmu.group("s", coords_)), mode_(fmu.vr("mode", Type::String)),
+          u_(fmu.group("u", channels(fmu))), s_(fmu.group("s", coords_)), mode_(fmu.vr("mode", Type::String)),
           kp_(fmu.group("Kp", coords_)), ki_(fmu.group("Ki", coords_)), ks_(fmu.group("Ks", coords_)),
           g_(fmu.group("G", coords_)), input_range_(fmu.vr("fuzzy.input_range")), width_(fmu.vr("fuzzy.width")),
           output_range_(fmu.vr("fuzzy.output_range")), e_int_(nq_, 0.0) {
-        for (const auto& name : core::robot_parameter_names(n_)) fmu.vr("model." + name);
+        for (const auto& name : core::robot_parameter_names(fmu.info.robot)) fmu.vr("model." + name);
         for (auto* v : {&q, &qd, &q_des, &qd_des, &qdd_des, &u, &s}) v->resize(nq_);
     }
 
@@ -31,7 +31,7 @@ public:
         core::RobotDescription model;
         try {
             model = core::robot_from_parameters([this](const std::string& name) { return fmu_.real("model." + name); },
-                                                n_);
+                                                fmu_.info.robot);
         } catch (const core::ParameterError& exc) {
             throw core::ParameterError(std::string("model.") + exc.what());
         }

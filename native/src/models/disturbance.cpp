@@ -8,7 +8,7 @@ namespace {
 class Disturbance : public Model {
 public:
     explicit Disturbance(Instance& fmu)
-        : Model(fmu), n_(6 + fmu.info.joints), names_(channels(fmu.info.joints)),
+        : Model(fmu), n_(6 + fmu.info.robot.n_joints()), names_(channels(fmu)),
           enabled_(fmu.vr("enabled", Type::Boolean)), gain_(fmu.vr("gain")),
           amplitude_(fmu.group("amplitude", names_)), omega_(fmu.group("omega", names_)),
           phase_(fmu.group("phase", names_)), d_(fmu.group("d", names_)), a_(n_), w_(n_), p_(n_), out_(n_) {}

@@ -1,5 +1,6 @@
 // Plant FMU (fmus/plant/plant.py): the free-flying robot, RK4 inside. Equations:
 // fmus/plant/README.md.
+#include <algorithm>
 #include <memory>
 
 #include "core/blocks.hpp"
@@ -11,15 +12,19 @@ namespace {
 class Plant : public Model {
 public:
     explicit Plant(Instance& fmu)
-        : Model(fmu), n_(fmu.info.joints), nq_(6 + n_), coords_(coordinates(n_)),
+        : Model(fmu), n_(fmu.info.robot.n_joints()), nq_(6 + n_), coords_(coordinates(fmu)),
           q_(fmu.group("q", coords_)), qd_(fmu.group("qd", coords_)), q0_(fmu.group("q0", coords_)),
-          qd0_(fmu.group("qd0", coords_)), u_(fmu.group("u", channels(n_))), d_(fmu.group("d", channels(n_))),
-          ee_(fmu.group("ee", {"x", "y", "z"})), momentum_(fmu.group("momentum", {"x", "y", "z"})),
+          qd0_(fmu.group("qd0", coords_)), u_(fmu.group("u", channels(fmu))), d_(fmu.group("d", channels(fmu))),
+          momentum_(fmu.group("momentum", {"x", "y", "z"})),
           angular_(fmu.group("angular_momentum", {"x", "y", "z"})), kinetic_(fmu.vr("kinetic_energy")),
-          max_step_(fmu.vr("max_step")), robot_names_(core::robot_parameter_names(n_)) {
+          max_step_(fmu.vr("max_step")), robot_names_(core::robot_parameter_names(fmu.info.robot)) {
         for (const auto& name : robot_names_) fmu.vr(name);  // every robot parameter exists
+        for (const core::FrameSpec& f : fmu.info.robot.end_effectors)  // one output group per frame
+            ee_.push_back(fmu.group(f.group, {"x", "y", "z"}));
         derived_.assign(fmu.reals.size(), false);
-        for (const auto* group : {&ee_, &momentum_, &angular_})
+        for (const auto& group : ee_)
+            for (fmi2ValueReference v : group) derived_[v] = true;
+        for (const auto* group : {&momentum_, &angular_})
             for (fmi2ValueReference v : *group) derived_[v] = true;
         derived_[kinetic_] = true;
         u_sum_.resize(nq_);
@@ -29,7 +34,8 @@ public:
     void configure() override {
         check_finite_parameters(fmu_);
         const core::RobotDescription robot =
-            core::robot_from_parameters([this](const std::string& name) { return fmu_.real(name); }, n_);
+            core::robot_from_parameters([this](const std::string& name) { return fmu_.real(name); },
+                                        fmu_.info.robot);
         const double max_step = fmu_.reals[max_step_];  // PlantConfig.MAX_STEP_RANGE
         if (!(1e-6 <= max_step && max_step <= 1.0))
             throw core::ParameterError("max_step = " + core::py_repr(max_step) + ": must be in [1e-06, 1] s");
@@ -59,9 +65,11 @@ public:
         const double* q = state_.data();
         const double* qd = state_.data() + nq_;
         double p[3], linear[3], angular[3];
-        plant_->dyn.end_effector_position(q, p);
+        for (size_t k = 0; k < ee_.size(); ++k) {
+            plant_->dyn.end_effector_position(static_cast<int>(k), q, p);
+            store(fmu_, ee_[k], p);
+        }
         plant_->dyn.momentum(q, qd, linear, angular);
-        store(fmu_, ee_, p);
         store(fmu_, momentum_, linear);
         store(fmu_, angular_, angular);
         fmu_.reals[kinetic_] = plant_->dyn.kinetic_energy(q, qd);
@@ -77,6 +85,26 @@ public:
             throw StepError(exc.what());
         }
         state_.swap(x);
+        report_limits(t + h);
+    }
+
+    // Plant._report_limits: a warning when a joint leaves its position limits (URDF robots)
+    void report_limits(double t) {
+        std::vector<int> outside;
+        for (int k = 0; k < n_; ++k) {
+            const core::JointSpec& j = fmu_.info.robot.joints[k];
+            const double v = state_[6 + k];
+            if (v < j.lower || v > j.upper) outside.push_back(k);
+        }
+        for (int k : outside) {
+            if (std::find(outside_.begin(), outside_.end(), k) != outside_.end()) continue;
+            const core::JointSpec& j = fmu_.info.robot.joints[k];
+            const core::Named& c = fmu_.info.robot.coordinates[6 + k];
+            fmu_.log(fmi2Warning, "t = " + core::py_repr(t) + " s: joint " + c.name + " = " +
+                                      core::py_repr(state_[6 + k]) + " " + c.unit + " is outside its limits [" +
+                                      core::py_repr(j.lower) + ", " + core::py_repr(j.upper) + "]");
+        }
+        outside_.swap(outside);
     }
 
     std::vector<double> internal_state() const override { return state_; }
@@ -85,7 +113,9 @@ public:
 private:
     const int n_, nq_;
     const std::vector<std::string> coords_;
-    const std::vector<fmi2ValueReference> q_, qd_, q0_, qd0_, u_, d_, ee_, momentum_, angular_;
+    const std::vector<fmi2ValueReference> q_, qd_, q0_, qd0_, u_, d_, momentum_, angular_;
+    std::vector<std::vector<fmi2ValueReference>> ee_;  // per end-effector frame: <group>.x/y/z
+    std::vector<int> outside_;                         // joints outside their limits (last step)
     const fmi2ValueReference kinetic_, max_step_;
     const std::vector<std::string> robot_names_;
     std::vector<bool> derived_;

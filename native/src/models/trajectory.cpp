@@ -8,7 +8,7 @@ namespace {
 class Trajectory : public Model {
 public:
     explicit Trajectory(Instance& fmu)
-        : Model(fmu), nq_(6 + fmu.info.joints), coords_(coordinates(fmu.info.joints)),
+        : Model(fmu), nq_(6 + fmu.info.robot.n_joints()), coords_(coordinates(fmu)),
           q_start_(fmu.group("q_start", coords_)), q_end_(fmu.group("q_end", coords_)), t0_(fmu.vr("t0")),
           tf_(fmu.vr("tf")), q_des_(fmu.group("q_des", coords_)), qd_des_(fmu.group("qd_des", coords_)),
           qdd_des_(fmu.group("qdd_des", coords_)), a_(nq_), b_(nq_), q_(nq_), qd_(nq_), qdd_(nq_) {}
