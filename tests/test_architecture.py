@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("spacerobot", "fmus", "cosim", "campaigns", "verification", "viewer", "study")
+PACKAGES = ("spacerobot", "fmus", "cosim", "campaigns", "verification", "viewer", "study", "native")
 TEST_MODULES = {p.stem for p in (ROOT / "tests").glob("*.py")}
 
 

@@ -109,10 +109,13 @@ def test_dll_imports_only_windows_system_dlls(win64_dir, model, tmp_path):
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_dll_carries_the_guid_of_its_fmu(win64_dir, model, tmp_path):
-    xml = _entries(win64_dir / f"{model}.fmu")["modelDescription.xml"].decode()
-    guid = xml.split('guid="', 1)[1].split('"', 1)[0]
-    assert guid.encode() in _dll(win64_dir, model, tmp_path).read_bytes()
+def test_the_guid_is_in_the_fmus_resources_not_in_the_dll(win64_dir, model, tmp_path):
+    """The DLL, like the .so, holds no robot and no variable table: it reads both (and the GUID
+    it checks the host's against) from resources/native/ at fmi2Instantiate."""
+    entries = _entries(win64_dir / f"{model}.fmu")
+    guid = entries["modelDescription.xml"].decode().split('guid="', 1)[1].split('"', 1)[0]
+    assert f"guid {guid}\n".encode() in entries["resources/native/variables.txt"]
+    assert guid.encode() not in _dll(win64_dir, model, tmp_path).read_bytes()
 
 
 def test_pe_reader_agrees_with_llvm_objdump(win64_dir, tmp_path):
