@@ -66,6 +66,12 @@ def built(request, native_dir, tmp_path_factory):  # noqa: F811
     return out, out / "python"
 
 
+def variant(folder: Path, case: str) -> str:
+    """``fsmc``/``smc``, or the nominal case of a robot file with the paper's cases."""
+    with zipfile.ZipFile(folder / "SpaceRobot.ssp") as z:
+        return case if f"{case}.ssd" in z.namelist() else f"{case}-nominal"
+
+
 def inputs(fmu: Path, seed: int) -> np.ndarray | None:
     """Random but fixed inputs for every Real input of ``fmu``, held over STEPS steps."""
     md = read_model_description(str(fmu))
@@ -114,8 +120,8 @@ def test_native_equals_twin_on_fixed_random_inputs(built, model):
 @pytest.mark.parametrize("case", ["fsmc", "smc"])
 def test_closed_loop_through_the_master_native_equals_twin(built, case):
     native, python = built
-    theirs = cosim.simulate(python / "SpaceRobot.ssp", variant=case, stop=6.0)
-    ours = cosim.simulate(native / "SpaceRobot.ssp", variant=case, stop=6.0)
+    theirs = cosim.simulate(python / "SpaceRobot.ssp", variant=variant(python, case), stop=6.0)
+    ours = cosim.simulate(native / "SpaceRobot.ssp", variant=variant(python, case), stop=6.0)
     assert ours.keys() == theirs.keys()
     for key in theirs:
         np.testing.assert_array_equal(ours[key], theirs[key], err_msg=f"{case} {key}")
