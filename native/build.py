@@ -118,6 +118,14 @@ def twin_robot(fmu: Path, source: str | None = None):
     return desc, table
 
 
+def _same_robot(a, b) -> bool:
+    """Two descriptions of the same robot: the same robot table (the file paths aside) and the
+    same [task] defaults."""
+    from spacerobot import robot_table
+    ta, tb = robot_table.robot_table(a, "-"), robot_table.robot_table(b, "-")
+    return ta == tb and dict(a.task) == dict(b.task)
+
+
 def python_fmus(folder: Path, models, robot_file: Path | None = None) -> dict[str, Path]:
     """The pythonfmu twins, built with build_fmus.py (for ``robot_file``) if any is missing or,
     with ``robot_file``, carries another robot."""
@@ -125,8 +133,13 @@ def python_fmus(folder: Path, models, robot_file: Path | None = None) -> dict[st
     missing = [m for m, p in paths.items() if not p.is_file()]
     if robot_file is not None and not missing:
         from spacerobot import robot as robot_module
-        wanted = robot_module.load(robot_file)
-        missing = [m for m in models if twin_robot(paths[m], str(robot_file))[0] != wanted]
+        from spacerobot.parameters import ParameterError
+        try:
+            wanted = robot_module.load(robot_file)
+        except ParameterError as exc:
+            raise BuildError(str(exc)) from None
+        missing = [m for m in models
+                   if not _same_robot(twin_robot(paths[m], str(robot_file))[0], wanted)]
     if missing:
         cmd = [sys.executable, str(ROOT / "build_fmus.py"), "--out", str(folder)]
         if robot_file is not None:
@@ -136,8 +149,8 @@ def python_fmus(folder: Path, models, robot_file: Path | None = None) -> dict[st
                 cmd += ["--only", m]
         proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
         if proc.returncode != 0:
-            raise BuildError(f"the pythonfmu twins could not be built: "
-                             f"{(proc.stderr or proc.stdout).strip().splitlines()[-1:]}")
+            raise BuildError("the pythonfmu twins could not be built: "
+                             + " ".join((proc.stderr or proc.stdout).strip().splitlines()[-1:]))
     return paths
 
 
