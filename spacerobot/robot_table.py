@@ -231,6 +231,12 @@ def check_table(table: dict) -> None:
         why = _rotation_error(mount["rotation"])
         if why:
             raise TableError(f"{source}: mount {mount['name']!r}: rotation {why}")
+    words = [j["name"] for j in joints] + [e["name"] for e in table["end_effectors"]] \
+        + [e["group"] for e in table["end_effectors"]] + [m["name"] for m in table["mounts"]]
+    for word in words:
+        if not word or any(ch.isspace() for ch in word):
+            raise TableError(f"{source}: name {word!r}: the table's names must be non-empty "
+                             "and without spaces (the native FMUs read them as words)")
     for i, joint in enumerate(joints):
         where = f"joint {joint['name']!r}"
         if joint["kind"] not in KINDS:

@@ -83,6 +83,10 @@ def test_a_malformed_table_is_refused_naming_robot_element_and_reason():
     with pytest.raises(robot_table.TableError, match=r"joint 'elbow': kind 'helical'"):
         robot_table.check_table(bad)
     bad = copy.deepcopy(table)
+    bad["end_effectors"][0]["name"] = "my hand"
+    with pytest.raises(robot_table.TableError, match=r"name 'my hand': the table's names must be"):
+        robot_table.check_table(bad)
+    bad = copy.deepcopy(table)
     bad["joints"][0]["parent"] = 1
     with pytest.raises(robot_table.TableError, match=r"joint 'shoulder': parent 1 is not an earlier"):
         robot_table.check_table(bad)
