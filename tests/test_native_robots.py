@@ -130,6 +130,26 @@ def test_closed_loop_through_the_master_native_equals_twin(built, case):
     assert theirs[joint][-1] != theirs[joint][0]  # it moved
 
 
+def test_native_free_flight_conserves_momentum_and_energy(built):
+    """Native Plant, zero inputs, 10 s from its start state with rates on every coordinate
+    (0.05 on the base, 0.3 rad/s or m/s on the joints), 1 ms steps: linear momentum, angular
+    momentum about the system CoM and kinetic energy drift <= 1e-9 relative (max over the run
+    / initial max-norm). As tests/test_physics_conservation.py argues for the twin: RK4's
+    error at 1 ms is ~1e-12 for such motion, any non-conservative term shows at 1e-6 or more."""
+    native, _ = built
+    fmu = native / "Plant.fmu"
+    md = read_model_description(str(fmu))
+    rates = {v.name: (0.05 if k < 6 else 0.3) for k, v in
+             enumerate(v for v in md.modelVariables if v.name.startswith("qd0."))}
+    out = ["kinetic_energy"] + [f"{g}.{a}" for g in ("momentum", "angular_momentum") for a in "xyz"]
+    r = simulate_fmu(str(fmu), start_time=0.0, stop_time=10.0, step_size=1e-3,
+                     output_interval=1e-2, start_values=rates, output=out)
+    for group in ("kinetic_energy", "momentum", "angular_momentum"):
+        v = np.stack([r[n] for n in out if n.split(".")[0] == group], axis=1)
+        drift = np.max(np.abs(v - v[0])) / np.max(np.abs(v[0]))
+        assert drift <= 1e-9, (group, drift)
+
+
 @pytest.fixture(scope="module")
 def c_host() -> Path:
     built = subprocess.run(["bash", str(ROOT / "tests" / "hosts" / "build.sh"), str(HOST)],
