@@ -131,13 +131,14 @@ def python_fmus(folder: Path, models, robot_file: Path | None = None) -> dict[st
     with ``robot_file``, carries another robot."""
     paths = {m: folder / f"{m}.fmu" for m in models}
     missing = [m for m, p in paths.items() if not p.is_file()]
-    if robot_file is not None and not missing:
+    if robot_file is not None:  # a bad robot file is said here, in its own words
         from spacerobot import robot as robot_module
         from spacerobot.parameters import ParameterError
         try:
             wanted = robot_module.load(robot_file)
         except ParameterError as exc:
             raise BuildError(str(exc)) from None
+    if robot_file is not None and not missing:
         missing = [m for m in models
                    if not _same_robot(twin_robot(paths[m], str(robot_file))[0], wanted)]
     if missing:

@@ -262,6 +262,13 @@ def test_a_missing_robot_file_is_one_line(tmp_path, capsys):
     assert err == f"native build: {tmp_path / 'nope.toml'}: no such robot file"
 
 
+def test_a_bad_robot_file_is_one_line_in_the_loaders_words(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text((DATA / "planar_arm.toml").read_text().replace("planar_arm.urdf", "gone.urdf"))
+    err = _refused(capsys, tmp_path / "out", ["--robot", str(bad)])
+    assert err.startswith(f"native build: {bad}: {tmp_path / 'gone.urdf'}: not a URDF pinocchio can read")
+
+
 @pytest.mark.skipif(shutil.which("c++") is None and shutil.which("g++") is None,
                     reason="no C++ compiler")
 def test_the_binaries_are_the_same_for_every_robot(built, native_dir):  # noqa: F811
