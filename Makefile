@@ -33,20 +33,27 @@ endif
 # The tools first: as root with apt-get (CI) the C host's build installs the C compiler, which the
 # set-up then finds for the master's compiled loop (cosim/_kernel.c) and `make native` for the
 # native FMUs, and `make browser` Chromium for the viewer's browser test.
+# A tool that is absent lets the tests that need it skip (with the reason); a build that fails
+# where its tool is present fails make test (a broken native build must not pass as skips).
+HAVE_CXX = command -v $${CXX:-c++} >/dev/null 2>&1 || command -v g++ >/dev/null 2>&1
 test: toolchain build kernel
-	@$(MAKE) --no-print-directory native || echo "make test: no native build (see above); the native tests will skip"
+	@if $(HAVE_CXX); then $(MAKE) --no-print-directory native; \
+	 else echo "make test: no C++ compiler: the native tests will skip"; fi
 	$(PY) -m pytest
 
 toolchain:
 	@$(MAKE) --no-print-directory browser || echo "make test: no chromium (see above); the browser test will skip"
-	@tests/hosts/build.sh || echo "make test: no C host (see above); tests/test_c_host.py will skip"
+	@tests/hosts/build.sh || { status=$$?; [ $$status = 3 ] || exit $$status; \
+	  echo "make test: no C host (see above); tests/test_c_host.py will skip"; }
 
 # The master's compiled loop, cosim/_kernel.c (docs/master.md): pip builds it with the package if a
 # C compiler is there; this builds it if one was installed after the environment was made.
 kernel: $(STAMP)
 	@$(PY) -c "import cosim.kernel as k; raise SystemExit(not k.AVAILABLE)" 2>/dev/null \
-		|| { command -v $${CC:-cc} >/dev/null 2>&1 && $(PY) -m pip install --quiet --no-deps -e . ; } \
-		|| echo "make: no C compiler: the master runs its Python loop (cosim/kernel.py)"
+		|| if command -v $${CC:-cc} >/dev/null 2>&1; then \
+		  $(PY) -m pip install --quiet --no-deps -e . && \
+		  $(PY) -c "import cosim.kernel as k; raise SystemExit(0 if k.AVAILABLE else 'make kernel: the compiled loop was built but does not load')"; \
+		else echo "make: no C compiler: the master runs its Python loop (cosim/kernel.py)"; fi
 
 # The C FMI host of tests/test_c_host.py (tests/hosts/fmi2host.c -> build/hosts/fmi2host). As root
 # with apt-get (CI) it installs its build dependencies itself; otherwise it names what is missing.

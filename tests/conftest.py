@@ -1,6 +1,12 @@
-"""Shared fixtures. FMUs are built once per session into a temporary folder (integration tier)."""
+"""Shared fixtures. FMUs are built once per session into a temporary folder (integration tier).
+
+In CI (``.ci/run`` sets SPACEROBOT_CI=1) a skipped test fails the run unless it is listed in
+EXPECTED_CI_SKIPS: there every tool is installed, so a skip means a broken build or set-up, not
+an absent tool (locally a test that needs a missing tool skips with the reason)."""
 from __future__ import annotations
 
+import os
+import re
 from pathlib import Path
 
 import pytest
@@ -9,6 +15,31 @@ from fmus import build as build_fmus
 
 #: Tiers run on demand only, not by `make test` / CI (README, "Tests"): option -> test files.
 ON_DEMAND = {"--win64": {"test_native_win64.py"}}
+
+
+#: (node id pattern, reason pattern, why it may skip even in CI)
+EXPECTED_CI_SKIPS: list[tuple[str, str, str]] = []
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """In CI, an unexpected skip turns a passing run into a failing one (listed on stderr)."""
+    if not os.environ.get("SPACEROBOT_CI") or exitstatus not in (0,):
+        return
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    skipped = reporter.stats.get("skipped", []) if reporter else []
+    unexpected = []
+    for report in skipped:
+        reason = str(report.longrepr[-1]) if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        if not any(re.search(n, report.nodeid) and re.search(r, reason)
+                   for n, r, _ in EXPECTED_CI_SKIPS):
+            unexpected.append(f"{report.nodeid}: {reason}")
+    if unexpected:
+        import sys
+        print(f"\nCI: {len(unexpected)} unexpected skip(s) (every tool is installed in CI; "
+              "tests/conftest.py EXPECTED_CI_SKIPS lists the allowed ones):", file=sys.stderr)
+        for line in unexpected:
+            print("  " + line, file=sys.stderr)
+        session.exitstatus = 1
 
 
 def pytest_addoption(parser):

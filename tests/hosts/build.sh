@@ -7,7 +7,9 @@
 # Idempotent: does nothing if OUT is newer than the source and this script. Needs a C compiler
 # and the headers of libxml2 and minizip (Debian: gcc libxml2-dev libminizip-dev). Run as root
 # with apt-get available (CI, a fresh Debian machine), it installs the missing packages itself;
-# otherwise it stops with one line naming what is missing. FMI_HOST_NO_APT=1 disables the install.
+# otherwise it stops with one line naming what is missing (exit 3: make test then goes on without
+# it; any other failure, a compile error, exits 1 and fails make test). FMI_HOST_NO_APT=1
+# disables the install.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -33,7 +35,7 @@ if ((${#missing[@]})); then
             || { echo "tests/hosts/build.sh: apt-get install ${missing[*]} failed" >&2; exit 1; }
     else
         echo "tests/hosts/build.sh: missing ${missing[*]} (Debian: apt-get install ${missing[*]})" >&2
-        exit 1
+        exit 3  # a tool is absent (make test goes on, the C host tests skip); 1: a failed build
     fi
 fi
 
