@@ -14,9 +14,10 @@ The table (a JSON-serialisable dict, ``FORMAT`` = 1):
   ``desc.channels()`` (the base's six, then one per joint, in coordinate order);
 * ``base``: ``{"parameters": "base"}``: the base body's mass properties are the parameters
   ``base.mass``, ``base.Ixx`` ... (about its CoM, in the base frame; the CoM is the origin);
-* ``mounts``: a list; each ``{"name", "position": [3 parameter names], "rotation": 3x3}``: a
-  frame on the base at the position given by those parameters (``base.mount_x/y/z`` today)
-  with a fixed rotation (the identity today);
+* ``mounts``: a list, one per arm; each ``{"name", "position": [3 parameter names],
+  "rotation": 3x3}``: the arm's root frame on the base at the position given by those
+  parameters (``base.mount_x/y/z`` for one arm, ``<arm>.mount_x/y/z`` for several) with a
+  fixed rotation (the arm's ``rotation``; the identity for one arm);
 * ``joints``: in coordinate order (pinocchio adds them in this order after the six base
   joints); each ``{"name", "coordinate", "kind": "revolute" | "prismatic", "axis": "RX" ...
   "PZ" or a unit vector [x, y, z], "parent": index of the parent joint or -1 (the base),
@@ -27,8 +28,11 @@ The table (a JSON-serialisable dict, ``FORMAT`` = 1):
   "frame": "dh" | "joint"}``: the body's mass properties are the parameters ``link<i>.mass``,
   ``.Ixx`` ..., ``.com_x`` ... in the DH frame of that link (then moved to the joint frame with
   its own DH row) or in the joint frame. ``lower``/``upper``: position limits, None if none;
-* ``end_effectors``: a list; each ``{"name", "group", "parent", "placement"}``: an operational
-  frame whose inertial position is the output group ``group`` (``ee`` today).
+* ``end_effectors``: a list, one per arm; each ``{"name", "group", "attitude_group",
+  "velocity_group", "angular_velocity_group", "parent", "placement"}``: an operational frame
+  whose pose and velocity (``RobotDynamics.end_effector_state``) are the output groups named
+  (``ee``, ``ee_attitude``, ``ee_velocity``, ``ee_angular_velocity``; with several arms
+  ``ee.<arm>``, ...).
 
 Which of these numbers are FMU parameters (tunable) and which are fixed: docs/fmus.md.
 ``to_text`` writes the table in the line format the native FMUs read (numbers as the bits of
@@ -46,7 +50,7 @@ from .dynamics import build_model
 from .parameters import ParameterError
 from .robot import RobotDescription
 
-FORMAT = 1
+FORMAT = 2  # 2: several arms' mounts, four output groups per end effector
 KINDS = ("revolute", "prismatic")
 AXES = {"RX": (1.0, 0.0, 0.0), "RY": (0.0, 1.0, 0.0), "RZ": (0.0, 0.0, 1.0),
         "PX": (1.0, 0.0, 0.0), "PY": (0.0, 1.0, 0.0), "PZ": (0.0, 0.0, 1.0)}
@@ -68,50 +72,81 @@ def _source(desc: RobotDescription) -> str:
     return desc.arm.path if desc.arm is not None else "DH robot"
 
 
+#: the output groups of an end effector, in RobotDynamics.end_effector_state's order; one arm:
+#: ``ee``, ``ee_attitude``, ...; several: ``ee.<arm>``, ``ee_attitude.<arm>``, ...
+EE_GROUPS = ("group", "attitude_group", "velocity_group", "angular_velocity_group")
+EE_STEMS = ("ee", "ee_attitude", "ee_velocity", "ee_angular_velocity")
+
+
 def robot_table(desc: RobotDescription, source: str | None = None) -> dict:
-    """Lower ``desc`` (as ``build_model`` builds it) to the table described above.
+    """Lower ``desc`` (as ``build_model`` builds it) to the table described above: one mount
+    and one end effector per arm (``desc.chains()``), the arms' joints in coordinate order.
 
     ``source`` names the robot file in messages. Raises TableError for a joint kind the table
     has no word for."""
     source = source or _source(desc)
     coordinates = desc.coordinates()
-    mount = {"name": "arm", "position": [f"base.mount_{a}" for a in "xyz"],
-             "rotation": _matrix(np.eye(3))}
-    joints, ees = [], []
-    if desc.arm is None:
-        for i in range(1, desc.n_joints + 1):
-            joints.append({
-                "name": f"joint{i}", "coordinate": coordinates[5 + i].name, "kind": "revolute",
-                "axis": "RZ", "parent": i - 2,
-                "placement": {"mount": 0} if i == 1 else {"dh": f"link{i - 1}"},
-                "body": {"parameters": f"link{i}", "frame": "dh"}, "lower": None, "upper": None})
-        ees.append({"name": "end_effector", "group": "ee", "parent": desc.n_joints - 1,
-                    "placement": {"dh": f"link{desc.n_joints}"}})
-    else:
-        for i, joint in enumerate(desc.arm.joints, start=1):
-            kind = _URDF_KINDS.get(joint.kind)
-            if kind is None:
-                raise TableError(f"{source}: joint {joint.name!r}: kind {joint.kind!r} is not in "
-                                 f"the robot table's format (revolute, continuous, prismatic)")
-            axis = tuple(float(a) for a in joint.axis)
-            aligned = {v: k for k, v in AXES.items() if k[0] == kind[0].upper()}.get(axis)
-            joints.append({
-                "name": joint.name, "coordinate": coordinates[5 + i].name, "kind": kind,
-                "axis": aligned or list(axis), "parent": joint.parent,
-                "placement": {"fixed": _matrix(joint.placement),
-                              "mount": 0 if joint.parent < 0 else None},
-                "body": {"parameters": f"link{i}", "frame": "joint"},
-                "lower": None if joint.lower == -np.inf else float(joint.lower),
-                "upper": None if joint.upper == np.inf else float(joint.upper)})
-        arm = desc.arm
-        ees.append({"name": "end_effector", "group": "ee", "parent": arm.ee_joint,
-                    "placement": {"fixed": _matrix(arm.ee_placement),
-                                  "mount": 0 if arm.ee_joint < 0 else None}})
+    mounts, joints, ees = [], [], []
+    for m, (arm, links, first) in enumerate(desc.arm_links()):
+        prefix = f"{arm.name}." if arm.name else ""
+        position = ([f"{arm.name}.mount_{a}" for a in "xyz"] if desc.arms
+                    else [f"base.mount_{a}" for a in "xyz"])
+        mounts.append({"name": arm.name or "arm", "position": position,
+                       "rotation": _matrix(arm.rotation)})
+        add = _dh_arm if arm.urdf is None else _urdf_arm
+        joints_of_arm, ee = add(source, arm, links, first, m, prefix, coordinates)
+        joints += joints_of_arm
+        suffix = f".{arm.name}" if arm.name else ""
+        ee.update({key: stem + suffix for key, stem in zip(EE_GROUPS, EE_STEMS)})
+        ees.append(ee)
     return {"format": FORMAT, "robot": source,
             "coordinates": [[c.name, c.unit] for c in coordinates],
             "channels": [[c.name, c.unit] for c in desc.channels()],
-            "base": {"parameters": "base"}, "mounts": [mount], "joints": joints,
+            "base": {"parameters": "base"}, "mounts": mounts, "joints": joints,
             "end_effectors": ees}
+
+
+def _dh_arm(source, arm, links, first: int, m: int, prefix: str, coordinates):
+    """The joints and end effector of an arm of DH rows (global link numbers first + k)."""
+    joints = []
+    for k in range(1, len(links) + 1):
+        i = first + k
+        joints.append({
+            "name": f"{prefix}joint{k}", "coordinate": coordinates[5 + i].name,
+            "kind": "revolute", "axis": "RZ", "parent": -1 if k == 1 else i - 2,
+            "placement": {"mount": m} if k == 1 else {"dh": f"link{i - 1}"},
+            "body": {"parameters": f"link{i}", "frame": "dh"}, "lower": None, "upper": None})
+    last = first + len(links)
+    ee = {"name": f"{prefix}end_effector", "parent": last - 1, "placement": {"dh": f"link{last}"}}
+    return joints, ee
+
+
+def _urdf_arm(source, arm, links, first: int, m: int, prefix: str, coordinates):
+    """The joints and end effector of a URDF arm (its parents offset by ``first``)."""
+    joints = []
+    for k, joint in enumerate(arm.urdf.joints, start=1):
+        i = first + k
+        kind = _URDF_KINDS.get(joint.kind)
+        if kind is None:
+            raise TableError(f"{source}: joint {joint.name!r}: kind {joint.kind!r} is not in "
+                             f"the robot table's format (revolute, continuous, prismatic)")
+        axis = tuple(float(a) for a in joint.axis)
+        aligned = {v: key for key, v in AXES.items() if key[0] == kind[0].upper()}.get(axis)
+        joints.append({
+            "name": prefix + joint.name, "coordinate": coordinates[5 + i].name, "kind": kind,
+            "axis": aligned or list(axis),
+            "parent": -1 if joint.parent < 0 else first + joint.parent,
+            "placement": {"fixed": _matrix(joint.placement),
+                          "mount": m if joint.parent < 0 else None},
+            "body": {"parameters": f"link{i}", "frame": "joint"},
+            "lower": None if joint.lower == -np.inf else float(joint.lower),
+            "upper": None if joint.upper == np.inf else float(joint.upper)})
+    urdf = arm.urdf
+    ee = {"name": f"{prefix}end_effector",
+          "parent": -1 if urdf.ee_joint < 0 else first + urdf.ee_joint,
+          "placement": {"fixed": _matrix(urdf.ee_placement),
+                        "mount": m if urdf.ee_joint < 0 else None}}
+    return joints, ee
 
 
 # -- the reference reading: the pinocchio model of a table -------------------------------------
@@ -232,7 +267,8 @@ def check_table(table: dict) -> None:
         if why:
             raise TableError(f"{source}: mount {mount['name']!r}: rotation {why}")
     words = [j["name"] for j in joints] + [e["name"] for e in table["end_effectors"]] \
-        + [e["group"] for e in table["end_effectors"]] + [m["name"] for m in table["mounts"]]
+        + [e[key] for e in table["end_effectors"] for key in EE_GROUPS] \
+        + [m["name"] for m in table["mounts"]]
     for word in words:
         if not word or any(ch.isspace() for ch in word):
             raise TableError(f"{source}: name {word!r}: the table's names must be non-empty "
@@ -258,7 +294,7 @@ def check_table(table: dict) -> None:
         lo, hi = joint["lower"], joint["upper"]
         if lo is not None and hi is not None and not lo <= hi:
             raise TableError(f"{source}: {where}: limits [{lo!r}, {hi!r}] are empty")
-    groups = [ee["group"] for ee in table["end_effectors"]]
+    groups = [ee[key] for ee in table["end_effectors"] for key in EE_GROUPS]
     if not groups or len(set(groups)) != len(groups):
         raise TableError(f"{source}: end_effectors: need at least one, with distinct groups")
     for ee in table["end_effectors"]:
@@ -296,10 +332,10 @@ def check(desc: RobotDescription, table: dict | None = None, samples: int = 3) -
     check_table(table)
     source = table["robot"]
     model, frames = model_from_table(table, desc.to_parameters())
-    reference, ee = build_model(desc)
+    reference, ees = build_model(desc)
     why = _same_model(model, reference)
-    if why is None and frames[0] != ee:
-        why = "end-effector frame index differs"
+    if why is None and frames != ees:
+        why = "end-effector frame indices differ"
     if why is None:
         rng = np.random.default_rng(24)
         da, db = model.createData(), reference.createData()
@@ -338,7 +374,7 @@ def to_text(table: dict) -> str:
         base PREFIX
         mount NAME PX PY PZ R00 R01 ... R22          (position parameter names, rotation bits)
         joint NAME COORD KIND AXIS PARENT PLACEMENT BODY FRAME LOWER UPPER
-        ee NAME GROUP PARENT PLACEMENT
+        ee NAME GROUP ATTITUDE_GROUP VELOCITY_GROUP ANGULAR_VELOCITY_GROUP PARENT PLACEMENT
 
     AXIS is X, Y or Z, or ``U AX AY AZ``; PLACEMENT is ``dh PREFIX``, ``mount M`` or ``fixed M
     H00 ... H33`` (M = -1: no mount)."""
@@ -356,5 +392,6 @@ def to_text(table: dict) -> str:
                      f"{_placement_text(j['placement'])} {j['body']['parameters']} "
                      f"{j['body']['frame']} {_bits(j['lower'], -np.inf)} {_bits(j['upper'], np.inf)}")
     for ee in table["end_effectors"]:
-        lines.append(f"ee {ee['name']} {ee['group']} {ee['parent']} {_placement_text(ee['placement'])}")
+        groups = " ".join(ee[key] for key in EE_GROUPS)
+        lines.append(f"ee {ee['name']} {groups} {ee['parent']} {_placement_text(ee['placement'])}")
     return "\n".join(lines) + "\n"

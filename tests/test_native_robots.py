@@ -4,7 +4,8 @@
 
 For UR5 and Panda (example-robot-data, Panda's fingers locked), the 2-joint planar arm
 (spacerobot/data/planar_arm.toml, an unaligned joint axis) and the paper's arm as URDF
-(spacerobot/data/paper_arm.toml): fmpy validates both builds with 0 problems; each native FMU
+(spacerobot/data/paper_arm.toml), and the two dual-arm presets (dual_paper.toml: two paper arms,
+nq = 12; dual_ur5.toml: two UR5 arms, nq = 18): fmpy validates both builds with 0 problems; each native FMU
 computes what its twin computes on fixed random inputs and through the master (6 s closed
 loop, FSMC and SMC); each runs under ``env -i`` in the C host. The binaries are those of
 ``make native``: a robot is data (resources/native/), so these builds compile nothing.
@@ -38,7 +39,7 @@ from study.example import erd_robot_file, erd_robots
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 DATA = ROOT / "spacerobot" / "data"
-ROBOTS = ["ur5", "panda", "planar_arm", "paper_arm"]
+ROBOTS = ["ur5", "panda", "planar_arm", "paper_arm", "dual_paper", "dual_ur5"]
 HOST = ROOT / "build" / "hosts" / "fmi2host"
 STEP, STEPS = 1e-3, 20
 #: the inputs of each block (the cross-check's groups); Trajectory and Disturbance have none
@@ -46,6 +47,8 @@ INPUTS = {"Plant": ("u", "d"), "Controller": ("q", "qd", "q_des", "qd_des", "qdd
 
 
 def robot_file(name: str, folder: Path) -> Path:
+    if name == "dual_ur5" and erd_robots() is None:
+        pytest.skip("example-robot-data is not installed (pip install '.[test]')")
     if name in ("ur5", "panda"):
         if erd_robots() is None:
             pytest.skip("example-robot-data is not installed (pip install '.[test]')")
@@ -264,7 +267,7 @@ def test_a_bad_robot_file_is_one_line_in_the_loaders_words(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text((DATA / "planar_arm.toml").read_text().replace("planar_arm.urdf", "gone.urdf"))
     err = _refused(capsys, tmp_path / "out", ["--robot", str(bad)])
-    assert err.startswith(f"native build: {bad}: {tmp_path / 'gone.urdf'}: not a URDF pinocchio can read")
+    assert err.startswith(f"native build: {bad}: {tmp_path / 'gone.urdf'}: no such URDF file")
 
 
 @pytest.mark.skipif(shutil.which("c++") is None and shutil.which("g++") is None,

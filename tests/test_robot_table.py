@@ -21,12 +21,17 @@ from spacerobot.dynamics import build_model
 from study.example import erd_robot_file, erd_robots
 
 DATA = Path(__file__).resolve().parent.parent / "spacerobot" / "data"
-ROBOTS = ["paper", "paper_arm", "planar_arm", "ur5", "panda"]
+ROBOTS = ["paper", "paper_arm", "planar_arm", "ur5", "panda", "dual_paper", "dual_ur5"]
 
 
 def load(name: str, folder: Path) -> robot.RobotDescription:
     if name == "paper":
         return robot.nominal()
+    if name in ("ur5", "panda", "dual_ur5"):
+        if erd_robots() is None:
+            pytest.skip("example-robot-data is not installed (pip install '.[test]')")
+        if name == "dual_ur5":
+            return robot.load(DATA / "dual_ur5.toml")
     if name in ("ur5", "panda"):
         if erd_robots() is None:
             pytest.skip("example-robot-data is not installed (pip install '.[test]')")
@@ -39,10 +44,11 @@ def test_the_model_of_the_table_is_build_models(tmp_path, name):
     desc = load(name, tmp_path)
     table = json.loads(json.dumps(robot_table.robot_table(desc)))  # plain data, no numpy
     model, frames = robot_table.model_from_table(table, desc.to_parameters())
-    reference, ee = build_model(desc)
+    reference, ees = build_model(desc)
     assert robot_table._same_model(model, reference) is None
     assert [model.names[j] for j in range(model.njoints)] == list(reference.names)
-    assert frames == [ee] and model.frames[ee].name == reference.frames[ee].name
+    assert frames == ees and len(ees) == len(desc.chains())
+    assert [model.frames[f].name for f in frames] == [reference.frames[f].name for f in ees]
     rng = np.random.default_rng(7)
     for _ in range(5):
         q = rng.uniform(-1.5, 1.5, model.nq)

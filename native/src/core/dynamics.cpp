@@ -31,6 +31,7 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/centroidal.hpp>
 #include <pinocchio/algorithm/energy.hpp>
+#include <pinocchio/math.hpp>
 
 #ifndef NATIVE_BASE_SPHERICAL
 #define NATIVE_BASE_SPHERICAL 0
@@ -242,6 +243,23 @@ void Dynamics::end_effector_position(int k, const double* q, double* p) {
     pinocchio::forwardKinematics(m.model, m.data, m.q);
     const Eigen::Vector3d t = pinocchio::updateFramePlacement(m.model, m.data, m.ee.at(k)).translation();
     for (int a = 0; a < 3; ++a) p[a] = t[a];
+}
+
+void Dynamics::end_effector_state(int k, const double* q, const double* qd, double* out) {
+    Impl& m = *impl_;
+    m.load(m.q, q);
+    m.load(m.v, qd);
+    const pinocchio::FrameIndex frame = m.ee.at(k);
+    pinocchio::forwardKinematics(m.model, m.data, m.q, m.v);
+    const SE3& pose = pinocchio::updateFramePlacement(m.model, m.data, frame);
+    const auto twist = pinocchio::getFrameVelocity(m.model, m.data, frame, pinocchio::LOCAL_WORLD_ALIGNED);
+    const Eigen::Vector3d rpy = pinocchio::rpy::matrixToRpy(pose.rotation());
+    for (int a = 0; a < 3; ++a) {
+        out[a] = pose.translation()[a];
+        out[3 + a] = rpy[a];
+        out[6 + a] = twist.linear()[a];
+        out[9 + a] = twist.angular()[a];
+    }
 }
 
 void Dynamics::momentum(const double* q, const double* qd, double* linear, double* angular) {

@@ -32,6 +32,9 @@ public:
     int end_effectors() const;
     // position (m, inertial frame) of end-effector frame k
     void end_effector_position(int k, const double* q, double* p);
+    // RobotDynamics.end_effector_state: position (m), orientation as the base's Euler angles
+    // phi theta psi (rad), velocity of the origin (m/s), angular velocity (rad/s), all inertial
+    void end_effector_state(int k, const double* q, const double* qd, double* out12);
     // total linear momentum (kg m/s), angular momentum about the system CoM (kg m^2/s), inertial
     void momentum(const double* q, const double* qd, double* linear, double* angular);
     // T = qd^T H qd / 2 (J)

@@ -139,8 +139,8 @@ RobotTable RobotTable::parse(const std::string& text, const std::string& where) 
         Line line(raw, where + ", line " + std::to_string(number));
         const std::string key = line.word("record");
         if (!header) {
-            if (key != "robot-table" || line.integer("format") != 1)
-                line.fail("not a robot table of format 1 (spacerobot.robot_table.to_text)");
+            if (key != "robot-table" || line.integer("format") != 2)
+                line.fail("not a robot table of format 2 (spacerobot.robot_table.to_text)");
             header = true;
         } else if (key == "coordinate" || key == "channel") {
             Named n;
@@ -189,6 +189,9 @@ RobotTable RobotTable::parse(const std::string& text, const std::string& where) 
             FrameSpec f;
             f.name = line.word("frame name");
             f.group = line.word("output group");
+            f.attitude_group = line.word("attitude output group");
+            f.velocity_group = line.word("velocity output group");
+            f.angular_velocity_group = line.word("angular velocity output group");
             f.parent = line.integer("parent");
             f.placement = placement(line);
             check_placement(f.placement, t, line);

@@ -55,7 +55,9 @@ struct JointSpec {
 };
 
 struct FrameSpec {
-    std::string name, group;    // group: the output group of its position ("ee")
+    std::string name, group;    // group: the output group of its position ("ee", "ee.left")
+    // the output groups of its orientation (phi theta psi), velocity and angular velocity
+    std::string attitude_group, velocity_group, angular_velocity_group;
     int parent = -1;
     Placement placement;
 };

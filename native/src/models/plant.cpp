@@ -19,8 +19,12 @@ public:
           angular_(fmu.group("angular_momentum", {"x", "y", "z"})), kinetic_(fmu.vr("kinetic_energy")),
           max_step_(fmu.vr("max_step")), robot_names_(core::robot_parameter_names(fmu.info.robot)) {
         for (const auto& name : robot_names_) fmu.vr(name);  // every robot parameter exists
-        for (const core::FrameSpec& f : fmu.info.robot.end_effectors)  // one output group per frame
+        for (const core::FrameSpec& f : fmu.info.robot.end_effectors) {  // four groups per frame
             ee_.push_back(fmu.group(f.group, {"x", "y", "z"}));
+            ee_.push_back(fmu.group(f.attitude_group, {"phi", "theta", "psi"}));
+            ee_.push_back(fmu.group(f.velocity_group, {"x", "y", "z"}));
+            ee_.push_back(fmu.group(f.angular_velocity_group, {"x", "y", "z"}));
+        }
         derived_.assign(fmu.reals.size(), false);
         for (const auto& group : ee_)
             for (fmi2ValueReference v : group) derived_[v] = true;
@@ -64,10 +68,10 @@ public:
         if (!plant_) throw std::runtime_error("the model is not configured");
         const double* q = state_.data();
         const double* qd = state_.data() + nq_;
-        double p[3], linear[3], angular[3];
-        for (size_t k = 0; k < ee_.size(); ++k) {
-            plant_->dyn.end_effector_position(static_cast<int>(k), q, p);
-            store(fmu_, ee_[k], p);
+        double state[12], linear[3], angular[3];
+        for (size_t k = 0; 4 * k < ee_.size(); ++k) {  // fmus/plant/plant.py END_EFFECTOR
+            plant_->dyn.end_effector_state(static_cast<int>(k), q, qd, state);
+            for (int i = 0; i < 4; ++i) store(fmu_, ee_[4 * k + i], state + 3 * i);
         }
         plant_->dyn.momentum(q, qd, linear, angular);
         store(fmu_, momentum_, linear);
@@ -114,7 +118,8 @@ private:
     const int n_, nq_;
     const std::vector<std::string> coords_;
     const std::vector<fmi2ValueReference> q_, qd_, q0_, qd0_, u_, d_, momentum_, angular_;
-    std::vector<std::vector<fmi2ValueReference>> ee_;  // per end-effector frame: <group>.x/y/z
+    // per end-effector frame, four groups: position, attitude, velocity, angular velocity
+    std::vector<std::vector<fmi2ValueReference>> ee_;
     std::vector<int> outside_;                         // joints outside their limits (last step)
     const fmi2ValueReference kinetic_, max_step_;
     const std::vector<std::string> robot_names_;
