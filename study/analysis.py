@@ -13,7 +13,7 @@ import numpy as np
 
 from spacerobot.config import COORDINATES
 
-from . import measures
+from . import measures, verdicts
 
 #: End of the manoeuvre (s): a second horizon for the ITAE, from the same runs.
 ITAE_20 = 20.0
@@ -60,7 +60,7 @@ def analyse(runs: dict[str, Signals], window: float) -> dict:
     """All the per-case numbers of the report from the runs ``{case: Signals}``; ``window``
     (s) is the steady-state window, the last ``window`` seconds."""
     res = {"itae": {}, "itae20": {}, "peak": {}, "tv": {}, "hf": {}, "deviation": {},
-           "settled": {}, "sliding": {}}
+           "settled": {}, "sliding": {}, "bounds": {}, "surfaces": {}}
     for case, (t, e, u, s) in runs.items():
         res["itae"][case] = measures.itae(t, e)
         res["itae20"][case] = measures.itae(t, e, ITAE_20) if t[-1] >= ITAE_20 else None
@@ -72,6 +72,9 @@ def analyse(runs: dict[str, Signals], window: float) -> dict:
         res["settled"][case] = np.max(np.abs(e[measures.window(t, window)]), axis=0) / np.maximum(
             np.abs(e[0]), 1e-300)
         res["sliding"][case] = sliding_summary(t, s)
+        # the verdicts of Fig. 8 and 9 on this run (the figures compute them the same way)
+        res["bounds"][case] = verdicts.actuation_bounds(t, u, window)
+        res["surfaces"][case] = verdicts.sliding_convergence(t, s, window)
     t = next(iter(runs.values())).t
     res.update(stop=float(t[-1]), step=float(t[1] - t[0]), n=len(t), window=min(window, t[-1]))
     return res

@@ -24,7 +24,7 @@ from spacerobot.variants import INITIAL_DEVIATION, STEP, STOP_TIME
 from spacerobot.simulation import ClosedLoop
 from spacerobot.trajectory import quintic
 
-from . import paper
+from . import paper, verdicts
 from .analysis import HF_CUTOFF, ITAE_20, REACH_TOL
 from .fit import DIGITS
 
@@ -152,15 +152,14 @@ def setup_facts(res: dict, loops: dict[str, ClosedLoop]) -> dict:
 
 
 def fuzzy_facts(scn: ClosedLoop) -> dict:
-    """The FSMC's fuzzy map: is it the identity on [-range, range], saturated outside?"""
+    """The FSMC's fuzzy map: is it the identity on [-range, range], saturated outside?
+    (``verdicts.fuzzy_identity``, which Fig. 3c's title states too.)"""
     fz = scn.controller.fuzzy
-    s = np.linspace(-fz.input_range, fz.input_range, 2001)
-    err = float(np.max(np.abs(fz(s) - s)))
-    outside = fz(np.array([-2.0, 2.0]) * fz.input_range)
+    v = verdicts.fuzzy_identity(fz)
     return {"n_sets": fz.n_sets, "input_range": fz.input_range,
             "output_range": fz.output_range, "is_partition": bool(fz.is_partition),
-            "identity_error": err, "is_identity": err <= 1e-12 * fz.input_range,
-            "saturates": bool(np.allclose(np.abs(outside), fz.output_range))}
+            "identity_error": v["identity_error"], "is_identity": v["is_identity"],
+            "saturates": v["saturates"], "words": v["words"]}
 
 
 def table4_facts(itae: dict) -> dict:
@@ -264,6 +263,8 @@ def sliding_facts(res: dict, loops: dict[str, ClosedLoop], fuzzy: dict) -> dict:
         "g_h": float(np.max(gains.g) * res["step"]),
         "reach_tol": REACH_TOL, "reach": reach,
         "fsmc_expected_reach": float(np.max(np.log(1.0 / REACH_TOL) / rate)),
+        # Fig. 9's verdict on its run: verdicts.sliding_convergence over the window
+        "surfaces": {c: res["surfaces"][c] for c in nominal},
     }
 
 
@@ -289,11 +290,11 @@ def steady_facts(res: dict, loops: dict[str, ClosedLoop]) -> dict:
     cases = {}
     for case in paper.PAPER_VARIANTS:
         peak = dict(zip(CHANNELS, np.asarray(res["peak"][case], dtype=float)))
-        groups = {g: bool(max(peak[ch] for ch in chs) <= b)
-                  for g, chs, b, _ in paper.STEADY_STATE_BOUNDS}
+        bounds = res["bounds"][case]  # verdicts.actuation_bounds: Fig. 8's title too
+        groups = {g["group"]: g["within_window"] for g in bounds["groups"]}
         share = max(peak[ch] / b for _, chs, b, _ in paper.STEADY_STATE_BOUNDS for ch in chs)
         cases[case] = {"within": all(groups.values()), "groups": groups,
-                       "worst_share": float(share)}
+                       "worst_share": float(share), "bounds": bounds}
     amp = np.abs(np.asarray(loops["fsmc-disturbance"].disturbance.amplitude, dtype=float))
     peak_d = np.asarray(res["peak"]["fsmc-disturbance"], dtype=float)
     over_amp = peak_d[amp > 0] / amp[amp > 0]
@@ -402,10 +403,20 @@ def horizon_sensitivity_facts(res: dict) -> dict:
     """Median ITAE over [0, 20 s] / over [0, T] per case, and its minimum without disturbance."""
     if not all(v is not None for v in res["itae20"].values()):
         return {"available": False}
-    med = {c: float(np.median(np.asarray(res["itae20"][c]) / np.asarray(res["itae"][c])))
-           for c in paper.PAPER_VARIANTS}
+    ratio = {c: np.asarray(res["itae20"][c]) / np.asarray(res["itae"][c])
+             for c in paper.PAPER_VARIANTS}
+    med = {c: float(np.median(r)) for c, r in ratio.items()}
+    # the largest change |1 - ITAE(20) / ITAE(T)| over every column of every undisturbed row,
+    # and where it is (the report's "at most"), besides the median change of those rows
+    undisturbed = [c for c in paper.PAPER_VARIANTS if not c.endswith("disturbance")]
+    change = {c: np.abs(1.0 - ratio[c]) for c in undisturbed}
+    case = max(undisturbed, key=lambda c: float(np.max(change[c])))
+    column = COORDINATES[int(np.argmax(change[case]))]
     return {"available": True, "median": med,
-            "undisturbed_min": min(v for c, v in med.items() if not c.endswith("disturbance"))}
+            "undisturbed_min": min(med[c] for c in undisturbed),
+            "undisturbed_max_change": float(np.max(change[case])),
+            "undisturbed_max_change_at": {"case": case, "column": column},
+            "undisturbed_median_change": float(np.median(np.concatenate(list(change.values()))))}
 
 
 def study_facts(res: dict, loops: dict[str, ClosedLoop], run: dict) -> dict:

@@ -21,7 +21,7 @@ from spacerobot.config import CHANNELS, COORDINATES  # noqa: E402
 from spacerobot.fuzzy import LABELS, FuzzyMap  # noqa: E402
 from spacerobot.kinematics import end_effector_position  # noqa: E402
 
-from . import paper  # noqa: E402
+from . import paper, verdicts  # noqa: E402
 
 SYMBOL = {"x": "x", "y": "y", "z": "z", "phi": r"$\phi$", "theta": r"$\theta$",
           "psi": r"$\psi$", "th1": r"$\theta_1$", "th2": r"$\theta_2$", "th3": r"$\theta_3$"}
@@ -36,6 +36,8 @@ DPI = 110
 
 
 def _save(fig, out: Path) -> Path:
+    """Write ``fig`` to ``out`` atomically and close it (tests/test_figures.py checks every
+    figure's texts and labels here, before it is written)."""
     out = Path(out)
     tmp = out.with_name(out.stem + ".tmp.png")
     # zlib level 1 instead of Pillow's 6: a fifth of the encoding time for files ~1.3x larger
@@ -105,30 +107,36 @@ def _finish(ax, ylabel: str, xlabel: str = "time t [s]", legend: bool = True):
         ax.legend(fontsize=8, loc="best")
 
 
-def fig3c_fuzzy_map(out: Path) -> Path:
-    """Fig. 3: input sets, output singletons and the overall input-output curve, with sgn."""
-    fmap = FuzzyMap()
-    s = np.linspace(-8, 8, 1601)
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+S_UNIT = "m/s or rad/s"
+
+
+def fig3c_fuzzy_map(out: Path, fmap: FuzzyMap | None = None) -> Path:
+    """Fig. 3: input sets, output singletons and the overall input-output curve, with sgn. The
+    verdict on the curve (identity? saturated?) is ``verdicts.fuzzy_identity`` of the map."""
+    fmap = fmap or FuzzyMap()
+    s = np.linspace(-1.6 * fmap.input_range, 1.6 * fmap.input_range, 1601)
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.6))
     mu = fmap.memberships(s)
     for k, label in enumerate(LABELS):
         axes[0].plot(s, mu[:, k], label=label)
     axes[0].set_title("(a) input membership functions of s")
-    _finish(axes[0], "membership degree [-]", "sliding surface s [1/s of the coordinate]")
+    _finish(axes[0], "membership degree [-]", f"sliding surface s [{S_UNIT}]")
     axes[1].stem(fmap.output_centres, np.ones(7), basefmt=" ")
     for c, label in zip(fmap.output_centres, LABELS):
         axes[1].annotate(label, (c, 1.02), ha="center", fontsize=8)
     axes[1].set_ylim(0, 1.15)
     axes[1].set_title(r"(b) output singletons of $\Delta u$")
-    _finish(axes[1], "membership degree [-]", r"fuzzy output $\Delta u$ [-]", legend=False)
+    _finish(axes[1], "membership degree [-]", rf"fuzzy output $\Delta u$ [{S_UNIT}]",
+            legend=False)
     axes[2].plot(s, fmap(s), lw=2.2, label=r"fuzzy map $\Delta u(s)$")
     axes[2].plot(s, s, "k:", lw=1, label="identity $s$")
     axes[2].plot(s, np.sign(s), "r--", lw=1, label="sgn(s) (SMC)")
-    axes[2].set_title("(c) overall curve: identity on [-5, 5], saturated outside")
-    _finish(axes[2], r"$\Delta u$ [-]", "sliding surface s")
-    fig.suptitle("Fig. 3 - fuzzy logic controller of the FSMC (7 triangular sets, width 5/3, "
-                 "singletons, weighted average)")
-    _layout(fig, left=0.050, right=0.989, bottom=0.139, top=0.837, wspace=0.20, hspace=0.20)
+    axes[2].set_title("(c) overall curve:\n" + verdicts.fuzzy_identity(fmap)["words"],
+                      fontsize=11)
+    _finish(axes[2], rf"$\Delta u$ [{S_UNIT}]", f"sliding surface s [{S_UNIT}]")
+    fig.suptitle(f"Fig. 3 - fuzzy logic controller of the FSMC ({fmap.n_sets} triangular sets, "
+                 f"half-width {fmap.width:.4g}, singletons, weighted average)")
+    _layout(fig, left=0.050, right=0.989, bottom=0.125, top=0.800, wspace=0.22, hspace=0.20)
     return _save(fig, out)
 
 
@@ -136,20 +144,21 @@ def _q(data, prefix, names):
     return [data[f"{prefix}.{n}"] for n in names]
 
 
-def fig6_desired(data: dict, out: Path) -> Path:
-    """Fig. 6: desired base position and attitude, desired joint angles (quintic, 20 s)."""
+def fig6_desired(data: dict, out: Path, t0: float = 0.0, tf: float = 20.0) -> Path:
+    """Fig. 6: desired base position and attitude, desired joint angles (quintic from t0 to
+    tf, the trajectory the run used: ``study.facts`` setup.trajectory)."""
     t = data["time"]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     for ax, (group, names), unit in zip(axes, GROUPS.items(), ("m", "rad", "rad")):
         for n, c in zip(names, COLORS):
             _plot(ax, t, data[f"Trajectory.q_des.{n}"], color=c, label=f"{SYMBOL[n]} desired")
-        ax.axvline(20.0, color="grey", lw=0.8, ls=":")
+        ax.axvline(tf, color="grey", lw=0.8, ls=":")
         _finish(ax, f"desired {group} [{unit}]")
     axes[0].set_title("(a) desired base position")
-    axes[1].set_title("(a) desired base attitude (roll, pitch, yaw)")
-    axes[2].set_title("(b) desired joint angles")
-    fig.suptitle("Fig. 6 - desired trajectories: fifth-order polynomials, t0 = 0, tf = 20 s "
-                 "(dotted), then hold")
+    axes[1].set_title("(b) desired base attitude (roll, pitch, yaw)")
+    axes[2].set_title("(c) desired joint angles")
+    fig.suptitle(f"Fig. 6 - desired trajectories: fifth-order polynomials, t0 = {t0:g} s, "
+                 f"tf = {tf:g} s (dotted), then hold")
     _layout(fig, left=0.055, right=0.990, bottom=0.139, top=0.837, wspace=0.22, hspace=0.20)
     return _save(fig, out)
 
@@ -193,7 +202,7 @@ def fig7_tracking(data: dict, out: Path, case: str) -> Path:
     ax.set_zlabel("z [m]")
     ax.set_title("(d) end-effector path, inertial frame")
     ax.legend(fontsize=8)
-    fig.suptitle(f"Fig. 7 - trajectory tracking with the fitted initial deviation ({case})")
+    fig.suptitle(f"Fig. 7 - trajectory tracking from the initial deviation ({case})")
     _layout(fig, left=0.060, right=0.989, bottom=0.059, top=0.932, wspace=0.16, hspace=0.20)
     return _save(fig, out)
 
@@ -205,13 +214,15 @@ def _bound_of(channel: str) -> float:
     raise KeyError(channel)
 
 
-def fig8_actuation(data: dict, out: Path, case: str) -> Path:
-    """Fig. 8: joint torques, base thrust, base torques; full range and zoom on the bounds."""
+def fig8_actuation(data: dict, out: Path, case: str, window: float = 10.0) -> Path:
+    """Fig. 8: joint torques, base thrust, base torques; full range and zoom on the bounds. The
+    title's verdict is ``verdicts.actuation_bounds`` of the run (steady state: the last
+    ``window`` s), the one the report states."""
     t = data["time"]
     fig, axes = plt.subplots(2, 3, figsize=(15, 7.5), sharex=True)
-    panels = ((("tau1", "tau2", "tau3"), "(a) joint torques", "N m"),
-              (("force_x", "force_y", "force_z"), "(b) base thrust forces (inertial)", "N"),
-              (("torque_x", "torque_y", "torque_z"), "(c) base torques (body frame)", "N m"))
+    panels = ((("tau1", "tau2", "tau3"), "joint torques", "N m"),
+              (("force_x", "force_y", "force_z"), "base thrust (inertial)", "N"),
+              (("torque_x", "torque_y", "torque_z"), "base torques (body frame)", "N m"))
     for col, (channels, title, unit) in enumerate(panels):
         bound = _bound_of(channels[0])
         for row in range(2):
@@ -221,37 +232,45 @@ def fig8_actuation(data: dict, out: Path, case: str) -> Path:
             for sgn in (1, -1):
                 ax.axhline(sgn * bound, color="k", ls="--", lw=0.8,
                            label=f"paper bound +-{bound:g} {unit}" if sgn > 0 else None)
+            label = "abcdef"[3 * row + col]
             if row == 1:
                 ax.set_ylim(-1.6 * bound, 1.6 * bound)
-                ax.set_title(f"{title}: zoom on the paper's +-{bound:g} {unit}")
-                _finish(ax, f"[{unit}]", legend=False)
+                ax.set_title(f"({label}) {title}: zoom, +-{bound:g} {unit}")
+                _finish(ax, f"{title.split(' (')[0]} [{unit}]", legend=False)
             else:
-                ax.set_title(f"{title}: full range")
-                _finish(ax, f"[{unit}]", xlabel="")
-    fig.suptitle(f"Fig. 8 - actuation ({case}): large at first because of the initial "
-                 "deviation, then within the paper's bounds")
-    _layout(fig, left=0.056, right=0.990, bottom=0.078, top=0.909, wspace=0.22, hspace=0.16)
+                ax.set_title(f"({label}) {title}: full range")
+                _finish(ax, f"{title.split(' (')[0]} [{unit}]", xlabel="")
+    verdict = verdicts.actuation_bounds(t, np.column_stack(
+        [data[f"Controller.u.{ch}"] for ch in CHANNELS]), window)
+    fig.suptitle(f"Fig. 8 - actuation ({case}): {verdict['words']}")
+    _layout(fig, left=0.056, right=0.990, bottom=0.078, top=0.909, wspace=0.24, hspace=0.16)
     return _save(fig, out)
 
 
-def fig9_sliding(data: dict, out: Path, case: str) -> Path:
-    """Fig. 9: sliding surfaces of base position and attitude, and of the joints."""
+def fig9_sliding(data: dict, out: Path, case: str, window: float = 10.0) -> Path:
+    """Fig. 9: sliding surfaces of base position and attitude, and of the joints. The title's
+    verdict is ``verdicts.sliding_convergence`` of the run (over the last ``window`` s), which
+    also says when the log axis floors values."""
     t = data["time"]
     fig, axes = plt.subplots(2, 2, figsize=(13, 7.5), sharex=True)
-    groups = ((GROUPS["position"] + GROUPS["attitude"], "(a) base position and attitude"),
-              (GROUPS["joints"], "(b) manipulator joints"))
+    groups = ((GROUPS["position"] + GROUPS["attitude"], "base position and attitude"),
+              (GROUPS["joints"], "manipulator joints"))
     colors = COLORS + ("tab:red", "tab:purple", "tab:brown")
+    floor = verdicts.LOG_FLOOR
     for col, (names, title) in enumerate(groups):
         for n, c in zip(names, colors):
             s = data[f"Controller.s.{n}"]
             _plot(axes[0, col], t, s, color=c, lw=1.2, label=f"$s$ of {SYMBOL[n]}")
-            _plot(axes[1, col], t, np.maximum(np.abs(s), 1e-12), color=c, lw=1.0, semilogy=True,
-                                  label=f"$|s|$ of {SYMBOL[n]}")
-        axes[0, col].set_title(f"{title}: s = de/dt + Kp e + Ki int e")
-        _finish(axes[0, col], "s [m/s or rad/s]", xlabel="")
-        axes[1, col].set_title(f"{title}: |s|, log scale")
-        _finish(axes[1, col], "|s| [m/s or rad/s]")
-    fig.suptitle(f"Fig. 9 - sliding surfaces ({case}): converge to the origin and stay there")
+            _plot(axes[1, col], t, np.maximum(np.abs(s), floor), color=c, lw=1.0, semilogy=True,
+                  label=f"$|s|$ of {SYMBOL[n]}")
+        axes[0, col].set_title(f"({'ab'[col]}) {title}: s = de/dt + Kp e + Ki int e")
+        _finish(axes[0, col], f"s [{S_UNIT}]", xlabel="")
+        axes[1, col].set_title(f"({'cd'[col]}) {title}: |s|, log scale")
+        _finish(axes[1, col], f"|s| [{S_UNIT}]")
+    verdict = verdicts.sliding_convergence(
+        t, np.column_stack([data[f"Controller.s.{n}"] for n in COORDINATES]), window)
+    note = f"; {verdict['floor_words']}" if verdict["floor_words"] else ""
+    fig.suptitle(f"Fig. 9 - sliding surfaces ({case}): {verdict['words']}{note}")
     _layout(fig, left=0.071, right=0.988, bottom=0.078, top=0.909, wspace=0.19, hspace=0.16)
     return _save(fig, out)
 
@@ -263,7 +282,7 @@ def fig10_disturbance(data: dict, out: Path, case: str, other: dict | None = Non
     fig, axes = plt.subplots(2, 3, figsize=(15, 8), sharex=True)
     panels = ((GROUPS["joints"], "(a) joint angle errors", "rad"),
               (GROUPS["position"], "(b) base position errors", "m"),
-              (GROUPS["attitude"], "(b') base attitude errors", "rad"))
+              (GROUPS["attitude"], "(c) base attitude errors", "rad"))
     for ax, (names, title, unit) in zip(axes[0], panels):
         for n, c in zip(names, COLORS):
             e = data[f"Trajectory.q_des.{n}"] - data[f"Plant.q.{n}"]
@@ -273,11 +292,11 @@ def fig10_disturbance(data: dict, out: Path, case: str, other: dict | None = Non
                 _plot(ax, t, e2, color=c, lw=0.9, ls="--",
                         label=f"$e$ {SYMBOL[n]} {other_case.split('-')[0].upper()}")
         ax.set_title(title)
-        _finish(ax, f"error e = q_des - q [{unit}]", xlabel="")
+        _finish(ax, f"error q_des - q [{unit}]", xlabel="")
         ax.legend(fontsize=7, ncol=2)
-    panels = ((("tau1", "tau2", "tau3"), "(c) joint torques", "N m"),
-              (("force_x", "force_y", "force_z"), "(d) base thrust forces", "N"),
-              (("torque_x", "torque_y", "torque_z"), "(d) base torques", "N m"))
+    panels = ((("tau1", "tau2", "tau3"), "(d) joint torques", "N m"),
+              (("force_x", "force_y", "force_z"), "(e) base thrust", "N"),
+              (("torque_x", "torque_y", "torque_z"), "(f) base torques", "N m"))
     for ax, (channels, title, unit) in zip(axes[1], panels):
         bound = _bound_of(channels[0])
         for ch, c in zip(channels, COLORS):
@@ -286,7 +305,7 @@ def fig10_disturbance(data: dict, out: Path, case: str, other: dict | None = Non
         ax.axhline(-bound, color="k", ls="--", lw=0.8)
         ax.set_ylim(-2.0 * bound, 2.0 * bound)
         ax.set_title(f"{title} ({case.split('-')[0].upper()}), zoom")
-        _finish(ax, f"[{unit}]")
+        _finish(ax, f"{title[4:]} [{unit}]")
     fig.suptitle(f"Fig. 10 - tracking errors and actuation with the external disturbance ({case}"
                  + (f"; dashed: {other_case}" if other is not None else "") + ")")
     _layout(fig, left=0.062, right=0.990, bottom=0.073, top=0.915, wspace=0.27, hspace=0.16)
@@ -295,13 +314,16 @@ def fig10_disturbance(data: dict, out: Path, case: str, other: dict | None = Non
 
 def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
                       zoom: tuple[float, float] | None = None) -> Path:
-    """Fig. 11: every actuation channel, FSMC against SMC (SMC drawn first, behind)."""
+    """Fig. 11: every actuation channel, FSMC against SMC (SMC drawn first, behind). The y
+    range of each panel is fitted to t >= 2 s (``verdicts.y_range``); the title says the
+    transient is clipped only where it is, with its largest |u|."""
     t = fsmc["time"]
     fig, axes = plt.subplots(3, 3, figsize=(15, 9.5), sharex=True)
     units = {"force": "N", "torque": "N m", "tau": "N m"}
     keep = t >= (zoom[0] if zoom else t[0])
     keep &= t <= (zoom[1] if zoom else t[-1])
-    settled = t >= min(2.0, t[-1] / 2)
+    fit_from = min(2.0, t[-1] / 2)
+    clipped = []
     for k, (ax, ch) in enumerate(zip(axes.T.flat, CHANNELS)):
         unit = units[ch.split("_")[0].rstrip("123")]
         us, uf = smc[f"Controller.u.{ch}"], fsmc[f"Controller.u.{ch}"]
@@ -314,21 +336,24 @@ def fig11_fsmc_vs_smc(fsmc: dict, smc: dict, out: Path, condition: str,
         xf, yf = (x[keep], uf[keep]) if zoom else envelope(x[keep], uf[keep])
         ax.plot(xf, yf, color="tab:blue", lw=1.6, label="FSMC (fuzzy)",
                 **({"drawstyle": "steps-post"} if zoom else {}))
-        lim = 1.15 * max(np.max(np.abs(us[settled & keep])), np.max(np.abs(uf[settled & keep])))
-        ax.set_ylim(-lim, lim)
+        yr = verdicts.y_range(t, (us, uf), keep, fit_from)
+        clipped += [ch] if yr["clipped"] else []
+        ax.set_ylim(-yr["lim"], yr["lim"])
         ax.set_title(f"{CHANNEL_LABEL[ch]} ({ch})")
         xlabel = f"time t - {zoom[0]:g} s [ms]" if zoom else "time t [s]"
-        _finish(ax, f"[{unit}]", xlabel=xlabel if k % 3 == 2 else "", legend=False)
+        _finish(ax, f"{CHANNEL_LABEL[ch]} [{unit}]", xlabel=xlabel if k % 3 == 2 else "",
+                legend=False)
     axes[0, 0].legend(fontsize=8, loc="upper right")
     span = f", t in [{zoom[0]:g}, {zoom[1]:g}] s" if zoom else ""
-    fig.suptitle(f"Fig. 11 - control signals, FSMC against SMC ({condition}{span}); y range "
-                 f"fitted to t >= {t[settled][0]:g} s, so the initial transient is clipped")
+    note = (f"; y range fitted to t >= {fit_from:g} s, the transient before is clipped "
+            f"({len(clipped)}/{len(CHANNELS)} channels)" if clipped else "")
+    fig.suptitle(f"Fig. 11 - control signals, FSMC against SMC ({condition}{span}){note}")
     _layout(fig, left=0.054, right=0.990, bottom=0.062, top=0.928, wspace=0.21, hspace=0.18)
     return _save(fig, out)
 
 
 # -- all figures of the study ----------------------------------------------------------------
-def _figure_jobs(runs: dict, out: Path) -> dict[str, tuple]:
+def _figure_jobs(runs: dict, out: Path, window: float, trajectory: tuple[float, float]) -> dict:
     """Every figure of the report as (function, args), so they can be drawn in parallel; the
     slowest first (as measured: Fig. 10 0.6 s, Fig. 6 0.25 s)."""
     nominal = runs["fsmc-nominal"]
@@ -342,10 +367,13 @@ def _figure_jobs(runs: dict, out: Path) -> dict[str, tuple]:
         "fig7": (fig7_tracking, nominal, out / "fig7_tracking.png", "fsmc-nominal"),
         "fig11": (fig11_fsmc_vs_smc, nominal, runs["smc-nominal"],
                   out / "fig11_fsmc_vs_smc.png", "nominal"),
-        "fig8": (fig8_actuation, nominal, out / "fig8_actuation.png", "fsmc-nominal"),
-        "fig9": (fig9_sliding, nominal, out / "fig9_sliding.png", "fsmc-nominal"),
+        "fig8": (functools.partial(fig8_actuation, window=window), nominal,
+                 out / "fig8_actuation.png", "fsmc-nominal"),
+        "fig9": (functools.partial(fig9_sliding, window=window), nominal,
+                 out / "fig9_sliding.png", "fsmc-nominal"),
         "fig3c": (fig3c_fuzzy_map, out / "fig3c_fuzzy_map.png"),
-        "fig6": (fig6_desired, nominal, out / "fig6_desired.png"),
+        "fig6": (functools.partial(fig6_desired, t0=trajectory[0], tf=trajectory[1]), nominal,
+                 out / "fig6_desired.png"),
     }
 
 
@@ -357,12 +385,15 @@ def _draw(name: str) -> Path:
     return f(*args)
 
 
-def register(runs: dict, out: Path) -> list[str]:
+def register(runs: dict, out: Path, window: float = 10.0,
+             trajectory: tuple[float, float] = (0.0, 20.0)) -> list[str]:
     """Make the figures of the loaded runs ``{case: {column: array}}`` (into ``out``) the jobs
     that processes forked from now on inherit; return their names, the slowest first. Call
-    before the pool that draws them (``submit``) forks its workers."""
+    before the pool that draws them (``submit``) forks its workers. ``window``: the
+    steady-state window (s) of the verdicts of Fig. 8 and 9; ``trajectory``: (t0, tf) of the
+    manoeuvre (s), drawn in Fig. 6."""
     _FIGURES.clear()
-    _FIGURES.update(_figure_jobs(runs, out))
+    _FIGURES.update(_figure_jobs(runs, out, window, trajectory))
     return list(_FIGURES)
 
 

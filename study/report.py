@@ -29,8 +29,10 @@ def environment() -> jinja2.Environment:
     return env
 
 
-def render(facts: dict, tables: dict[str, str], figures: dict[str, str]) -> str:
+def render(facts: dict, tables: dict[str, str], figures: dict[str, str],
+           motion: list[str] = ()) -> str:
     """report.md from the facts, the rendered tables (``itae``, ``steady``, ``chattering``:
-    ``study.tables`` at heading level 3) and the figure file names ``{key: name}``."""
+    ``study.tables`` at heading level 3), the figure file names ``{key: name}`` and the
+    markdown lines of the motion section (``viewer.report``), placed before the footer."""
     return environment().get_template(TEMPLATE).render(facts=facts, tables=tables,
-                                                       figures=figures)
+                                                       figures=figures, motion=list(motion))

@@ -70,23 +70,27 @@ def write_outputs(out: Path, statuses: dict | None, wall_runs: float, args, tic:
         for stale in [*out.glob("fig*.png"), *out.glob("motion-*.gif"), *out.glob("viewer-*.html")]:
             stale.unlink()
     else:
-        paths, motion = draw(out, runs, args.jobs)
+        tr = facts["setup"]["trajectory"]
+        paths, motion = draw(out, runs, args.jobs, facts["horizon"]["window"],
+                             (tr["t0"], tr["tf"]))
     facts["run"]["wall_total"] = time.perf_counter() - tic
     atomic_write_text(out / "report.md", report.render(facts, sections,
-                                                       {k: p.name for k, p in paths.items()})
-                      + "\n".join(motion) + "\n")
+                                                       {k: p.name for k, p in paths.items()},
+                                                       motion))
     return facts
 
 
-def draw(out: Path, runs: dict, jobs: int) -> tuple[dict, list[str]]:
+def draw(out: Path, runs: dict, jobs: int, window: float = 10.0,
+         trajectory: tuple[float, float] = (0.0, 20.0)) -> tuple[dict, list[str]]:
     """The figures, GIFs and 3D pages of the runs, on one pool of ``jobs`` forked processes:
     the GIFs (the longest jobs) first, then the figures, the slowest first, while this process
-    builds the pages. Returns ``({key: figure path}, report section of the motion)``."""
+    builds the pages. ``window`` and ``trajectory``: ``figures.register``. Returns
+    ``({key: figure path}, report section of the motion)``."""
     # imported here: matplotlib and the viewer are half of the start-up of a --no-figures run
     from viewer.report import Motion, forked_pool
 
     from . import figures
-    names = figures.register(runs, out)  # before the pool forks: its workers inherit them
+    names = figures.register(runs, out, window, trajectory)  # before the pool forks: its workers inherit them
     motion = Motion(out, runs, {c: (f"fsmc-{c}", f"smc-{c}") for c in paper.CONDITIONS},
                     gifs=("nominal", "disturbance"))
     with forked_pool(jobs) as pool:
