@@ -377,3 +377,136 @@ def test_no_figures_writes_the_tables_and_a_report_without_pictures(short_study,
     assert "![" not in report_text and "Not drawn in this run (`--no-figures`)" in report_text
     for name in ("itae.csv", "itae.md", "steady_state.md", "chattering.md"):
         assert (again / name).read_text() == (out / name).read_text(), name
+
+
+def test_the_horizon_row_states_the_largest_change_not_the_median(long_runs, long_facts):
+    # the report once said "change by at most 2.3 %" where 2.3 % was a median and one entry
+    # (fsmc-parametric th1) changed by 9.5 %
+    _, facts, text = long_facts
+    change = {c: np.abs(1 - measures.itae(r.t, r.e, 20.0) / measures.itae(r.t, r.e))
+              for c, r in long_runs.items() if not c.endswith("disturbance")}
+    case = max(change, key=lambda c: change[c].max())
+    top = change[case].max()
+    column = COORDINATES[int(np.argmax(change[case]))]
+    assert f"change by at most {100 * top:.1f} % ({case} {column};" in text
+    assert facts["horizon_sensitivity"]["undisturbed_max_change"] == pytest.approx(top)
+
+
+def _planted(long_runs, case, channel, value, after):
+    """The runs with ``case``'s actuation ``channel`` set to ``value`` for t >= ``after``."""
+    r = long_runs[case]
+    u = r.u.copy()
+    u[r.t >= after, CHANNELS.index(channel)] = value
+    return {**long_runs, case: r._replace(u=u)}
+
+
+def _fig8_title(signals, tmp_path, monkeypatch) -> str:
+    from study import figures
+    titles = []
+
+    def keep_title(fig, out):
+        titles.append(fig._suptitle.get_text())
+        import matplotlib.pyplot as plt
+        plt.close(fig)
+        return out
+
+    monkeypatch.setattr(figures, "_save", keep_title)
+    data = {"time": signals.t, **{f"Controller.u.{ch}": signals.u[:, k]
+                                  for k, ch in enumerate(CHANNELS)}}
+    figures.fig8_actuation(data, tmp_path / "fig8.png", "fsmc-nominal", window=WINDOW)
+    return titles[0]
+
+
+def test_a_planted_excursion_flips_the_bounds_verdict_in_title_and_report(long_runs, long_facts,
+                                                                          tmp_path, monkeypatch):
+    """tau2 leaves +-0.5 N m at t = 15-16 s in fsmc-nominal (0.5186 N m): the report and the
+    Fig. 8 title say so and say that it is within the bounds over [20, 30] s; a planted
+    excursion inside that window (tau1 = -0.7 N m: negative, so max(u) would miss it) flips both
+    the sentence and the title, and the steady-state table."""
+    _, facts, text = long_facts
+    b = facts["steady"]["cases"]["fsmc-nominal"]["bounds"]
+    assert b["within_window"] and b["last_channel"] == "tau2"
+    assert 15.0 < b["last_outside"] < 17.0 and b["last_value"] == pytest.approx(0.5186, abs=1e-4)
+    before = _fig8_title(long_runs["fsmc-nominal"], tmp_path, monkeypatch)
+    assert "within them over [20, 30] s" in before and "until t = " in before
+    assert "is outside the paper's bounds until t = " in text
+    planted = _planted(long_runs, "fsmc-nominal", "tau1", -0.7, 25.0)
+    res, fake = _facts(planted)
+    changed = _render(res, fake)
+    assert not fake["steady"]["cases"]["fsmc-nominal"]["within"]
+    assert "is outside the paper's bounds over [20, 30] s too\n(tau1 0.7 N m)" in changed
+    assert "is outside the paper's bounds until t = " not in changed
+    after = _fig8_title(planted["fsmc-nominal"], tmp_path, monkeypatch)
+    assert after.endswith("outside the paper's bounds over [20, 30] s too (tau1)")
+    assert "fsmc-nominal no" in changed and "The FSMC signals exceed a bound in fsmc-nominal" in changed
+
+
+def test_the_motion_section_comes_before_the_footer(short_study):
+    out, _ = short_study
+    text = (out / "report.md").read_text()
+    assert text.index("## Motion") < text.index("\n---\nStudy wall time")
+
+
+# -- study.example: every option applies or is refused ----------------------------------------
+def _arm_file(tmp_path, upper_th3: float = 0.3):
+    """A robot file of the paper's arm from URDF, th3's upper limit lowered to ``upper_th3``
+    rad and no [task]: its default manoeuvre (every joint 0 -> 0.5 rad) leaves th3's limits."""
+    from pathlib import Path
+    data = Path(report.__file__).parents[1] / "spacerobot" / "data"
+    urdf = (data / "paper_arm.urdf").read_text()
+    head, sep, tail = urdf.partition('<joint name="th3" type="revolute">')
+    tail = tail.replace('upper="3.141592653589793"', f'upper="{upper_th3!r}"', 1)
+    (tmp_path / "arm.urdf").write_text(head + sep + tail)
+    path = tmp_path / "arm.toml"
+    path.write_text('[base]\nmass = 100.0\ninertia = [30.0, 30.0, 30.0]\nmount = [0.0, 0.0, 0.5]'
+                    '\n\n[arm]\nurdf = "arm.urdf"\nend_effector = "end_effector"\n')
+    return path
+
+
+def test_example_refuses_what_it_cannot_do_and_leaves_no_folder(tmp_path, capsys):
+    from study import example
+    out = tmp_path / "out"
+    assert example.main(["--robot", "kinova", "--out", str(out)]) == 2
+    assert "neither a robot file nor a known robot (panda, ur5" in capsys.readouterr().err
+    assert not out.exists()
+    arm = _arm_file(tmp_path)
+    assert example.main(["--robot", str(arm), "--tf", "3", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "--tf 3: applies to the example-robot-data arms only" in err and "[task.trajectory] tf" in err
+    assert not out.exists()
+    with pytest.raises(SystemExit):
+        example.main(["--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    # the whole first paragraph, not its first line
+    assert "run FSMC and SMC through the master, and write a short report with figures" in text
+    assert "--tf is refused" in text.replace("``", "")
+
+
+def test_example_clamps_its_default_manoeuvre_into_the_joint_limits():
+    from study import example
+    from spacerobot.urdf import ArmJoint
+    joints = [ArmJoint(n, kind, (0, 0, 1), -1, (), lo, hi, 1.0, 1.0) for n, kind, lo, hi in (
+        ("free", "revolute", -3.0, 3.0), ("finger", "prismatic", 0.0, 0.0208),
+        ("elbow", "revolute", -3.07, -0.0698))]
+    start, end, notes = example.clamped_manoeuvre(joints)
+    assert start == [0.0, 0.0, -0.0698] and end == [0.5, 0.0, pytest.approx(-0.5698)]
+    for q0, q1, j in zip(start, end, joints):
+        assert j.lower <= q0 <= j.upper and j.lower <= q1 <= j.upper, j.name
+    assert [n.split()[0] for n in notes] == ["finger", "elbow"]
+    assert notes[0] == "finger 0 -> 0 m (limits [0, 0.0208])"
+
+
+def test_example_says_a_short_stop_and_a_manoeuvre_outside_the_limits(tmp_path, capsys):
+    from spacerobot import robot
+    from study import example
+    arm = _arm_file(tmp_path)
+    assert example.manoeuvre_outside_limits(robot.load(arm)) == [
+        "th3 0 -> 0.5 rad outside its limits [-3.142, 0.3]"]
+    out = tmp_path / "out"
+    assert example.main(["--robot", str(arm), "--stop", "0.3", "--out", str(out)]) == 0
+    console = capsys.readouterr().out
+    report_text = (out / "report.md").read_text()
+    for said in ("before the manoeuvre ends at tf = 20 s", "th3 0 -> 0.5 rad outside its limits"):
+        assert said in console and said in report_text, said
+    assert "[rad s²]" in report_text and "[m s²]" in report_text
+    assert "![joint tracking errors](joints.png)" in report_text
