@@ -69,16 +69,17 @@ def path_figure(desc, results: dict, out: Path) -> Path:
     axes[1].set_title("end-effector paths, x-z", fontsize=9)
     axes[1].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out, dpi=90)
-    plt.close(fig)
-    return out
+    from .figures import _save  # tests/test_figures.py checks every figure there
+
+    return _save(fig, out)
 
 
 def report_lines(desc, results: dict, out: Path) -> list[str]:
     """The report's per-arm section (markdown lines) and its figure ``out/arms.png``."""
     facts = arm_facts(desc, results)
     png = path_figure(desc, results, out / "arms.png")
-    lines = ["## Per arm", "", "| run | arm | largest final error | ITAE (sum over its joints) |",
+    lines = ["## Per arm", "", "| run | arm | largest final error [rad or m] | ITAE, sum over "
+             "its joints [rad s² or m s²] |",
              "|---|---|---|---|"]
     for case, f in facts.items():
         for arm, a in f["arms"].items():

@@ -173,6 +173,24 @@ def test_the_example_figure_is_legible_and_plots_the_errors(tmp_path, checked):
     assert list(checked) == ["joints.png"] and "error" in checked["joints.png"]
 
 
+def test_the_dual_arm_figure_is_legible(tmp_path, checked):
+    from study import arms
+    desc = robot.load(example.preset_file("dual-paper"))
+    runs = {}
+    for k, case in enumerate(("fsmc", "smc")):
+        t = np.linspace(0.0, 2.0, 201)
+        run = {"time": t}
+        for c in desc.coordinates():
+            run[f"Trajectory.q_des.{c.name}"] = 0.1 * t
+            run[f"Plant.q.{c.name}"] = 0.1 * t + 0.01 * np.exp(-t)
+        for i, arm in enumerate(arms.arm_joints(desc)):
+            for a, v in zip("xyz", (0.5 + 0.1 * t, (-1) ** i * (0.5 + 0.05 * t), 0.2 * t + k)):
+                run[f"Plant.ee.{arm}.{a}"] = v
+        runs[case] = run
+    arms.path_figure(desc, runs, tmp_path / "arms.png")
+    assert list(checked) == ["arms.png"]
+
+
 def test_the_checker_catches_what_it_is_for():
     fig, axes = plt.subplots(1, 2)
     axes[0].set_title("(a) one")
