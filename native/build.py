@@ -175,14 +175,18 @@ def cmake_build(work: Path, options: dict, models, jobs: int) -> Path:
         "NATIVE_PINOCCHIO": options["pinocchio"],
     }
     stamp = work / "native-definitions.json"
-    wanted = json.dumps(definitions, sort_keys=True)
+    # the definitions and the CMake file: a new target needs a new configure (cmake --build
+    # regenerates only after it has looked for the target)
+    wanted = json.dumps(definitions, sort_keys=True) + hashlib.sha256(
+        (HERE / "CMakeLists.txt").read_bytes()).hexdigest()
     if not (work / "CMakeCache.txt").is_file() or not stamp.is_file() or stamp.read_text() != wanted:
         subprocess.run([cmake, "-S", str(HERE), "-B", str(work), "-G", "Unix Makefiles"]
                        + [f"-D{k}={v}" for k, v in definitions.items()], check=True,
                        stdout=subprocess.DEVNULL)
         stamp.write_text(wanted)
     proc = subprocess.run([cmake, "--build", str(work), "--parallel", str(jobs), "--target",
-                           *models, "native_floor"], capture_output=True, text=True)
+                           *models, "native_floor", "native_robot_floor"], capture_output=True,
+                          text=True)
     if proc.returncode != 0:
         sys.stdout.write(proc.stdout[-20000:])
         sys.stderr.write(proc.stderr[-20000:])
@@ -338,10 +342,10 @@ def build(python_dir: Path, out: Path, options: dict, models=MODELS, jobs: int =
     work = cmake_build(work or cmake_dir(options), options, models, jobs)
     bundled = shared_libraries(options)
     built = {m: package(m, out, work, bundled, tables[m]) for m in models}
-    floor = work / "native_floor"
-    if floor.is_file():
-        shutil.copy2(floor, out / "native_floor")
-        built["floor"] = out / "native_floor"
+    for name in ("native_floor", "native_robot_floor"):  # the compiled floors of make bench
+        if (work / name).is_file():
+            shutil.copy2(work / name, out / name)
+            built[name] = out / name
     if ssp and set(models) == set(MODELS) and (python_dir / "SpaceRobot.ssp").is_file():
         built["ssp"] = build_ssp(python_dir / "SpaceRobot.ssp", out, models)
     for path in built.values():

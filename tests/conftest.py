@@ -18,7 +18,11 @@ ON_DEMAND = {"--win64": {"test_native_win64.py"}}
 
 
 #: (node id pattern, reason pattern, why it may skip even in CI)
-EXPECTED_CI_SKIPS: list[tuple[str, str, str]] = []
+EXPECTED_CI_SKIPS: list[tuple[str, str, str]] = [
+    (r"test_the_robot_floor_is_the_master_bit_for_bit\[paper_arm\]", r"paper's variants",
+     "the robot floor runs a robot's fsmc variant; the paper arm's SSP has the paper's six "
+     "(its floor is native_floor, compared in tests/test_native_equality.py)"),
+]
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -279,3 +279,23 @@ def test_the_binaries_are_the_same_for_every_robot(built, native_dir):  # noqa: 
                 zipfile.ZipFile(native_dir / f"{model}.fmu") as b:
             so = f"binaries/linux64/{model}.so"
             assert a.read(so) == b.read(so)
+
+
+def test_the_robot_floor_is_the_master_bit_for_bit(built, native_dir, tmp_path):  # noqa: F811
+    """make bench's floor of any robot (native_robot_floor: the same cores, no FMI) computes
+    the final state of our master's fsmc run on the robot's native FMUs, bit for bit (the same
+    operations in the same order), so the benchmark's ratio compares equal work."""
+    from verification.native_bench import robot_floor
+    native, _ = built
+    binary = native_dir / "native_robot_floor"
+    if not binary.is_file():
+        pytest.skip(f"{binary} is not built (make native)")
+    ssd = variant(native, "fsmc")
+    if ssd != "fsmc":
+        pytest.skip("a robot file with the paper's variants: the floor runs the robot's fsmc")
+    _, _, state = robot_floor(binary, native, 1.0, STEP, work=tmp_path)
+    r = cosim.simulate(native / "SpaceRobot.ssp", variant="fsmc", stop=1.0, step=STEP)
+    names = [v.name.split(".", 1)[1] for v in read_model_description(
+        str(native / "Plant.fmu")).modelVariables if v.name.startswith("q.")]
+    final = [float(r[f"Plant.{g}.{c}"][-1]) for g in ("q", "qd") for c in names]
+    assert final == state

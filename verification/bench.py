@@ -320,6 +320,11 @@ def main(argv=None) -> int:
         res["native"] = native_bench.measure(args.native, None, stop, step, args.repeat)
         sections.text("Native FMUs (docs/fmus.md, \"The native FMUs\")",
                       native_bench.report(res["native"]))
+        if (args.native / "native_robot_floor").is_file():
+            res["native_robots"] = native_bench.measure_robots(args.native, stop, step,
+                                                               args.repeat)
+            sections.text("Native FMUs of any robot: UR5 and two UR5 arms against their floor",
+                          native_bench.report_robots(res["native_robots"], stop, step))
     else:
         native_ssp = None
         print(f"\nnative FMUs: not built in {args.native} (make native); no native rows")

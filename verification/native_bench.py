@@ -108,6 +108,114 @@ def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = 
     return out
 
 
+#: the robots of the any-robot rows: (name, robot file relative to spacerobot/data/)
+ROBOT_ROWS = (("ur5", None), ("dual_ur5", "dual_ur5.toml"))
+
+
+def _robot_file(name: str, rel: str | None, folder: Path) -> Path | None:
+    """The robot file of a row (UR5 alone: study.example's; both need example-robot-data)."""
+    from spacerobot import urdf
+    if not urdf.package_dirs():
+        return None
+    if rel is not None:
+        return ROOT / "spacerobot" / "data" / rel
+    from study.example import erd_robot_file
+    return erd_robot_file(folder, name, tf=20.0)
+
+
+def robot_floor(binary: Path, native: Path, stop: float, step: float, mode: str = "fsmc",
+                work: Path | None = None) -> tuple[float, float, list[float]]:
+    """(wall, CPU, final state) of ``native_robot_floor`` on the robot of the native FMUs in
+    ``native`` (unzipped into ``work``): the variant's closed loop in C++ without FMI."""
+    import tempfile
+    import zipfile
+    with tempfile.TemporaryDirectory(dir=work) as tmp:
+        for model in ("Plant", "Controller", "Trajectory"):
+            with zipfile.ZipFile(native / f"{model}.fmu") as z:
+                z.extractall(Path(tmp) / model)
+        out = subprocess.run([str(binary), tmp, repr(stop), repr(step), mode],
+                             capture_output=True, text=True, check=True).stdout
+    state = [float(m) for m in re.findall(r"^x\[\d+\] (\S+)$", out, flags=re.M)]
+    return (float(re.search(r"wall_s (\S+)", out).group(1)),
+            float(re.search(r"cpu_s (\S+)", out).group(1)), state)
+
+
+def _master_any(ssp: Path, variant: str, stop: float, step: float, record: list[str]) -> float:
+    """Wall seconds of our master on ``variant`` of ``ssp`` (set-up, run, recording ``record``)."""
+    from cosim.recorder import MemoryRecorder
+    from cosim.ssd import read_system_description
+
+    def run():
+        sim = bench.CoSimulation(read_system_description(ssp, variant), record=record)
+        sim.run(stop=stop, step=step, recorder=MemoryRecorder())
+    return bench.stopwatch(run)[0]
+
+
+def measure_robots(native: Path = ROOT / "build" / "native", stop: float = 20.0,
+                   step: float = 1e-3, repeat: int = 3,
+                   work: Path = ROOT / "build" / "bench") -> dict:
+    """Per robot of ROBOT_ROWS: its native FMUs (``python -m native.build --robot``, into
+    ``work``), the compiled floor of the same robot and our master on its ``fsmc`` variant
+    (recording q, qd, q_des, u: what the floor computes), wall and CPU, best of ``repeat``;
+    the final states must agree bit for bit (else the row says so)."""
+    from native import build as native_build
+    from spacerobot import robot as robot_mod
+    out = {}
+    work.mkdir(parents=True, exist_ok=True)
+    for name, rel in ROBOT_ROWS:
+        robot_file = _robot_file(name, rel, work)
+        if robot_file is None:
+            out[name] = {"skipped": "example-robot-data is not installed"}
+            continue
+        folder = work / f"native-{name}"
+        if native_build.main(["--robot", str(robot_file), "--out", str(folder)]) != 0:
+            out[name] = {"skipped": "the native build refused the robot"}
+            continue
+        desc = robot_mod.load(robot_file)
+        names = [c.name for c in desc.coordinates()]
+        record = ([f"Plant.{g}.{c}" for g in ("q", "qd") for c in names]
+                  + [f"Trajectory.q_des.{c}" for c in names]
+                  + [f"Controller.u.{c.name}" for c in desc.channels()])
+        floors = [robot_floor(native / "native_robot_floor", folder, stop, step, work=work)
+                  for _ in range(repeat)]
+        masters = [_clocked(_master_any, folder / "SpaceRobot.ssp", "fsmc", stop, step, record)
+                   for _ in range(repeat)]
+        row = {"nq": len(names)}
+        row["floor_s"], row["floor_cpu_s"] = _best([f[:2] for f in floors])
+        row["master_s"], row["master_cpu_s"] = _best(masters)
+        row["master_over_floor"] = row["master_s"] / row["floor_s"]
+        row["master_over_floor_cpu"] = row["master_cpu_s"] / row["floor_cpu_s"]
+        import cosim
+        r = cosim.simulate(folder / "SpaceRobot.ssp", variant="fsmc", stop=stop, step=step)
+        final = [float(r[f"Plant.{g}.{c}"][-1]) for g in ("q", "qd") for c in names]
+        row["floor_equals_master"] = final == floors[0][2]
+        out[name] = row
+    if "ur5" in out and "dual_ur5" in out and "master_s" in out["ur5"] \
+            and "master_s" in out["dual_ur5"]:
+        out["dual_over_single"] = out["dual_ur5"]["master_s"] / out["ur5"]["master_s"]
+        out["dual_over_single_cpu"] = out["dual_ur5"]["master_cpu_s"] / out["ur5"]["master_cpu_s"]
+    return out
+
+
+def report_robots(r: dict, stop: float, step: float) -> str:
+    lines = [f"any robot, native FMUs, fsmc, {stop:g} s at {step * 1e3:g} ms; best of the runs"]
+    for name, row in r.items():
+        if not isinstance(row, dict):
+            continue
+        if "skipped" in row:
+            lines.append(f"  {name}: skipped ({row['skipped']})")
+            continue
+        lines.append(f"  {name} (nq {row['nq']}): floor wall {row['floor_s']:.3f} cpu "
+                     f"{row['floor_cpu_s']:.3f}; our master wall {row['master_s']:.3f} cpu "
+                     f"{row['master_cpu_s']:.3f} ({row['master_over_floor']:.2f} x floor wall, "
+                     f"{row['master_over_floor_cpu']:.2f} x cpu); final state "
+                     f"{'equal' if row['floor_equals_master'] else 'DIFFERENT'} bit for bit")
+    if "dual_over_single" in r:
+        lines.append(f"  dual UR5 / single UR5 through our master: {r['dual_over_single']:.2f} x "
+                     f"wall, {r['dual_over_single_cpu']:.2f} x cpu")
+    return "\n".join(lines)
+
+
 def report(r: dict) -> str:
     lines = [f"fsmc-nominal, {r['stop_s']:g} s at {r['step_s'] * 1e3:g} ms ({r['steps']} steps); "
              "best of the runs, wall and CPU seconds",
@@ -142,7 +250,9 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path, help="also write the numbers here")
     args = parser.parse_args(argv)
     r = measure(args.native, args.python_ssp, args.stop, args.step, args.repeat)
+    r["robots"] = measure_robots(args.native, args.stop, args.step, args.repeat)
     print(report(r))
+    print(report_robots(r["robots"], args.stop, args.step))
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(r, indent=1))
