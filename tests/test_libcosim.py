@@ -76,3 +76,24 @@ def test_libcosim_runs_the_native_ssp_as_our_jacobi_does():
     assert set(jacobi) == set(lc) and r.status["complete"]
     for key in lc:
         np.testing.assert_array_equal(lc[key], jacobi[key], err_msg=key)
+
+
+@pytest.mark.skipif(not NATIVE.is_file(), reason="no native FMUs (make native)")
+@pytest.mark.fmu
+def test_libcosim_runs_the_native_dual_arm_ssp_as_our_jacobi_does(tmp_path):
+    """The dual-arm robot (spacerobot/data/dual_paper.toml) as native FMUs, built with the one
+    command, in libcosim: every output (both arms' end effectors included) and the time grid
+    equal to our master's Jacobi bit for bit."""
+    from native import build as native_build
+    robot_file = Path(__file__).resolve().parent.parent / "spacerobot" / "data" / "dual_paper.toml"
+    out = tmp_path / "dual"
+    assert native_build.main(["--robot", str(robot_file), "--out", str(out)]) == 0
+    ssp = out / "SpaceRobot.ssp"
+    lc = run_libcosim(ssp, "fsmc", 1.0, 1e-3)
+    sim = cosim.CoSimulation(cosim.read_system_description(ssp, "fsmc"), algorithm="jacobi")
+    r = sim.run(stop=1.0, step=1e-3, recorder=cosim.MemoryRecorder())
+    jacobi = r.result()
+    assert set(jacobi) == set(lc) and r.status["complete"]
+    assert "Plant.ee_velocity.right.z" in lc
+    for key in lc:
+        np.testing.assert_array_equal(lc[key], jacobi[key], err_msg=key)
