@@ -29,8 +29,7 @@ from verification import crosscheck
 from native_helpers import MODELS, native_dir  # noqa: F401
 
 pytestmark = pytest.mark.fmu
-PAPER_VARIANTS = ("fsmc-nominal", "smc-nominal", "fsmc-disturbance", "smc-disturbance",
-         "fsmc-parametric", "smc-parametric")
+from spacerobot.variants import PAPER_VARIANTS  # noqa: E402
 STOP = 30.0
 
 
@@ -90,3 +89,29 @@ def test_closed_loop_native_equals_twin(closed_loops, case):
     else:
         assert states <= 1e-6, r
         assert r["itae_rel"] <= 1e-6, r
+
+
+#: Controller modes beyond the paper: (mode, relative bound on the states, on u). BLSMC, NFSMC
+#: and STSMC are the same operations in the same order as the twin (measured 0). FREE solves
+#: H_bb x = b with Eigen's partial-pivot LU where the twin calls LAPACK's (numpy.linalg.solve)
+#: and forms H_bm qdd_m with Eigen instead of BLAS: a rounding unit of difference per step,
+#: measured 7e-16 relative on u and 2e-15 on the states over 2 s; bounded by 1e-12 (the
+#: rounding grows with the run; 1e-12 leaves three decades for another libm or LAPACK).
+MODES_BEYOND = [("BLSMC", 0.0, 0.0), ("NFSMC", 0.0, 0.0), ("STSMC", 0.0, 0.0),
+                ("FREE", 1e-12, 1e-12)]
+
+
+@pytest.mark.parametrize("mode, state_bound, u_bound", MODES_BEYOND, ids=[m[0] for m in MODES_BEYOND])
+def test_native_controller_equals_twin_in_every_mode(fmu_dir, native_dir, mode, state_bound,  # noqa: F811
+                                                     u_bound):
+    """2 s of fsmc-nominal with Controller.mode set: native against twin through our master."""
+    runs = [cosim.simulate(folder / "SpaceRobot.ssp", variant="fsmc-nominal", stop=2.0,
+                           parameters={"Controller.mode": mode}) for folder in (fmu_dir, native_dir)]
+    python, native = runs
+    for key in python:
+        if key == "time":
+            continue
+        a, b = np.asarray(python[key]), np.asarray(native[key])
+        scale = max(float(np.max(np.abs(a))), 1.0)
+        bound = u_bound if key.startswith("Controller.u.") else state_bound
+        assert float(np.max(np.abs(a - b))) <= bound * scale, (key, float(np.max(np.abs(a - b))))

@@ -102,17 +102,35 @@ void PlantCore::integrate(double t, std::vector<double>& x, const double* u, dou
 }
 
 void ControllerLaw::output(const double* q, const double* qd, const double* q_des, const double* qd_des,
-                           const double* qdd_des, const double* e_int, double* u, double* s) {
+                           const double* qdd_des, const double* e_int, double* u, double* s, const double* v) {
     for (int i = 0; i < nq; ++i) {
         e[i] = q_des[i] - q[i];
         e_dot[i] = qd_des[i] - qd[i];
     }
     for (int i = 0; i < nq; ++i) s[i] = e_dot[i] + gains.kp[i] * e[i] + gains.ki[i] * e_int[i];
     for (int i = 0; i < nq; ++i) {
-        const double f = smc ? np_sign(s[i]) : fuzzy(s[i]);
+        double f;  // control.switching_term
+        switch (mode) {
+            case Mode::SMC: f = np_sign(s[i]); break;
+            case Mode::BLSMC: {
+                f = s[i] / reaching.boundary_layer;  // numpy.clip(s / phi, -1, 1)
+                if (f < -1.0) f = -1.0;
+                else if (f > 1.0) f = 1.0;
+                break;
+            }
+            case Mode::NFSMC: f = nonlinear(s[i]); break;
+            case Mode::STSMC:
+                f = reaching.st_lambda * std::sqrt(std::fabs(s[i])) * np_sign(s[i]);
+                if (v) f = f + v[i];
+                break;
+            default: f = fuzzy(s[i]);  // FSMC, FREE
+        }
         qdd_cmd[i] = qdd_des[i] + gains.kp[i] * e_dot[i] + gains.ki[i] * e[i] + gains.ks[i] * s[i] + gains.g[i] * f;
     }
-    dyn.inverse_dynamics(q, qd, qdd_cmd.data(), force.data());
+    if (mode == Mode::FREE)
+        dyn.free_floating_force(q, qd, qdd_cmd.data(), force.data());
+    else
+        dyn.inverse_dynamics(q, qd, qdd_cmd.data(), force.data());
     actuation(q, force.data(), u, nq);
 }
 

@@ -65,20 +65,47 @@ struct Gains {
     std::vector<double> kp, ki, ks, g;
 };
 
+// spacerobot.control.MODES, in its order
+enum class Mode { FSMC, SMC, BLSMC, NFSMC, STSMC, FREE };
+
+// spacerobot.control.ReachingLaw: the parameters of the laws beyond the paper
+struct ReachingLaw {
+    double boundary_layer = 0.5;
+    std::vector<double> singletons;  // NFSMC's 7 output singletons NL..PL
+    double st_lambda = 1.5, st_alpha = 1.1;
+};
+
 class ControllerLaw {
 public:
-    ControllerLaw(const RobotDescription& model, Gains gains, bool smc, FuzzyMap fuzzy)
-        : dyn(model), gains(std::move(gains)), smc(smc), fuzzy(std::move(fuzzy)), nq(dyn.nq()) {
+    ControllerLaw(const RobotDescription& model, Gains gains, Mode mode, FuzzyMap fuzzy,
+                  ReachingLaw reaching = ReachingLaw())
+        : dyn(model), gains(std::move(gains)), mode(mode), smc(mode == Mode::SMC), fuzzy(std::move(fuzzy)),
+          reaching(std::move(reaching)), nq(dyn.nq()) {
         for (auto* v : {&e, &e_dot, &qdd_cmd, &force}) v->resize(nq);
+        if (mode == Mode::NFSMC) {  // control.nonlinear_map: the same input sets, its singletons
+            nonlinear = this->fuzzy;
+            nonlinear.given_singletons = this->reaching.singletons;
+            nonlinear.configure();
+        }
     }
+    ControllerLaw(const RobotDescription& model, Gains gains, bool smc, FuzzyMap fuzzy)
+        : ControllerLaw(model, std::move(gains), smc ? Mode::SMC : Mode::FSMC, std::move(fuzzy)) {}
     Dynamics dyn;
     Gains gains;
+    Mode mode;
     bool smc;
-    FuzzyMap fuzzy;
+    FuzzyMap fuzzy, nonlinear;
+    ReachingLaw reaching;
     const int nq;
-    // (u, s) = SlidingModeController.output(q, qd, q_des, qd_des, qdd_des, e_int)
+    // (u, s) = SlidingModeController.output(q, qd, q_des, qd_des, qdd_des, e_int, v); v: STSMC's
+    // twisting state (nullptr: 0)
     void output(const double* q, const double* qd, const double* q_des, const double* qd_des,
-                const double* qdd_des, const double* e_int, double* u, double* s);
+                const double* qdd_des, const double* e_int, double* u, double* s, const double* v = nullptr);
+    // control.advance_twisting: v + h alpha sgn(s) for STSMC, s held
+    void advance_twisting(double* v, const double* s, double h) const {
+        if (mode != Mode::STSMC) return;
+        for (int i = 0; i < nq; ++i) v[i] = v[i] + h * reaching.st_alpha * np_sign(s[i]);
+    }
 
 private:
     std::vector<double> e, e_dot, qdd_cmd, force;

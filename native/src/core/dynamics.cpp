@@ -31,6 +31,7 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/centroidal.hpp>
 #include <pinocchio/algorithm/energy.hpp>
+#include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/math.hpp>
 
 #ifndef NATIVE_BASE_SPHERICAL
@@ -233,6 +234,32 @@ void Dynamics::inverse_dynamics(const double* q, const double* qd, const double*
     m.load(m.v, qd);
     m.load(m.w, qdd);
     m.store(pinocchio::rnea(m.model, m.data, m.q, m.v, m.w), force);
+}
+
+void Dynamics::free_floating_force(const double* q, const double* qd, const double* qdd_cmd, double* force) {
+    // SlidingModeController.free_floating_force: qdd_b = -H_bb^-1 (H_bm qdd_m + c_b), then
+    // Q = rnea(q, qd, [qdd_b, qdd_m]) with its base entries set to 0. H and c in paper order
+    // (mass_matrix: crba's upper triangle mirrored; bias_forces: nonLinearEffects).
+    Impl& m = *impl_;
+    const int n = nq_;
+    m.load(m.q, q);
+    m.load(m.v, qd);
+    pinocchio::crba(m.model, m.data, m.q);
+    Eigen::MatrixXd chain = m.data.M;
+    chain.triangularView<Eigen::StrictlyLower>() = chain.transpose().triangularView<Eigen::StrictlyLower>();
+    const Vector c_chain = pinocchio::nonLinearEffects(m.model, m.data, m.q, m.v);
+    Eigen::MatrixXd h(n, n);
+    Vector c(n), qdd(n);
+    for (int i = 0; i < n; ++i) {
+        c[i] = c_chain[m.perm[i]];
+        for (int j = 0; j < n; ++j) h(i, j) = chain(m.perm[i], m.perm[j]);
+        qdd[i] = qdd_cmd[i];
+    }
+    const Vector rhs = h.block(0, kBase, kBase, n - kBase) * qdd.tail(n - kBase) + c.head(kBase);
+    const Vector qdd_base = -h.topLeftCorner(kBase, kBase).partialPivLu().solve(rhs);
+    for (int i = 0; i < kBase; ++i) qdd[i] = qdd_base[i];
+    inverse_dynamics(q, qd, qdd.data(), force);
+    for (int i = 0; i < kBase; ++i) force[i] = 0.0;
 }
 
 int Dynamics::end_effectors() const { return static_cast<int>(impl_->ee.size()); }

@@ -28,6 +28,8 @@ public:
     void forward_dynamics(const double* q, const double* qd, const double* force, double* qdd);
     // Q = H qdd + C qd: recursive Newton-Euler (pinocchio::rnea)
     void inverse_dynamics(const double* q, const double* qd, const double* qdd, double* force);
+    // Q with zero base entries giving the joints qdd_cmd[6:] with the base free (control.py, FREE)
+    void free_floating_force(const double* q, const double* qd, const double* qdd_cmd, double* force);
     // the robot table's end-effector frames (RobotTable::end_effectors, in order)
     int end_effectors() const;
     // position (m, inertial frame) of end-effector frame k

@@ -68,6 +68,7 @@ struct FuzzyMap {
     double input_range = 5.0, width = 5.0 / 3.0, output_range = 5.0;
     int n_sets = 7;
     std::vector<double> centres, singletons, slopes;
+    std::vector<double> given_singletons;  // explicit output singletons (NFSMC), else evenly spaced
     bool is_partition = true;
 
     double spacing() const { return 2.0 * input_range / (n_sets - 1); }
@@ -84,14 +85,14 @@ struct FuzzyMap {
             throw ParameterError("fuzzy width = " + py_repr(width) + ": must exceed half the set spacing (" +
                                  py_g(spacing() / 2, 6) + "), or some inputs fire no rule");
         centres = linspace(-input_range, input_range, n_sets);
-        singletons = linspace(-output_range, output_range, n_sets);
+        singletons = given_singletons.empty() ? linspace(-output_range, output_range, n_sets) : given_singletons;
         is_partition = std::fabs(width - spacing()) <= 1e-12 * spacing();
-        // numpy.interp precomputes the slopes when len(xp) <= len(x) (always here: 6 + n >= 7)
+        // numpy.interp precomputes the slopes when len(xp) <= len(x) (always here: 6 + n >= 7),
+        // as dy / dx (a division: a product with 1 / dx differs by a rounding unit for the
+        // nonlinear map's singletons; the paper's slopes are exactly 1 either way)
         slopes.assign(n_sets - 1, 0.0);
-        for (int i = 0; i < n_sets - 1; ++i) {
-            const double inv_dx = 1.0 / (centres[i + 1] - centres[i]);
-            slopes[i] = (singletons[i + 1] - singletons[i]) * inv_dx;
-        }
+        for (int i = 0; i < n_sets - 1; ++i)
+            slopes[i] = (singletons[i + 1] - singletons[i]) / (centres[i + 1] - centres[i]);
     }
 
     // numpy.interp(s, centres, singletons) of one value (compiled_base.c arr_interp).
