@@ -229,6 +229,11 @@ def main(argv=None) -> int:
         print(f"built {build_ssp(args.out, args.robot)}")
     if desc is not None:
         print(f"robot {args.robot}: {desc.n_joints} joints, {len(desc.coordinates())} coordinates")
+        trajectory = desc.task.get("trajectory", {})
+        notes = config.default_manoeuvre(desc)[2]
+        if notes and not {"q_start", "q_end"} <= set(trajectory):
+            print(f"robot {args.robot}: the default manoeuvre (no q_start/q_end in [task]) moves "
+                  f"these joints inside their limits: {'; '.join(notes)}")
     return 0
 
 

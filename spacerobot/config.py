@@ -47,9 +47,45 @@ def task_value(desc: RobotDescription, section: str, key: str, default, n: int |
     return per_coordinate(default if value is None else value, n, f"{section}.{key}")
 
 
+#: The default joint stroke (rad or m) of a robot file without a manoeuvre in its [task].
+STROKE = 0.5
+
+
+def clamped_stroke(lower: float, upper: float) -> tuple[float, float]:
+    """(start, end) of a joint's default move: from 0 by STROKE, both ends clamped into
+    [lower, upper]: up by STROKE where the upper limit leaves room, else towards the farther
+    limit (by at most STROKE)."""
+    q0 = float(np.clip(0.0, lower, upper))
+    if q0 + STROKE <= upper:
+        return q0, q0 + STROKE
+    if upper - q0 >= q0 - lower:
+        return q0, float(upper)
+    return q0, max(q0 - STROKE, float(lower))
+
+
+def default_manoeuvre(desc: RobotDescription) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Without a [task]: the base held at the origin, every joint from 0 by STROKE, both ends
+    clamped into the joint's position limits (towards the lower limit when the upper leaves no
+    room). Returns (q_start, q_end, one note per joint whose ends were moved)."""
+    from .dynamics import _limits
+
+    lower, upper = _limits(desc)
+    n = desc.n_joints
+    start, end, notes = np.zeros(robot_mod.N_BASE + n), np.zeros(robot_mod.N_BASE + n), []
+    for k, (c, lo, hi) in enumerate(zip(desc.coordinates()[robot_mod.N_BASE:], lower, upper)):
+        q0, q1 = clamped_stroke(lo, hi)
+        if (q0, q1) != (0.0, STROKE):
+            notes.append(f"{c.name} {q0:.4g} -> {q1:.4g} {c.unit} (limits [{lo:.4g}, {hi:.4g}])")
+        start[robot_mod.N_BASE + k], end[robot_mod.N_BASE + k] = q0, q1
+    return start, end, notes
+
+
+def _default_q_start(desc: RobotDescription) -> np.ndarray:
+    return default_manoeuvre(desc)[0]
+
+
 def _default_q_end(desc: RobotDescription) -> np.ndarray:
-    """Without a [task]: base held at the origin, every joint to 0.5 rad."""
-    return np.concatenate((np.zeros(robot_mod.N_BASE), np.full(desc.n_joints, 0.5)))
+    return default_manoeuvre(desc)[1]
 
 
 # -- the names of the paper's robot, for the study and the docs -------------------------------
@@ -112,7 +148,8 @@ class PlantConfig:
     def __post_init__(self):
         n = len(self.robot.coordinates())
         if self.q0 is None:
-            object.__setattr__(self, "q0", task_value(self.robot, "trajectory", "q_start", 0.0))
+            object.__setattr__(self, "q0", task_value(self.robot, "trajectory", "q_start",
+                                                      _default_q_start(self.robot)))
         if self.qd0 is None:
             object.__setattr__(self, "qd0", np.zeros(n))
         lo, hi = self.MAX_STEP_RANGE
@@ -166,7 +203,8 @@ class TrajectoryConfig:
                 object.__setattr__(self, key, float(task.get(key, default)))
         if self.q_start is None:
             object.__setattr__(self, "q_start",
-                               task_value(self.robot, "trajectory", "q_start", 0.0))
+                               task_value(self.robot, "trajectory", "q_start",
+                                          _default_q_start(self.robot)))
         if self.q_end is None:
             object.__setattr__(self, "q_end", task_value(self.robot, "trajectory", "q_end",
                                                          _default_q_end(self.robot)))

@@ -37,8 +37,6 @@ ERD_ARMS = {
 }
 #: name -> robot file of the presets checked in (spacerobot/data/): the dual-arm robots
 PRESETS = {"dual-paper": "dual_paper.toml", "dual-ur5": "dual_ur5.toml"}
-#: The example-robot-data arms' manoeuvre: every joint moves by this much (rad or m).
-STROKE = 0.5
 DEFAULT_TF = 3.0
 
 
@@ -70,11 +68,12 @@ def clamped_manoeuvre(joints) -> tuple[list[float], list[float], list[str]]:
     """(q_start, q_end, notes) of the example's default manoeuvre for the URDF ``joints``
     (``spacerobot.urdf.ArmJoint``): from 0 to STROKE, each end clamped into [lower, upper] (and
     towards lower when the upper limit leaves no room); a note per joint clamped."""
+    from spacerobot.config import STROKE, clamped_stroke
+
     start, end, notes = [], [], []
     for j in joints:
         lo, hi = float(j.lower), float(j.upper)
-        q0 = float(np.clip(0.0, lo, hi))
-        q1 = q0 + STROKE if q0 + STROKE <= hi else max(q0 - STROKE, lo)
+        q0, q1 = clamped_stroke(lo, hi)
         if (q0, q1) != (0.0, STROKE):
             notes.append(f"{j.name} {q0:.4g} -> {q1:.4g} {j.unit} (limits [{lo:.4g}, {hi:.4g}])")
         start.append(q0)

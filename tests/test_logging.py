@@ -208,18 +208,26 @@ def test_a_category_no_fmu_declares_is_refused_with_the_nearest(chatter, tmp_pat
 
 
 # -- a URDF robot whose joint leaves its limits ----------------------------------------------------
-@pytest.fixture(scope="module")
-def tight_arm(tmp_path_factory):
+@pytest.fixture(scope="module", params=["pythonfmu", "native"])
+def tight_arm(request, tmp_path_factory):
     """The paper's arm as URDF with every joint's upper limit at 0.2 rad (they start at 10 deg
-    = 0.1745 rad and are driven to 40, 60, -30 deg), FMUs built with fmus.build."""
+    = 0.1745 rad and are driven to 40, 60, -30 deg), FMUs built with fmus.build, or as the
+    native twins (python -m native.build --robot: the binaries of make native)."""
     from fmus import build
-    folder = tmp_path_factory.mktemp("tight_arm")
+    folder = tmp_path_factory.mktemp(f"tight_arm_{request.param}")
     data = ROOT / "spacerobot" / "data"
     (folder / "paper_arm.toml").write_text((data / "paper_arm.toml").read_text())
     urdf = (data / "paper_arm.urdf").read_text()
     assert urdf.count('upper="3.141592653589793"') == 3
     (folder / "paper_arm.urdf").write_text(urdf.replace('upper="3.141592653589793"',
                                                         'upper="0.2"'))
+    if request.param == "native":
+        from native import build as native_build
+        if not (ROOT / "build" / "native" / "Plant.fmu").is_file():
+            pytest.skip("no native FMUs (make native)")
+        assert native_build.main(["--robot", str(folder / "paper_arm.toml"),
+                                  "--out", str(folder / "native")]) == 0
+        return folder / "native" / "SpaceRobot.ssp"
     build.main(["--out", str(folder / "fmus"), "--robot", str(folder / "paper_arm.toml")])
     return folder / "fmus" / "SpaceRobot.ssp"
 

@@ -130,3 +130,24 @@ def test_a_missing_urdf_is_named_as_missing(tmp_path, capsys):
     path = tmp_path / "robot.toml"
     path.write_text(URDF_ROBOT)
     _refused(path, r"arm.urdf: no such URDF file", tmp_path, capsys)
+
+
+def test_the_default_manoeuvre_lies_inside_the_joint_limits_and_is_said(tmp_path, capsys):
+    """No q_start/q_end in [task]: every joint moves from 0 by 0.5, clamped into its limits
+    (th2's upper limit 0.2: it moves down to -0.5; th3's range [0, 0.02]: up to 0.02), and the
+    build says which joints were moved."""
+    from spacerobot import config as cfg
+    urdf = re.sub(r'(<joint name="th2".*?<limit lower=")[^"]*(" upper=")[^"]*"',
+                  r'\g<1>-3.141592653589793\g<2>0.2"', URDF, count=1, flags=re.S)
+    urdf = re.sub(r'(<joint name="th3".*?<limit lower=")[^"]*(" upper=")[^"]*"',
+                  r'\g<1>0.0\g<2>0.02"', urdf, count=1, flags=re.S)
+    (tmp_path / "arm.urdf").write_text(urdf)
+    path = tmp_path / "robot.toml"
+    path.write_text(URDF_ROBOT)
+    desc = robot.load(path)
+    start, end, notes = cfg.default_manoeuvre(desc)
+    assert list(end[6:]) == [0.5, -0.5, 0.02] and list(start[6:]) == [0.0, 0.0, 0.0]
+    assert [n.split()[0] for n in notes] == ["th2", "th3"]
+    assert list(cfg.TrajectoryConfig(robot=desc).q_end) == list(end)
+    assert build_fmus.main(["--out", str(tmp_path / "out"), "--robot", str(path)]) == 0
+    assert "moves these joints inside their limits: th2 0 -> -0.5 rad" in capsys.readouterr().out

@@ -108,19 +108,25 @@ def measure(native: Path = ROOT / "build" / "native", python_ssp: Path | None = 
     return out
 
 
-#: the robots of the any-robot rows: (name, robot file relative to spacerobot/data/)
-ROBOT_ROWS = (("ur5", None), ("dual_ur5", "dual_ur5.toml"))
+#: the robots of the any-robot rows: name -> robot file text (UR5s of example-robot-data, found
+#: through package://, on the paper's base)
+ROBOT_ROWS = {
+    "ur5": """[base]\nmass = 100.0\ninertia = [30.0, 30.0, 30.0]\nmount = [0.0, 0.0, 0.5]\n
+[arm]\nurdf = "package://ur_description/urdf/ur5_robot.urdf"\nend_effector = "tool0"\n""",
+    "dual_ur5": None,  # spacerobot/data/dual_ur5.toml
+}
 
 
-def _robot_file(name: str, rel: str | None, folder: Path) -> Path | None:
-    """The robot file of a row (UR5 alone: study.example's; both need example-robot-data)."""
+def _robot_file(name: str, text: str | None, folder: Path) -> Path | None:
+    """The robot file of a row (None without example-robot-data)."""
     from spacerobot import urdf
     if not urdf.package_dirs():
         return None
-    if rel is not None:
-        return ROOT / "spacerobot" / "data" / rel
-    from study.example import erd_robot_file
-    return erd_robot_file(folder, name, tf=20.0)
+    if text is None:
+        return ROOT / "spacerobot" / "data" / f"{name}.toml"
+    path = folder / f"{name}.toml"
+    path.write_text(text)
+    return path
 
 
 def robot_floor(binary: Path, native: Path, stop: float, step: float, mode: str = "fsmc",
@@ -162,8 +168,8 @@ def measure_robots(native: Path = ROOT / "build" / "native", stop: float = 20.0,
     from spacerobot import robot as robot_mod
     out = {}
     work.mkdir(parents=True, exist_ok=True)
-    for name, rel in ROBOT_ROWS:
-        robot_file = _robot_file(name, rel, work)
+    for name, text in ROBOT_ROWS.items():
+        robot_file = _robot_file(name, text, work)
         if robot_file is None:
             out[name] = {"skipped": "example-robot-data is not installed"}
             continue
