@@ -271,3 +271,18 @@ def test_dual_arm_master_equals_the_monolithic_loop(built):
             np.testing.assert_array_equal(result[f"Plant.q.{c.name}"], ref["q"][:, k])
         for k, c in enumerate(desc.channels()):
             np.testing.assert_array_equal(result[f"Controller.u.{c.name}"], ref["u"][:, k])
+
+
+@pytest.mark.fmu
+@pytest.mark.slow
+def test_the_dual_arm_example_writes_its_report(tmp_path):
+    """python -m study.example --robot dual-paper: both laws run, the report has the per-arm
+    section (its numbers from the runs), both arms' end-effector paths, the GIF and the 3D page."""
+    from study import example
+    out = tmp_path / "dual"
+    assert example.main(["--robot", "dual-paper", "--stop", "0.5", "--out", str(out)]) == 0
+    text = (out / "report.md").read_text()
+    assert "## Per arm" in text and "| fsmc | left |" in text and "| smc | right |" in text
+    assert "before the manoeuvre ends" in text  # the short stop is said
+    for name in ("arms.png", "joints.png", "motion-nominal.gif", "viewer-nominal.html"):
+        assert (out / name).stat().st_size > 1000, name
