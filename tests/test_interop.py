@@ -61,8 +61,8 @@ def test_libcosim_is_our_jacobi_schedule(ssp):
     pytest.importorskip("libcosimpy")
     lc = interop.run_libcosim(ssp, CASE, STOP, H)
     jac = interop.run_jacobi(ssp, CASE, STOP, H)
-    # the same schedule: bitwise when run_jacobi replays libcosim, rounding if cosim's Jacobi
-    # computes t_n differently (t0 + n h instead of n h_ns / 1e9)
+    # the same schedule on the same nanosecond clock (cosim.algorithm.Jacobi is libcosim's):
+    # the matrix measures them equal; SAME (1e-9) is its threshold of "the same values"
     for _, prefix, _ in interop.COMPARED:
         assert interop.difference(lc.result, jac.result, prefix, H) <= 1e-9
 

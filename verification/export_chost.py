@@ -92,7 +92,7 @@ def plan(system, start: float, stop: float, step: float, fmu_paths: dict[str, st
     lines.append("# exchange (Gauss-Seidel): feedthrough inputs, outputs; then the other inputs")
     for name in sim.order:
         lines += writes(name, through[name].__contains__)
-        for kind, names, _ in sim._reads[name]:
+        for kind, names, _ in sim.transfers._reads[name]:  # the reads our exchange makes
             if kind == "String":
                 raise ValueError(f"{name}: String outputs cannot be read by fmi2host")
             lines.append(f"get {name} {PLAN_TYPES[kind]} " + " ".join(names))

@@ -15,8 +15,7 @@ here. The engines:
 
 ``master``        our master, Gauss-Seidel by direct feedthrough (``cosim.simulate``): the
                   reference of every difference.
-``jacobi``        our master's Jacobi schedule: ``cosim.simulate(..., algorithm="jacobi")``
-                  where cosim has it, else ``verification.libcosim_run.run_jacobi``.
+``jacobi``        our master's Jacobi schedule: ``cosim.simulate(..., algorithm="jacobi")``.
 ``libcosim``      libcosim through libcosimpy, the SSP unchanged.
 ``fmpy``          ``fmpy.ssp.simulate_ssp(ssp, stop_time, step_size)``, as a user calls it.
 ``fmpy+set``      the documented call with ``parameter_set=``: the case's bindings as one fmpy
@@ -43,7 +42,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import inspect
 import json
 import os
 import shutil
@@ -152,26 +150,15 @@ def run_master(ssp, case: str, stop: float, step: float, applied: dict | None = 
         "what": "`cosim.simulate`"})
 
 
-def jacobi_in_cosim() -> bool:
-    """Whether ``cosim.simulate`` takes ``algorithm=`` (the Jacobi schedule in the master)."""
-    import cosim
-    return "algorithm" in inspect.signature(cosim.simulate).parameters
-
-
 def run_jacobi(ssp, case: str, stop: float, step: float) -> Run:
-    """Every FMU steps with the inputs transferred after the previous step, then all outputs
-    are transferred: cosim's Jacobi where it exists, else libcosim's schedule replayed."""
+    """Our master's Jacobi schedule: every FMU steps with the inputs transferred after the
+    previous step, then all outputs are transferred."""
+    import cosim
     start = time.perf_counter()
-    if jacobi_in_cosim():
-        import cosim
-        result = cosim.simulate(ssp, variant=case, stop=stop, step=step, algorithm="jacobi")
-        what = '`cosim.simulate(..., algorithm="jacobi")`'
-    else:
-        from verification.libcosim_run import run_jacobi as replay
-        result = replay(ssp, case, stop, step)
-        what = "`verification.libcosim_run.run_jacobi` (cosim has no `algorithm=` yet)"
+    result = cosim.simulate(ssp, variant=case, stop=stop, step=step, algorithm="jacobi")
     return Run(result, time.perf_counter() - start, facts={
-        "loads": "the SSP unchanged (every variant)", "what": what,
+        "loads": "the SSP unchanged (every variant)",
+        "what": '`cosim.simulate(..., algorithm="jacobi")`',
         "strings": "yes: fmi2SetString / fmi2SetBoolean from the .ssv",
         "order": "none: Jacobi (every FMU steps, then every output is transferred)"})
 
