@@ -1,4 +1,4 @@
-"""Every engine of the interop matrix (verification/interop.py) against our master.
+"""Every engine of the interop matrix (verification/interop/) against our master.
 
 Each test compares an engine with our master at the tolerance its measured cause explains:
 - ignored ParameterBindings (fmpy.simulate_ssp as a user calls it): at the first recorded
@@ -213,3 +213,14 @@ def test_the_c_host_row_is_measured_against_our_master_with_the_native_fmus(ssp)
     assert row["bindings"].startswith("yes")
     assert "reference_wall" in row and notes
     assert row["wall_note"].startswith("recording 1 column instead of 100")
+
+
+def test_the_prose_of_docs_interop_md_is_what_the_matrix_writes():
+    # docs/interop.md is generated (make interop); its fixed lines, the code's place and the
+    # usage under the table, must be the generator's (a rename in the package shows here)
+    text = (interop.ROOT / "docs" / "interop.md").read_text()
+    m = interop.Matrix("SpaceRobot.ssp", CASE, 20.0, H, 2.0, log=lambda *_: None)
+    m._masters[(20.0, H, "null")] = interop.Run({}, 1.0)
+    generated = m.markdown([]).splitlines()
+    assert generated[3] in text.splitlines()
+    assert text.splitlines()[-len(interop.USAGE):] == interop.USAGE

@@ -194,7 +194,7 @@ def _table(rows, header) -> str:
     return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
 
 
-def main(argv=None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m verification.bench", description=__doc__.split("\n")[0])
     parser.add_argument("--ssp", type=Path, default=ROOT / "build" / "SpaceRobot.ssp")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench.json")
@@ -206,10 +206,12 @@ def main(argv=None) -> int:
                         help="folder of the native FMUs (make native); their rows if built")
     parser.add_argument("--quick", action="store_true",
                         help="skip the study, memory and step-size sections")
-    args = parser.parse_args(argv)
-    stop, step, n = args.stop, args.step, int(round(args.stop / args.step))
-    res: dict = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]},
-                 "stop_s": stop, "step_s": step}
+    return parser
+
+
+def _wall_times(args, res: dict, n: int) -> None:
+    """The floor, our master and libcosim on the same case: wall time, real-time factor."""
+    stop, step = args.stop, args.step
     # best of N: the least disturbed run is the best estimate of the cost itself
     res["repeat"] = args.repeat
     res["floor_s"] = min(floor(stop, step) for _ in range(args.repeat))
@@ -228,7 +230,10 @@ def main(argv=None) -> int:
           f"{args.repeat} (libcosim: 1 run)\n")
     print(_table(rows, ["run", "wall [s]", "real-time factor", "us/step", "x floor"]))
 
-    res["breakdown"] = breakdown(args.ssp, stop, step)
+
+def _where_the_time_goes(args, res: dict, n: int) -> None:
+    """The master's time per FMU call kind, and the dynamics per call (pinocchio, Lagrangian)."""
+    res["breakdown"] = breakdown(args.ssp, args.stop, args.step)
     b = res["breakdown"]
     rows = [[k, f"{v:.3f}", f"{v / n * 1e6:.1f}"] for k, v in b["calls_s"].items()]
     rows.append(["master overhead", f"{b['overhead_s']:.3f}", f"{b['overhead_s'] / n * 1e6:.1f}"])
@@ -241,38 +246,56 @@ def main(argv=None) -> int:
     print("\ndynamics per call\n")
     print(_table(rows, ["quantity", "pinocchio [us]", "Lagrangian [us]", "ratio"]))
 
+
+def _native(args, res: dict) -> Path | None:
+    """The native FMUs' rows if they are built; their SSP (None: not built)."""
     native_ssp = args.native / "SpaceRobot.ssp"
     if (args.native / "native_floor").is_file() and native_ssp.is_file():
         from . import native_bench
-        res["native"] = native_bench.measure(args.native, None, stop, step, args.repeat)
+        res["native"] = native_bench.measure(args.native, None, args.stop, args.step, args.repeat)
         print("\nnative FMUs (docs/fmus.md, \"The native FMUs\"):\n")
         print(native_bench.report(res["native"]))
-    else:
-        native_ssp = None
-        print(f"\nnative FMUs: not built in {args.native} (make native); no native rows")
+        return native_ssp
+    print(f"\nnative FMUs: not built in {args.native} (make native); no native rows")
+    return None
 
+
+def _what_users_run(args, res: dict, native_ssp: Path | None) -> None:
+    """The command lines users run (CLI, study), peak memory, and accuracy against cost."""
+    stop = args.stop
+    builds = {"pythonfmu": args.ssp, **({"native": native_ssp} if native_ssp else {})}
+    res["users"] = users(builds, stop, USERS_REPEAT)
+    res["study_s"] = res["users"]["pythonfmu"]["study"][0]
+    rows = [[f"{name}: python -m cosim run SSP --stop {stop:g} (every output to CSV)",
+             f"{u['cli'][0]:.2f}", f"{u['cli'][1]:.2f}"] for name, u in res["users"].items()]
+    rows += [[f"{name}: python -m study (six cases, end to end)", f"{u['study'][0]:.2f}",
+              f"{u['study'][1]:.2f}"] for name, u in res["users"].items()]
+    rows += [[f"{name}: python -m study --no-figures (runs, tables, report)",
+              f"{u['numbers'][0]:.2f}", f"{u['numbers'][1]:.2f}"]
+             for name, u in res["users"].items()]
+    print(f"\nwhat users run (a child process each, best of {USERS_REPEAT}; CPU: user + system "
+          "of it and its pool)\n")
+    print(_table(rows, ["run", "wall [s]", "CPU [s]"]))
+    res["memory_mib"] = memory(args.ssp)
+    print("peak memory of a CSV-recording run: "
+          + ", ".join(f"{k}: {v:.0f} MiB" for k, v in res["memory_mib"].items()))
+    res["step_study"] = step_study(args.ssp, stop)
+    rows = [[r["step_ms"], f"{r['wall_s']:.2f}", f"{r['final_state_dev']:.2e}",
+             f"{r['itae_rel_dev']:.2e}"] for r in res["step_study"]]
+    print("\naccuracy against cost (deviation from the 0.1 ms run)\n")
+    print(_table(rows, ["step [ms]", "wall [s]", "max |q(T) - q_ref(T)|", "max ITAE rel. dev."]))
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    n = int(round(args.stop / args.step))
+    res: dict = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]},
+                 "stop_s": args.stop, "step_s": args.step}
+    _wall_times(args, res, n)
+    _where_the_time_goes(args, res, n)
+    native_ssp = _native(args, res)
     if not args.quick:
-        builds = {"pythonfmu": args.ssp, **({"native": native_ssp} if native_ssp else {})}
-        res["users"] = users(builds, stop, USERS_REPEAT)
-        res["study_s"] = res["users"]["pythonfmu"]["study"][0]
-        rows = [[f"{name}: python -m cosim run SSP --stop {stop:g} (every output to CSV)",
-                 f"{u['cli'][0]:.2f}", f"{u['cli'][1]:.2f}"] for name, u in res["users"].items()]
-        rows += [[f"{name}: python -m study (six cases, end to end)", f"{u['study'][0]:.2f}",
-                  f"{u['study'][1]:.2f}"] for name, u in res["users"].items()]
-        rows += [[f"{name}: python -m study --no-figures (runs, tables, report)",
-                  f"{u['numbers'][0]:.2f}", f"{u['numbers'][1]:.2f}"]
-                 for name, u in res["users"].items()]
-        print(f"\nwhat users run (a child process each, best of {USERS_REPEAT}; CPU: user + system "
-              "of it and its pool)\n")
-        print(_table(rows, ["run", "wall [s]", "CPU [s]"]))
-        res["memory_mib"] = memory(args.ssp)
-        print("peak memory of a CSV-recording run: "
-              + ", ".join(f"{k}: {v:.0f} MiB" for k, v in res["memory_mib"].items()))
-        res["step_study"] = step_study(args.ssp, stop)
-        rows = [[r["step_ms"], f"{r['wall_s']:.2f}", f"{r['final_state_dev']:.2e}",
-                 f"{r['itae_rel_dev']:.2e}"] for r in res["step_study"]]
-        print("\naccuracy against cost (deviation from the 0.1 ms run)\n")
-        print(_table(rows, ["step [ms]", "wall [s]", "max |q(T) - q_ref(T)|", "max ITAE rel. dev."]))
+        _what_users_run(args, res, native_ssp)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out, json.dumps(res, indent=2) + "\n")
     print(f"\n-> {args.out}")

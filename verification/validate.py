@@ -403,69 +403,21 @@ def check_controller_model(n: int = 20) -> list[Check]:
 
 
 # -- figure ----------------------------------------------------------------------------------
+AXIS_COLORS = ("tab:red", "tab:green", "tab:blue")
+
+
 def draw_robot(paths, desc=None):
     """Draw the robot at Q_START and Q_END (base box, links, CoMs, frames); save to paths."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.lines import Line2D
 
     desc = desc or robot.nominal()
     fig = plt.figure(figsize=(13, 6.5))
-    half = 0.5  # base drawn as a 1 m cube (mount at +0.5 m on z: its top face)
-    corners = np.array([[sx, sy, sz] for sx in (-half, half) for sy in (-half, half)
-                        for sz in (-half, half)])
-    edges = [(a, b) for a in range(8) for b in range(a + 1, 8)
-             if np.sum(np.abs(corners[a] - corners[b]) > 0) == 1]
-    axis_colors = ("tab:red", "tab:green", "tab:blue")
     for k, (label, q) in enumerate((("start Q_START", config.Q_START),
                                     ("end Q_END", config.Q_END))):
-        ax = fig.add_subplot(1, 2, k + 1, projection="3d")
-        f = kinematics.frame_transforms(desc, q)
-        coms = kinematics.link_com_positions(desc, q)
-        box = (f[0][:3, :3] @ corners.T).T + f[0][:3, 3]
-        for a, b in edges:
-            ax.plot(*box[[a, b]].T, color="0.55", lw=1)
-        joints = np.array([t[:3, 3] for t in f[1:]])
-        ax.plot(*np.vstack([f[0][:3, 3], joints[0]]).T, color="0.3", lw=2, ls="--")
-        # each link along its DH path: d_i along z_{i-1}, then l_i along x_i
-        path = [joints[0]]
-        for i, link in enumerate(desc.links):
-            path += [f[i + 1][:3, 3] + link.dh.d * f[i + 1][:3, 2], f[i + 2][:3, 3]]
-        ax.plot(*np.array(path).T, color="k", lw=3)
-        ax.scatter(*joints.T, color="k", s=18, depthshade=False)
-        ax.scatter(*coms[1:].T, color="tab:orange", s=40, depthshade=False, zorder=5)
-        ax.scatter(*coms[:1].T, color="tab:purple", s=50, marker="s", depthshade=False)
-        names = ["base", "0", "1", "2", "3 (EE)"]
-        for t, name in zip(f, names):
-            scale = 0.35 if name == "base" else 0.25
-            for j in range(3):
-                ax.quiver(*t[:3, 3], *(scale * t[:3, j]), color=axis_colors[j], lw=1.5,
-                          arrow_length_ratio=0.2)
-            ax.text(*(t[:3, 3] + 0.06), name if name == "base" else f"F{name}", fontsize=8)
-        pts = np.vstack([box, joints])
-        centre = (pts.max(0) + pts.min(0)) / 2
-        r = (pts.max(0) - pts.min(0)).max() / 2 + 0.2
-        ax.set_xlim(centre[0] - r, centre[0] + r)
-        ax.set_ylim(centre[1] - r, centre[1] + r)
-        ax.set_zlim(centre[2] - r, centre[2] + r)
-        ax.set_box_aspect((1, 1, 1))
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_zlabel("z (m)")
-        deg = np.degrees(q[3:])
-        ax.set_title(f"{label}\nbase ({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f}) m, "
-                     f"Euler ({deg[0]:.0f}, {deg[1]:.0f}, {deg[2]:.0f}) deg,\n"
-                     f"joints ({deg[3]:.0f}, {deg[4]:.0f}, {deg[5]:.0f}) deg", fontsize=9)
-        ax.view_init(elev=22, azim=-60)
-    handles = [Line2D([], [], color="0.55", label="base (drawn as 1 m cube)"),
-               Line2D([], [], color="0.3", ls="--", lw=2, label="base CoM to mount (b0 = 0.5 m)"),
-               Line2D([], [], color="k", lw=3, marker="o", label="links along DH path (d, then l)"),
-               Line2D([], [], color="tab:purple", marker="s", ls="", label="base CoM"),
-               Line2D([], [], color="tab:orange", marker="o", ls="", label="link CoMs"),
-               *(Line2D([], [], color=c, label=f"frame {a} axis")
-                 for c, a in zip(axis_colors, "xyz"))]
-    fig.legend(handles=handles, loc="lower center", ncol=4, fontsize=9, frameon=False)
+        _draw_pose(fig.add_subplot(1, 2, k + 1, projection="3d"), desc, label, q)
+    fig.legend(handles=_legend_handles(), loc="lower center", ncol=4, fontsize=9, frameon=False)
     fig.suptitle("Free-flying space robot: base frame and DH frames F0..F3 "
                  "(F0 = mount of joint 1, F3 origin = end effector)")
     fig.subplots_adjust(left=0.0, right=1.0, top=0.86, bottom=0.12, wspace=0.02)
@@ -473,6 +425,64 @@ def draw_robot(paths, desc=None):
         Path(path).parent.mkdir(parents=True, exist_ok=True)
         fig.savefig(path, dpi=130)
     plt.close(fig)
+
+
+def _draw_pose(ax, desc, label: str, q) -> None:
+    """The robot at ``q`` on the 3D axes ``ax``: base box, links along their DH paths, joints,
+    CoMs and frames, in a cube that holds them all, titled with ``q``."""
+    half = 0.5  # base drawn as a 1 m cube (mount at +0.5 m on z: its top face)
+    corners = np.array([[sx, sy, sz] for sx in (-half, half) for sy in (-half, half)
+                        for sz in (-half, half)])
+    edges = [(a, b) for a in range(8) for b in range(a + 1, 8)
+             if np.sum(np.abs(corners[a] - corners[b]) > 0) == 1]
+    f = kinematics.frame_transforms(desc, q)
+    coms = kinematics.link_com_positions(desc, q)
+    box = (f[0][:3, :3] @ corners.T).T + f[0][:3, 3]
+    for a, b in edges:
+        ax.plot(*box[[a, b]].T, color="0.55", lw=1)
+    joints = np.array([t[:3, 3] for t in f[1:]])
+    ax.plot(*np.vstack([f[0][:3, 3], joints[0]]).T, color="0.3", lw=2, ls="--")
+    # each link along its DH path: d_i along z_{i-1}, then l_i along x_i
+    path = [joints[0]]
+    for i, link in enumerate(desc.links):
+        path += [f[i + 1][:3, 3] + link.dh.d * f[i + 1][:3, 2], f[i + 2][:3, 3]]
+    ax.plot(*np.array(path).T, color="k", lw=3)
+    ax.scatter(*joints.T, color="k", s=18, depthshade=False)
+    ax.scatter(*coms[1:].T, color="tab:orange", s=40, depthshade=False, zorder=5)
+    ax.scatter(*coms[:1].T, color="tab:purple", s=50, marker="s", depthshade=False)
+    names = ["base", "0", "1", "2", "3 (EE)"]
+    for t, name in zip(f, names):
+        scale = 0.35 if name == "base" else 0.25
+        for j in range(3):
+            ax.quiver(*t[:3, 3], *(scale * t[:3, j]), color=AXIS_COLORS[j], lw=1.5,
+                      arrow_length_ratio=0.2)
+        ax.text(*(t[:3, 3] + 0.06), name if name == "base" else f"F{name}", fontsize=8)
+    pts = np.vstack([box, joints])
+    centre = (pts.max(0) + pts.min(0)) / 2
+    r = (pts.max(0) - pts.min(0)).max() / 2 + 0.2
+    ax.set_xlim(centre[0] - r, centre[0] + r)
+    ax.set_ylim(centre[1] - r, centre[1] + r)
+    ax.set_zlim(centre[2] - r, centre[2] + r)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+    deg = np.degrees(q[3:])
+    ax.set_title(f"{label}\nbase ({q[0]:.2f}, {q[1]:.2f}, {q[2]:.2f}) m, "
+                 f"Euler ({deg[0]:.0f}, {deg[1]:.0f}, {deg[2]:.0f}) deg,\n"
+                 f"joints ({deg[3]:.0f}, {deg[4]:.0f}, {deg[5]:.0f}) deg", fontsize=9)
+    ax.view_init(elev=22, azim=-60)
+
+
+def _legend_handles() -> list:
+    from matplotlib.lines import Line2D
+    return [Line2D([], [], color="0.55", label="base (drawn as 1 m cube)"),
+            Line2D([], [], color="0.3", ls="--", lw=2, label="base CoM to mount (b0 = 0.5 m)"),
+            Line2D([], [], color="k", lw=3, marker="o", label="links along DH path (d, then l)"),
+            Line2D([], [], color="tab:purple", marker="s", ls="", label="base CoM"),
+            Line2D([], [], color="tab:orange", marker="o", ls="", label="link CoMs"),
+            *(Line2D([], [], color=c, label=f"frame {a} axis")
+              for c, a in zip(AXIS_COLORS, "xyz"))]
 
 
 # -- runner ----------------------------------------------------------------------------------

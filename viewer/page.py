@@ -141,9 +141,7 @@ def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None
     ``spacing`` (m): distance between neighbouring runs along x (default: the extent of the
     motion along x plus a quarter of the robot's size, so they do not overlap; 0 overlays
     them)."""
-    import meshcat.geometry as g
     from meshcat.animation import Animation
-    from meshcat import transformations as tf
 
     from .meshes import within_budget
 
@@ -153,63 +151,89 @@ def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None
         raise ValueError(f"write_html: run labels {[r.label for r in runs]} are not distinct")
     sk = robot.skeleton
     times = key_times(runs, key_rate)
-    radius = 0.012 * sk.length
     meshes, _ = within_budget(sk.meshes, MESH_TRIANGLES, sk.length)
     meshes = tuple(m for m in meshes if len(m.faces))
-    sticks = [sk.sticks[i] for i in sk.bare]
-    tracks = []
-    for run in runs:
-        robot.check(run)
-        q = robot.model_q(run.q[run.indices(times)])
-        _, path, path_des = robot.end_effector_paths(run, PATH_SAMPLES)
-        tracks.append({"poses": [sk.joint_poses(qk) for qk in q],
-                       "ee": sk.end_effector_path(q), "path": path, "path_des": path_des})
+    tracks = [_track(run, robot, times) for run in runs]
     pts = np.vstack([np.vstack([tr["path"], tr["ee"]]) for tr in tracks]
                     + [sk.base_corners(robot.model_q(r.q[0])) for r in runs])
     if spacing is None:
         spacing = float(np.ptp(pts[:, 0]) + 0.25 * sk.length)
-    offsets = [np.array([(k - (len(runs) - 1) / 2) * spacing, 0.0, 0.0])
-               for k in range(len(runs))]
 
     vis.delete()
     anim = Animation(default_framerate=1)  # one "frame" = one simulated second
     moving = sorted({sk.base.joint, *sk.joints, *(m.joint for m in meshes)})
     for k, (run, tr) in enumerate(zip(runs, tracks)):
-        color = COLORS[k]
         root = vis["runs"][_name(run.label)]
-        solid = g.MeshLambertMaterial(color=color)
-        base = root[f"joint{sk.base.joint}"]["box"]
-        base.set_object(g.Box(sk.base.size.tolist()),
-                        g.MeshLambertMaterial(color=color, opacity=0.55, transparent=True))
-        base.set_transform(_homogeneous(sk.base.placement))
-        for j in sorted({s.joint for s in sticks}):
-            root[f"joint{j}"]["sphere"].set_object(g.Sphere(1.6 * radius),
-                                                   g.MeshLambertMaterial(color=0x333333))
-        for i, s in enumerate(sticks):
-            node = root[f"joint{s.joint}"][f"stick{i}"]
-            node.set_object(g.Cylinder(float(np.linalg.norm(s.end - s.start)), radius), solid)
-            node.set_transform(_stick_transform(s.start, s.end))
-        for i, m in enumerate(meshes):
-            node = root[f"joint{m.joint}"][f"mesh{i}"]
-            node.set_object(g.TriangularMeshGeometry(m.vertices, m.faces), solid)
-            node.set_transform(_homogeneous(m.placement))
-        root["ee"].set_object(g.Sphere(1.8 * radius), g.MeshLambertMaterial(color=0x222222))
-        root["inertial_axes"].set_object(g.triad(0.5))  # this run's inertial frame, 0.5 m
-        root["path"].set_object(g.Line(g.PointsGeometry(tr["path"].T),
-                                       g.LineBasicMaterial(color=color, linewidth=2)))
-        if tr["path_des"] is not None:
-            root["path_des"].set_object(g.Line(g.PointsGeometry(tr["path_des"].T),
-                                               g.LineBasicMaterial(color=0x555555)))
-        for n, t in enumerate(times):
-            with anim.at_frame(root, float(t)) as frame:
-                for j in moving:
-                    frame[f"joint{j}"].set_transform(_homogeneous(tr["poses"][n][j]))
-                frame["ee"].set_transform(tf.translation_matrix(tr["ee"][n]))
-    # camera: seen from the front (-y) and above, 40 deg vertical field of view (meshcat's 75
-    # deg distorts), far enough for the row of runs to fit. meshcat's orbit controls always
-    # aim at the page's origin, so the whole inertial world (runs, grid, axes) is shifted to
-    # put there a point 14 % of the row right of its middle: the row then sits left of
-    # meshcat's panel (top right).
+        _draw_robot(root, sk, meshes, COLORS[k], tr)
+        _animate(anim, root, times, moving, tr)
+    _frame_the_row(vis, runs, pts, spacing)
+    vis.set_animation(anim, play=True, repetitions=1)
+    return len(times), meshes
+
+
+def _track(run: Run, robot: Robot, times: np.ndarray) -> dict:
+    """What a run's robot does at the key ``times``: joint poses and end effector, and its
+    end-effector path (and the desired one) over the whole run."""
+    robot.check(run)
+    q = robot.model_q(run.q[run.indices(times)])
+    _, path, path_des = robot.end_effector_paths(run, PATH_SAMPLES)
+    sk = robot.skeleton
+    return {"poses": [sk.joint_poses(qk) for qk in q], "ee": sk.end_effector_path(q),
+            "path": path, "path_des": path_des}
+
+
+def _draw_robot(root, sk, meshes: tuple, color: int, track: dict) -> None:
+    """One run's robot under ``root`` in its colour, in its rest pose: base box, joint spheres,
+    sticks, link meshes, end effector, inertial axes and the end-effector paths."""
+    import meshcat.geometry as g
+    radius = 0.012 * sk.length
+    sticks = [sk.sticks[i] for i in sk.bare]
+    solid = g.MeshLambertMaterial(color=color)
+    base = root[f"joint{sk.base.joint}"]["box"]
+    base.set_object(g.Box(sk.base.size.tolist()),
+                    g.MeshLambertMaterial(color=color, opacity=0.55, transparent=True))
+    base.set_transform(_homogeneous(sk.base.placement))
+    for j in sorted({s.joint for s in sticks}):
+        root[f"joint{j}"]["sphere"].set_object(g.Sphere(1.6 * radius),
+                                               g.MeshLambertMaterial(color=0x333333))
+    for i, s in enumerate(sticks):
+        node = root[f"joint{s.joint}"][f"stick{i}"]
+        node.set_object(g.Cylinder(float(np.linalg.norm(s.end - s.start)), radius), solid)
+        node.set_transform(_stick_transform(s.start, s.end))
+    for i, m in enumerate(meshes):
+        node = root[f"joint{m.joint}"][f"mesh{i}"]
+        node.set_object(g.TriangularMeshGeometry(m.vertices, m.faces), solid)
+        node.set_transform(_homogeneous(m.placement))
+    root["ee"].set_object(g.Sphere(1.8 * radius), g.MeshLambertMaterial(color=0x222222))
+    root["inertial_axes"].set_object(g.triad(0.5))  # this run's inertial frame, 0.5 m
+    root["path"].set_object(g.Line(g.PointsGeometry(track["path"].T),
+                                   g.LineBasicMaterial(color=color, linewidth=2)))
+    if track["path_des"] is not None:
+        root["path_des"].set_object(g.Line(g.PointsGeometry(track["path_des"].T),
+                                           g.LineBasicMaterial(color=0x555555)))
+
+
+def _animate(anim, root, times: np.ndarray, moving: list, track: dict) -> None:
+    """Keyframes of one run: the ``moving`` joints' poses and the end effector at ``times``."""
+    from meshcat import transformations as tf
+    for n, t in enumerate(times):
+        with anim.at_frame(root, float(t)) as frame:
+            for j in moving:
+                frame[f"joint{j}"].set_transform(_homogeneous(track["poses"][n][j]))
+            frame["ee"].set_transform(tf.translation_matrix(track["ee"][n]))
+
+
+def _frame_the_row(vis, runs: list[Run], pts: np.ndarray, spacing: float) -> None:
+    """Runs side by side, ``spacing`` apart along x, and a camera that sees the whole row.
+
+    Seen from the front (-y) and above, 40 deg vertical field of view (meshcat's 75 deg
+    distorts), far enough for the row of runs to fit. meshcat's orbit controls always aim at
+    the page's origin, so the whole inertial world (runs, grid, axes) is shifted to put there
+    a point 14 % of the row right of its middle: the row then sits left of meshcat's panel (top
+    right)."""
+    from meshcat import transformations as tf
+    offsets = [np.array([(k - (len(runs) - 1) / 2) * spacing, 0.0, 0.0])
+               for k in range(len(runs))]
     width = float(np.ptp(pts[:, 0]) + spacing * (len(runs) - 1))
     height = float(np.ptp(pts[:, 2]))
     shift = -((pts.min(axis=0) + pts.max(axis=0)) / 2 + [0.14 * width, 0.0, 0.0])
@@ -223,8 +247,6 @@ def build_scene(vis, runs: list[Run], robot: Robot, spacing: float | None = None
     # the camera sits in meshcat's y-up frame "rotated" (Rx(90 deg)): world (x, y, z) -> (x, z, -y)
     camera.set_property("position", [eye[0], eye[2], -eye[1]])
     camera.set_property("fov", 40)
-    vis.set_animation(anim, play=True, repetitions=1)
-    return len(times), meshes
 
 
 def _overlay(runs: list[Run], title: str, n_commands: int, duration: float) -> str:
