@@ -212,7 +212,11 @@ def test_the_c_host_row_is_measured_against_our_master_with_the_native_fmus(ssp)
     assert "Controller.mode = 'FSMC', Disturbance.enabled = false" in row["strings"]
     assert row["bindings"].startswith("yes")
     assert "reference_wall" in row and notes
-    assert row["wall_note"].startswith("recording 1 column instead of 100")
+    from verification.export_chost import plan
+    system = cosim.read_system_description(interop.DEFAULT_NATIVE_SSP, CASE)
+    recorded = next(ln for ln in plan(system, 0.0, STOP, H).splitlines()
+                    if ln.startswith("record ")).split()[1:]  # what the plan records by default
+    assert row["wall_note"].startswith(f"recording 1 column instead of {len(recorded)} ")
 
 
 def test_the_prose_of_docs_interop_md_is_what_the_matrix_writes():
