@@ -439,10 +439,41 @@ def _browser_missing() -> str | None:
         return ("no Chromium binary (Debian: apt-get install chromium, as `make browser` does;"
                 " or set VIEWER_CHROMIUM)")
     try:
-        import websockets.sync.client  # noqa: F401
+        import playwright.sync_api  # noqa: F401
     except ImportError:
-        return "the websockets package is not installed (test extra)"
+        return "the playwright package is not installed (test extra)"
     return None
+
+
+PLANTED = """<!doctype html><html><body>
+<script>console.error("planted error"); console.assert(false, "planted assert");
+setTimeout(() => { throw new Error("planted uncaught"); }, 0);</script>
+<img id="away" src="http://127.0.0.1:9/planted.png">
+</body></html>"""
+
+
+@pytest.mark.browser
+@pytest.mark.slow
+def test_the_browser_reports_what_goes_wrong_in_a_page(tmp_path):
+    """A page with each kind of problem planted: an uncaught exception, console.error,
+    console.assert, a request off the machine (to the discard port of the loopback: refused,
+    so a log error too). Each is one line of ``problems``."""
+    missing = _browser_missing()
+    if missing:
+        pytest.skip(missing)
+    page = tmp_path / "bad.html"
+    page.write_text(PLANTED)
+    with Browser(size=(400, 300), timeout=30) as browser:
+        browser.open(page.as_uri(), "document.getElementById('away').complete")
+        browser.next_frame()
+        problems = list(browser.problems)
+    assert "uncaught exception: Error: planted uncaught" in problems, problems
+    assert "console.error: planted error" in problems, problems
+    assert any(p.startswith("console.assert:") and "planted assert" in p for p in problems)
+    assert "external request: http://127.0.0.1:9/planted.png" in problems, problems
+    assert any(p.startswith("log error:") and "127.0.0.1:9/planted.png" in p
+               for p in problems), problems
+    assert len(problems) == 5, problems
 
 
 READY = "window.viewerStatus && window.viewerStatus.ready"
