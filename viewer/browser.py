@@ -116,9 +116,9 @@ class Browser:
             self.problems.append(f"external request: {request.url}")
 
     # -- what a test does ----------------------------------------------------------------
-    def evaluate(self, expression: str, await_promise: bool = False):
-        """Value of a JavaScript expression in the page (JSON-able values only; a promise is
-        awaited either way: ``await_promise`` is kept for callers of the DevTools driver)."""
+    def evaluate(self, expression: str):
+        """Value of a JavaScript expression in the page (JSON-able values; a promise is
+        awaited)."""
         from playwright.sync_api import Error
         try:
             return self._page.evaluate(expression)
