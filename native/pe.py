@@ -1,21 +1,27 @@
-"""A tiny reader of Windows PE/COFF images (stdlib only): machine, exported names, imported DLLs.
+"""What a Windows PE/COFF image says of itself: machine, exported names, imported DLLs (pefile).
 
     python native/pe.py build/native-win64/cmake/Plant.dll
 
 Enough to check a cross-compiled FMU binary on Linux (native/cross.py, tests/test_native_win64.py):
 which functions leave the DLL and which DLLs it needs at load time (the import directory; delay-
-loaded DLLs are listed too). Layout: Microsoft's "PE Format" specification (DOS header ->
-"PE\\0\\0" -> COFF header -> optional header with its data directories -> section table).
+loaded DLLs are listed too). The reading is PyPI's ``pefile`` (only the three data directories
+are parsed: ``fast_load``); it cuts a name at 512 characters (``MAX_SYMBOL_NAME_LENGTH``), far
+beyond any FMI function's. pefile takes about 27 ms a file where the stdlib reader it replaced
+took 0.5 ms (62 DLLs and EXEs of the venv, the same results): a few DLLs a build, so no reason
+to keep our own.
 """
 from __future__ import annotations
 
-import struct
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import pefile
+
 MACHINES = {0x8664: "x86-64", 0x14C: "i386", 0xAA64: "arm64"}
-EXPORT, IMPORT, DELAY_IMPORT = 0, 1, 13  # data directory indices
+#: pefile's words for an image that is not PE -> ours (the first check that fails names it)
+_NOT_PE = {"DOS Header magic not found.": "no MZ header",
+           "Invalid NT Headers signature.": "no PE signature"}
 
 
 class PEError(ValueError):
@@ -33,58 +39,27 @@ class Image:
 
 
 def read(path: Path | str) -> Image:
-    data = Path(path).read_bytes()
-    if data[:2] != b"MZ":
-        raise PEError(f"{path}: no MZ header")
-    pe = struct.unpack_from("<I", data, 0x3C)[0]
-    if data[pe:pe + 4] != b"PE\0\0":
-        raise PEError(f"{path}: no PE signature")
-    machine, nsections, _, _, _, opt_size, characteristics = struct.unpack_from("<HHIIIHH", data, pe + 4)
-    opt = pe + 24
-    magic = struct.unpack_from("<H", data, opt)[0]
-    if magic not in (0x10B, 0x20B):
-        raise PEError(f"{path}: unknown optional header magic {magic:#x}")
-    plus = magic == 0x20B
-    ndirs = struct.unpack_from("<I", data, opt + (108 if plus else 92))[0]
-    dirs_at = opt + (112 if plus else 96)
-    dirs = [struct.unpack_from("<II", data, dirs_at + 8 * i) for i in range(ndirs)]
-    sections = []
-    for i in range(nsections):
-        _, vsize, vaddr, rawsize, rawptr = struct.unpack_from("<8sIIII", data, opt + opt_size + 40 * i)
-        sections.append((vaddr, max(vsize, rawsize), rawptr))
-
-    def offset(rva: int) -> int:
-        for vaddr, size, rawptr in sections:
-            if vaddr <= rva < vaddr + size:
-                return rva - vaddr + rawptr
-        raise PEError(f"{path}: RVA {rva:#x} in no section")
-
-    def cstring(rva: int) -> str:
-        at = offset(rva)
-        return data[at:data.index(b"\0", at)].decode("ascii")
-
-    dll_name, exports = "", []
-    if ndirs > EXPORT and dirs[EXPORT][0]:
-        at = offset(dirs[EXPORT][0])
-        # Name @12, Base, NumberOfFunctions, NumberOfNames @24, AddressOfFunctions, AddressOfNames @32
-        name_rva, _, _, nnames, _, names_rva = struct.unpack_from("<IIIIII", data, at + 12)
-        dll_name = cstring(name_rva)
-        names = offset(names_rva)
-        exports = [cstring(struct.unpack_from("<I", data, names + 4 * i)[0]) for i in range(nnames)]
-    imports = []
-    for index, size in ((IMPORT, 20), (DELAY_IMPORT, 32)):
-        if ndirs <= index or not dirs[index][0]:
-            continue
-        at = offset(dirs[index][0])
-        while True:
-            entry = data[at:at + size]
-            if len(entry) < size or not any(entry):
-                break
-            name_rva = struct.unpack_from("<I", entry, 12 if index == IMPORT else 4)[0]
-            imports.append(cstring(name_rva))
-            at += size
-    return Image(MACHINES.get(machine, hex(machine)), bool(characteristics & 0x2000), plus,
-                 dll_name, tuple(sorted(exports)), tuple(imports))
+    try:
+        image = pefile.PE(str(path), fast_load=True)
+    except pefile.PEFormatError as exc:
+        raise PEError(f"{path}: {_NOT_PE.get(exc.value, exc.value)}") from None
+    with image:
+        image.parse_data_directories(directories=[
+            pefile.DIRECTORY_ENTRY[d] for d in ("IMAGE_DIRECTORY_ENTRY_EXPORT",
+                                                "IMAGE_DIRECTORY_ENTRY_IMPORT",
+                                                "IMAGE_DIRECTORY_ENTRY_DELAY_IMPORT")])
+        exported = getattr(image, "DIRECTORY_ENTRY_EXPORT", None)
+        dll_name, exports = "", ()
+        if exported is not None:
+            dll_name = image.get_string_at_rva(exported.struct.Name).decode("ascii")
+            exports = tuple(sorted(s.name.decode("ascii") for s in exported.symbols if s.name))
+        imports = tuple(entry.dll.decode("ascii")
+                        for table in ("DIRECTORY_ENTRY_IMPORT", "DIRECTORY_ENTRY_DELAY_IMPORT")
+                        for entry in getattr(image, table, ()))
+        machine = image.FILE_HEADER.Machine
+        return Image(MACHINES.get(machine, hex(machine)), image.is_dll(),
+                     image.OPTIONAL_HEADER.Magic == pefile.OPTIONAL_HEADER_MAGIC_PE_PLUS,
+                     dll_name, exports, imports)
 
 
 def main(argv=None) -> int:
