@@ -2,15 +2,18 @@
 
 ``read_system_description(path, variant)`` takes an ``.ssp`` archive, a folder holding
 ``SystemStructure.ssd``, or an ``.ssd`` file, and returns typed, immutable dataclasses named as
-in the standard. The files are read strictly against SSP 1.0: every attribute the standard
-requires must be there, every value must have the lexical form of its XML Schema type
-(``xs:double``, ``xs:int``, ``xs:boolean``: "true", "false", "1" or "0", nothing else), and an
-element this reader does not implement (a nested system, a signal dictionary, a parameter
-mapping, a unit conversion on a connection, ...) is refused instead of ignored. Problems (also
-a missing FMU or parameter file, a connection to an unknown component or connector, an input
-with two sources) are collected and raised together in one ``SystemDescriptionError``, one
-line per problem naming the file, the element and the attribute. Checks that need the FMUs'
-model descriptions (types, causalities, units, parameter values) live in ``cosim.algorithm``.
+in the standard. Every ``.ssd`` and ``.ssv`` file (and every parameter set inline in an SSD) is
+first validated with lxml against the SSP 1.0 XML schemas of the Modelica Association
+(``cosim/schemas/``, BSD-2-Clause): required attributes, the lexical forms of ``xs:double``,
+``xs:int`` and ``xs:boolean``, enumerations and the elements' order are the schema's. A file
+that fails is reported with the schema's reason, one line per error naming the file, the line
+and the element, and is read no further. What no schema says is checked here: an element this
+reader does not implement (a nested system, a signal dictionary, a parameter mapping, a unit
+conversion on a connection, ...) is refused instead of ignored; the version must be 1.0 (the
+schema takes any 1.x); a missing FMU or parameter file, a connection to an unknown component or
+connector, an input with two sources, a value given twice. Problems are collected and raised
+together in one ``SystemDescriptionError``. Checks that need the FMUs' model descriptions
+(types, causalities, units, parameter values) live in ``cosim.checks``.
 """
 from __future__ import annotations
 
@@ -31,13 +34,16 @@ SSC = "{http://ssp-standard.org/SSP1/SystemStructureCommon}"
 SSV = "{http://ssp-standard.org/SSP1/SystemStructureParameterValues}"
 SSM = "{http://ssp-standard.org/SSP1/SystemStructureParameterMapping}"
 OSP = "{https://opensimulationplatform.com/SSP/OSPAnnotations}"
-TYPES = ("Real", "Integer", "Boolean", "String", "Enumeration", "Binary")
-KINDS = ("input", "output", "inout", "parameter", "calculatedParameter")
 FMU_TYPE = "application/x-fmu-sharedlibrary"
 PARAMETER_SET_TYPE = "application/x-ssp-parameter-set"
 BASE_UNIT = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+#: The SSP 1.0 schemas (the standard's own files, unchanged; their licence is in each file)
+SCHEMAS = Path(__file__).resolve().parent / "schemas"
+SSD_SCHEMA = "SystemStructureDescription.xsd"
+SSV_SCHEMA = "SystemStructureParameterValues.xsd"
 
-# XML Schema lexical forms (after whitespace collapse), XSD 1.0 part 2, 3.2.5, 3.3.17, 3.2.2.
+# XML Schema lexical forms (after whitespace collapse), XSD 1.0 part 2, 3.2.5, 3.3.17, 3.2.2:
+# for texts no schema validates (an OSP annotation's baseStepSize, values given as texts).
 _DOUBLE = re.compile(r"[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?|[+-]?INF|NaN")
 _INT = re.compile(r"[+-]?\d+")
 _BOOLEAN = {"true": True, "1": True, "false": False, "0": False}
@@ -196,18 +202,79 @@ def locate_ssd(path: Path | str, variant: str | None = None) -> Path:
     return ssd
 
 
-def _parse(path: Path, problems: list[str]):
-    """The root element of an XML file, or None (with a problem) if it cannot be read."""
+def _parse(path: Path, problems: list[str], schema: str):
+    """The root element of an XML file valid against ``schema``, or None (with the problems)
+    if it cannot be read, is not well-formed or is not valid.
+
+    expat (ElementTree) reads it first: it refuses entity expansion bombs and external
+    entities; lxml then validates the same bytes, with entities left unresolved and no
+    network."""
     try:
-        return ET.parse(path).getroot()
+        data = path.read_bytes()
+        root = ET.fromstring(data)
     except ET.ParseError as exc:
         problems.append(f"{display(path)}: not well-formed XML: {exc}")
+        return None
     except OSError as exc:
         problems.append(f"{display(path)}: cannot be read: {exc.strerror or exc}")
-    return None
+        return None
+    errors = _schema_errors(data, schema, display(path))
+    problems += errors
+    return None if errors else root
 
 
-# -- strict values ----------------------------------------------------------------------------
+@functools.lru_cache(maxsize=None)
+def _schema(name: str):
+    from lxml import etree
+    return etree.XMLSchema(etree.parse(str(SCHEMAS / name)))
+
+
+def _schema_errors(data: bytes, schema: str, file: str) -> list[str]:
+    """The schema's errors in the XML text ``data``, one line each: file, line, the nearest
+    element with a name (where the error is), the schema's reason. An SSD's inline parameter
+    sets (which SSP 1.0's XSD 1.0 schema leaves unchecked) are validated as .ssv files are."""
+    from lxml import etree
+    parser = etree.XMLParser(resolve_entities=False, no_network=True, load_dtd=False)
+    doc = etree.fromstring(data, parser).getroottree()
+    checked = [(doc, _schema(schema))]
+    if schema == SSD_SCHEMA:
+        checked += [(etree.ElementTree(element), _schema(SSV_SCHEMA)) for element in
+                     doc.iterfind(f".//{SSD}ParameterValues/{SSV}ParameterSet")]
+    lines = []
+    for tree, xsd in checked:
+        if xsd.validate(tree):
+            continue
+        names = {**_PREFIXES, **{k: v for k, v in tree.getroot().nsmap.items() if k}}
+        for error in xsd.error_log:
+            try:
+                found = tree.xpath(error.path, namespaces=names) if error.path else []
+            except etree.XPathError:  # a prefix declared below the root: name no element
+                found = []
+            lines.append(f"{file}:{error.line}: "
+                         + (_named(found[0], file) if found else "")
+                         + _short(error.message))
+    return lines
+
+
+_PREFIXES = {"ssd": SSD[1:-1], "ssc": SSC[1:-1], "ssv": SSV[1:-1], "ssm": SSM[1:-1]}
+
+
+def _named(element, file: str) -> str:
+    """``"ssv:Parameter name='k': "`` for the element or its nearest ancestor with a name."""
+    node = element
+    while node is not None and node.get("name") is None:
+        node = node.getparent()
+    return _where(file, element if node is None else node).removeprefix(f"{file}: ") + ": "
+
+
+def _short(message: str) -> str:
+    """A schema message with ``{namespace}`` written as its SSP prefix."""
+    for prefix, ns in _PREFIXES.items():
+        message = message.replace(f"{{{ns}}}", f"{prefix}:")
+    return message
+
+
+# -- values ------------------------------------------------------------------------------------
 def _where(file: str, node: ET.Element) -> str:
     label = node.tag.split("}")[-1]
     prefix = {SSD: "ssd:", SSC: "ssc:", SSV: "ssv:", OSP: "osp:"}.get(
@@ -216,17 +283,10 @@ def _where(file: str, node: ET.Element) -> str:
     return f"{file}: {prefix}{label}" + (f" name={name!r}" if name is not None else "")
 
 
-def required(node: ET.Element, attribute: str, file: str, problems: list[str]) -> str | None:
-    """The value of a required attribute, or None with a problem naming it."""
-    value = node.get(attribute)
-    if value is None:
-        problems.append(f"{_where(file, node)}: required attribute {attribute} is missing")
-    return value
-
-
 def typed_value(kind: str, text: str):
     """``text`` as the SSP value type ``kind`` (Real -> float, Integer -> int, Boolean ->
-    bool, String/Enumeration -> str); ValueError naming the expected form."""
+    bool, String/Enumeration -> str); ValueError naming the expected form. In a file the
+    schema has checked the form already; texts from elsewhere are checked here."""
     collapsed = " ".join(text.split()) if kind not in ("String",) else text
     if kind == "Real":
         if not _DOUBLE.fullmatch(collapsed):
@@ -244,16 +304,14 @@ def typed_value(kind: str, text: str):
     return text
 
 
-def _double_attribute(node, attribute: str, file: str, problems: list[str],
-                      default: float | None = None, positive: bool = False) -> float | None:
+def _finite(node, attribute: str, file: str, problems: list[str], default: float | None = None,
+            positive: bool = False) -> float | None:
+    """A schema-valid xs:double attribute as a float (``default`` if absent), which must be
+    finite (and > 0 if ``positive``): xs:double admits NaN and INF, a time or step may not."""
     text = node.get(attribute)
     if text is None:
         return default
-    try:
-        value = typed_value("Real", text)
-    except ValueError as exc:
-        problems.append(f"{_where(file, node)}: {attribute}={text!r} {exc}")
-        return default
+    value = typed_value("Real", text)
     if not math.isfinite(value) or (positive and value <= 0):
         problems.append(f"{_where(file, node)}: {attribute}={text!r} must be a finite number"
                         + (" > 0" if positive else ""))
@@ -262,7 +320,8 @@ def _double_attribute(node, attribute: str, file: str, problems: list[str],
 
 
 def _refuse_unsupported(node, file: str, problems: list[str], allowed: set[str]) -> None:
-    """A problem for every child element that is neither ``allowed`` nor an annotation."""
+    """A problem for every child element that is neither ``allowed`` nor an annotation: SSP
+    elements the schema admits and this master does not implement."""
     for child in node:
         tag = child.tag if isinstance(child.tag, str) else ""
         if tag not in allowed and tag not in (f"{SSD}Annotations", f"{SSC}Annotations"):
@@ -278,8 +337,9 @@ def _qname(tag: str) -> str:
 
 
 def _check_version(root, file: str, problems: list[str]) -> None:
-    version = required(root, "version", file, problems)
-    if version is not None and version != "1.0":
+    """SSP 1.0 exactly: the schema's pattern admits any 1.x."""
+    version = root.get("version")
+    if version != "1.0":
         problems.append(f"{_where(file, root)}: version={version!r}; this reader implements "
                         "SSP 1.0")
 
@@ -288,48 +348,26 @@ def _check_version(root, file: str, problems: list[str]) -> None:
 def parameter_values(parameter_set: ET.Element, file: str = "ssv:ParameterSet",
                      problems: list[str] | None = None,
                      sources: dict | None = None) -> dict:
-    """Values of an ssv:ParameterSet element by parameter name (float, int, bool or str).
+    """Values of a schema-valid ssv:ParameterSet element by parameter name (float, int, bool
+    or str).
 
     Problems are appended to ``problems``; if it is None they are raised as a
     SystemDescriptionError. ``sources`` (if given) receives a ParameterSource per name."""
     own = problems is None
     problems = [] if own else problems
-    if parameter_set.tag != f"{SSV}ParameterSet":
-        problems.append(f"{file}: the root element is {_qname(parameter_set.tag)}, "
-                        "not ssv:ParameterSet")
-        parameter_set = ET.Element(f"{SSV}ParameterSet")
-    else:
-        _check_version(parameter_set, file, problems)
-        required(parameter_set, "name", file, problems)
-    _refuse_unsupported(parameter_set, file, problems, {f"{SSV}Parameters", f"{SSV}Units"})
+    _check_version(parameter_set, file, problems)
     values: dict = {}
     for p in parameter_set.iter(f"{SSV}Parameter"):
-        name = required(p, "name", file, problems)
-        typed = [c for c in p if isinstance(c.tag, str) and c.tag.startswith(SSV)
-                 and c.tag != f"{SSV}Annotations"]
-        if len(typed) != 1:
-            problems.append(f"{_where(file, p)}: needs exactly one value element (ssv:Real, "
-                            f"ssv:Integer, ...), has {len(typed)}")
-            continue
-        (node,) = typed
+        name = p.get("name")
+        (node,) = [c for c in p if isinstance(c.tag, str) and c.tag != f"{SSV}Annotations"]
         kind = node.tag.removeprefix(SSV)
-        if kind not in TYPES or kind == "Binary":
+        if kind == "Binary":
             problems.append(f"{_where(file, p)}: value element ssv:{kind} is not supported")
             continue
         text = node.get("value")
-        if text is None:
-            problems.append(f"{_where(file, p)}: ssv:{kind}: required attribute value is "
-                            "missing")
-        if text is None or name is None:
-            continue
-        try:
-            value = typed_value(kind, text)
-        except ValueError as exc:
-            problems.append(f"{_where(file, p)}: ssv:{kind} value={text!r} {exc}")
-            continue
         if name in values:
             problems.append(f"{_where(file, p)}: given twice in one parameter set")
-        values[name] = value
+        values[name] = typed_value(kind, text)
         if sources is not None:
             sources[name] = ParameterSource(kind, node.get("unit"), f"{file} ({name})")
     if own and problems:
@@ -342,7 +380,7 @@ def read_parameter_set(path: Path, problems: list[str] | None = None,
     """Values of an ``.ssv`` file by parameter name (see ``parameter_values``)."""
     own = problems is None
     problems = [] if own else problems
-    root = _parse(path, problems)
+    root = _parse(path, problems, SSV_SCHEMA)
     values = {} if root is None else parameter_values(root, display(path), problems, sources)
     if own and problems:
         raise SystemDescriptionError(problems)
@@ -350,29 +388,16 @@ def read_parameter_set(path: Path, problems: list[str] | None = None,
 
 
 # -- system structure -------------------------------------------------------------------------
-def _connector(c, file: str, problems: list[str]) -> Connector | None:
-    name = required(c, "name", file, problems)
-    kind = required(c, "kind", file, problems)
-    if kind is not None and kind not in KINDS:
-        problems.append(f"{_where(file, c)}: kind={kind!r} is not one of {', '.join(KINDS)}")
+def _connector(c) -> Connector:
     types = [child for child in c if isinstance(child.tag, str) and child.tag.startswith(SSC)
              and child.tag != f"{SSC}Annotations"]
-    ctype = unit = None
-    if len(types) > 1:
-        problems.append(f"{_where(file, c)}: has {len(types)} type elements, at most one")
-    elif types:
-        ctype = types[0].tag.removeprefix(SSC)
-        if ctype not in TYPES:
-            problems.append(f"{_where(file, c)}: type element ssc:{ctype} is not an SSP type")
-        unit = types[0].get("unit")
-    if name is None or kind is None:
-        return None
-    return Connector(name, kind, ctype, unit)
+    ctype = types[0].tag.removeprefix(SSC) if types else None
+    unit = types[0].get("unit") if types else None
+    return Connector(c.get("name"), c.get("kind"), ctype, unit)
 
 
-def _component(node, base: Path, file: str, problems: list[str]) -> Component | None:
-    name = required(node, "name", file, problems)
-    src = required(node, "source", file, problems)
+def _component(node, base: Path, file: str, problems: list[str]) -> Component:
+    name, src = node.get("name"), node.get("source")
     ctype = node.get("type", FMU_TYPE)
     if ctype != FMU_TYPE:
         problems.append(f"{_where(file, node)}: type={ctype!r}; this master runs FMUs "
@@ -380,15 +405,10 @@ def _component(node, base: Path, file: str, problems: list[str]) -> Component | 
     if node.get("implementation", "CoSimulation") not in ("CoSimulation", "any"):
         problems.append(f"{_where(file, node)}: implementation="
                         f"{node.get('implementation')!r}; this master runs co-simulation")
-    _refuse_unsupported(node, file, problems, {f"{SSD}Connectors", f"{SSD}ParameterBindings",
-                                               f"{SSD}ElementGeometry"})
-    if name is None or src is None:
-        return None
     source = (base / src).resolve()
     if not source.is_file():
         problems.append(f"component {name}: FMU {src!r} not found ({display(source)})")
-    connectors = [c for c in (_connector(c, file, problems)
-                              for c in node.iter(f"{SSD}Connector")) if c is not None]
+    connectors = [_connector(c) for c in node.iter(f"{SSD}Connector")]
     seen = set()
     for c in connectors:
         if c.name in seen:
@@ -435,39 +455,40 @@ def _experiment(root, file: str, problems: list[str]) -> DefaultExperiment:
     node = root.find(f"{SSD}DefaultExperiment")
     if node is None:
         return DefaultExperiment()
-    start = _double_attribute(node, "startTime", file, problems, 0.0)
-    stop = _double_attribute(node, "stopTime", file, problems)
+    start = _finite(node, "startTime", file, problems, 0.0)
+    stop = _finite(node, "stopTime", file, problems)
     if stop is not None and start is not None and stop <= start:
         problems.append(f"{_where(file, node)}: stopTime={stop!r} must be > startTime={start!r}")
-    step_node = node.find(f".//{OSP}FixedStepAlgorithm")
-    step = None
-    if step_node is not None:
-        if step_node.get("baseStepSize") is None:
-            problems.append(f"{_where(file, step_node)}: required attribute baseStepSize is "
-                            "missing")
-        step = _double_attribute(step_node, "baseStepSize", file, problems, positive=True)
-    return DefaultExperiment(start, stop, step)
+    return DefaultExperiment(start, stop, _step_size(node, file, problems))
 
 
-def _units(root, file: str, problems: list[str]) -> dict:
+def _step_size(experiment, file: str, problems: list[str]) -> float | None:
+    """The communication step of OSP's annotation (osp:FixedStepAlgorithm baseStepSize, as
+    libcosim reads it), if there is one. An annotation's content is no SSP schema's (the
+    schema lets it pass unchecked), so its attribute is checked here."""
+    node = experiment.find(f".//{OSP}FixedStepAlgorithm")
+    if node is None:
+        return None
+    text = node.get("baseStepSize")
+    if text is None:
+        problems.append(f"{_where(file, node)}: required attribute baseStepSize is missing")
+        return None
+    try:
+        typed_value("Real", text)
+    except ValueError as exc:
+        problems.append(f"{_where(file, node)}: baseStepSize={text!r} {exc}")
+        return None
+    return _finite(node, "baseStepSize", file, problems, positive=True)
+
+
+def _units(root) -> dict:
     units = {}
     for unit in root.iterfind(f"{SSD}Units/{SSC}Unit"):
-        name = required(unit, "name", file, problems)
         base = unit.find(f"{SSC}BaseUnit")
-        if name is None or base is None:
-            if name is not None:
-                problems.append(f"{_where(file, unit)}: no ssc:BaseUnit")
-            continue
-        exponents = []
-        for attribute in BASE_UNIT:
-            text = base.get(attribute, "0")
-            try:
-                exponents.append(typed_value("Integer", text))
-            except ValueError as exc:
-                problems.append(f"{_where(file, base)}: {attribute}={text!r} {exc}")
-        factor = _double_attribute(base, "factor", file, problems, 1.0)
-        offset = _double_attribute(base, "offset", file, problems, 0.0)
-        units[name] = (*exponents, factor, offset)
+        exponents = [int(base.get(attribute, "0")) for attribute in BASE_UNIT]
+        factor = typed_value("Real", base.get("factor", "1"))
+        offset = typed_value("Real", base.get("offset", "0"))
+        units[unit.get("name")] = (*exponents, factor, offset)
     return units
 
 
@@ -476,17 +497,11 @@ def read_system_description(path: Path | str, variant: str | None = None) -> Sys
     ssd = locate_ssd(path, variant)
     file = display(ssd)
     problems: list[str] = []
-    root = _parse(ssd, problems)
+    root = _parse(ssd, problems, SSD_SCHEMA)
     if root is None:
         raise SystemDescriptionError(problems)
-    if root.tag != f"{SSD}SystemStructureDescription":
-        raise SystemDescriptionError([f"{file}: the root element is {_qname(root.tag)}, not "
-                                      "ssd:SystemStructureDescription"])
     _check_version(root, file, problems)
-    required(root, "name", file, problems)
     system = root.find(f"{SSD}System")
-    if system is None:
-        raise SystemDescriptionError(problems + [f"{file}: no ssd:System element"])
     if system.find(f"{SSD}Connectors") is not None:
         problems.append(f"{file}: ssd:System has connectors of its own; this master runs "
                         "closed systems (every connection between two components)")
@@ -496,8 +511,6 @@ def read_system_description(path: Path | str, variant: str | None = None) -> Sys
     components = {}
     for node in system.iterfind(f"{SSD}Elements/{SSD}Component"):
         comp = _component(node, ssd.parent, file, problems)
-        if comp is None:
-            continue
         if comp.name in components:
             problems.append(f"component {comp.name}: defined twice")
         components[comp.name] = comp
@@ -505,12 +518,6 @@ def read_system_description(path: Path | str, variant: str | None = None) -> Sys
     for c in system.iterfind(f"{SSD}Connections/{SSD}Connection"):
         ends = [c.get(a) for a in ("startElement", "startConnector", "endElement",
                                    "endConnector")]
-        for attribute, value in zip(("startConnector", "endConnector"), (ends[1], ends[3])):
-            if value is None:
-                problems.append(f"{file}: ssd:Connection: required attribute {attribute} is "
-                                "missing")
-        if None in (ends[1], ends[3]):
-            continue
         if ends[0] is None or ends[2] is None:
             problems.append(f"{file}: ssd:Connection to {ends[1] if ends[0] is None else ends[3]}"
                             " without startElement/endElement: system connectors are not "
@@ -520,7 +527,7 @@ def read_system_description(path: Path | str, variant: str | None = None) -> Sys
         connections.append(Connection(*ends))
     problems += _check_connections(components, connections)
     experiment = _experiment(root, file, problems)
-    units = _units(root, file, problems)
+    units = _units(root)
     if problems:
         raise SystemDescriptionError(problems)
     return SystemDescription(system.get("name") or root.get("name"), components,

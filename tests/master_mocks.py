@@ -312,8 +312,10 @@ def write_ssd(folder: Path, components: dict, connections: list[str], stop: floa
         'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
         'xmlns:osp="https://opensimulationplatform.com/SSP/OSPAnnotations" '
         f'version="1.0" name="{name}"><ssd:System name="mock"><ssd:Elements>'
-        f'{"".join(elements)}</ssd:Elements><ssd:Connections>{"".join(wires)}'
-        f'</ssd:Connections></ssd:System><ssd:DefaultExperiment startTime="0.0" '
+        f'{"".join(elements)}</ssd:Elements>'
+        # SSP 1.0: ssd:Connections holds at least one connection (the schema refuses it empty)
+        + (f'<ssd:Connections>{"".join(wires)}</ssd:Connections>' if wires else "")
+        + f'</ssd:System><ssd:DefaultExperiment startTime="0.0" '
         f'stopTime="{stop!r}"><ssd:Annotations><ssc:Annotation type="com.opensimulationplatform">'
         f'<osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step!r}"/></osp:Algorithm>'
         "</ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>"

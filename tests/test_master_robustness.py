@@ -65,14 +65,15 @@ def files_left(out: Path) -> list[str]:
 
 # -- 1. parameter sets (.ssv), strictly against SSP 1.0 -------------------------------------
 P = '<ssv:Parameter name="{}">'
+DOUBLE = "attribute 'value': '{}' is not a valid value of the atomic type 'xs:double'"
 SSV_CASES = [  # (id, file, old, new, message)
     ("boolean yes", "Counter", 'value="false"', 'value="yes"',
-     r"Counter\.ssv: ssv:Parameter name='invert': ssv:Boolean value='yes' is not an "
-     r'xs:boolean \("true", "false", "1" or "0"\)'),
+     r"Counter\.ssv:2: ssv:Parameter name='invert': Element 'ssv:Boolean', attribute 'value': "
+     r"'yes' is not a valid value of the atomic type 'xs:boolean'"),
     ("boolean True", "Counter", 'value="false"', 'value="True"',
-     "ssv:Boolean value='True' is not an xs:boolean"),
+     "'True' is not a valid value of the atomic type 'xs:boolean'"),
     ("boolean empty", "Counter", 'value="false"', 'value=""',
-     "ssv:Boolean value='' is not an xs:boolean"),
+     "'' is not a valid value of the atomic type 'xs:boolean'"),
     ("boolean for a real", "Gain", '<ssv:Real value="2.0"/>', '<ssv:Boolean value="true"/>',
      r"Gain\.k \(.*Gain\.ssv \(k\)\): ssv:Boolean given for Real variable k"),
     ("integer for a real", "Gain", '<ssv:Real value="2.0"/>', '<ssv:Integer value="2"/>',
@@ -86,32 +87,35 @@ SSV_CASES = [  # (id, file, old, new, message)
     ("boolean for a string", "Counter", '<ssv:String value="n="/>',
      '<ssv:Boolean value="true"/>', "ssv:Boolean given for String variable prefix"),
     ("non-numeric real", "Gain", 'value="2.0"', 'value="two"',
-     r"Gain\.ssv: ssv:Parameter name='k': ssv:Real value='two' is not an xs:double"),
-    ("decimal comma", "Gain", 'value="2.0"', 'value="2,5"', "value='2,5' is not an xs:double"),
-    ("python underscores", "Gain", 'value="2.0"', 'value="1_000"',
-     "value='1_000' is not an xs:double"),
-    ("lowercase inf", "Gain", 'value="2.0"', 'value="inf"', "value='inf' is not an xs:double"),
-    ("python infinity", "Gain", 'value="2.0"', 'value="Infinity"',
-     "value='Infinity' is not an xs:double"),
-    ("hex float", "Gain", 'value="2.0"', 'value="0x1p1"', "value='0x1p1' is not an xs:double"),
-    ("empty real", "Gain", 'value="2.0"', 'value=""', "value='' is not an xs:double"),
+     r"Gain\.ssv:2: ssv:Parameter name='k': Element 'ssv:Real', attribute 'value': 'two' is not "
+     r"a valid value of the atomic type 'xs:double'"),
+    ("decimal comma", "Gain", 'value="2.0"', 'value="2,5"', DOUBLE.format("2,5")),
+    ("python underscores", "Gain", 'value="2.0"', 'value="1_000"', DOUBLE.format("1_000")),
+    ("lowercase inf", "Gain", 'value="2.0"', 'value="inf"', DOUBLE.format("inf")),
+    ("python infinity", "Gain", 'value="2.0"', 'value="Infinity"', DOUBLE.format("Infinity")),
+    ("hex float", "Gain", 'value="2.0"', 'value="0x1p1"', DOUBLE.format("0x1p1")),
+    ("empty real", "Gain", 'value="2.0"', 'value=""', DOUBLE.format("")),
     ("fractional integer", "Counter", 'value="7"', 'value="7.5"',
-     "ssv:Integer value='7.5' is not an xs:int"),
+     r"name='by': Element 'ssv:Integer', attribute 'value': '7\.5' is not a valid value of the "
+     r"atomic type 'xs:int'"),
     ("huge integer", "Counter", 'value="7"', 'value="99999999999"',
-     r"value='99999999999' is not an xs:int \(a whole number in \[-2\^31, 2\^31 - 1\]\)"),
-    ("integer with exponent", "Counter", 'value="7"', 'value="7e0"', "is not an xs:int"),
+     "'99999999999' is not a valid value of the atomic type 'xs:int'"),
+    ("integer with exponent", "Counter", 'value="7"', 'value="7e0"',
+     "'7e0' is not a valid value of the atomic type 'xs:int'"),
     ("value attribute missing", "Gain", '<ssv:Real value="2.0"/>', "<ssv:Real/>",
-     "name='k': ssv:Real: required attribute value is missing"),
+     "name='k': Element 'ssv:Real': The attribute 'value' is required but missing"),
     ("name attribute missing", "Gain", P.format("k"), "<ssv:Parameter>",
-     "ssv:Parameter: required attribute name is missing"),
+     "Element 'ssv:Parameter': The attribute 'name' is required but missing"),
     ("no value element", "Gain", '<ssv:Real value="2.0"/>', "",
-     "name='k': needs exactly one value element"),
+     r"name='k': Element 'ssv:Parameter': Missing child element\(s\)\. Expected is one of "
+     r"\( ssv:Real, ssv:Integer, ssv:Boolean, ssv:String, ssv:Enumeration, ssv:Binary \)"),
     ("two value elements", "Gain", '<ssv:Real value="2.0"/>',
-     '<ssv:Real value="2.0"/><ssv:Real value="3.0"/>', "needs exactly one value element"),
+     '<ssv:Real value="2.0"/><ssv:Real value="3.0"/>',
+     "name='k': Element 'ssv:Real': This element is not expected"),
     ("binary value", "Gain", '<ssv:Real value="2.0"/>', '<ssv:Binary value="00"/>',
      "value element ssv:Binary is not supported"),
     ("unknown value type", "Gain", '<ssv:Real value="2.0"/>', '<ssv:Complex value="1"/>',
-     "value element ssv:Complex is not supported"),
+     "name='k': Element 'ssv:Complex': This element is not expected"),
     ("given twice", "Gain", "</ssv:Parameters>",
      '<ssv:Parameter name="k"><ssv:Real value="3.0"/></ssv:Parameter></ssv:Parameters>',
      "name='k': given twice in one parameter set"),
@@ -125,9 +129,13 @@ SSV_CASES = [  # (id, file, old, new, message)
      '<ssv:Real value="2.0" unit="rad"/>', r"Gain\.k .*: the value's unit is 'rad', the FMU's "
                                           "is '1'"),
     ("version 2.0", "Gain", 'version="1.0" name=', 'version="2.0" name=',
-     "ssv:ParameterSet name='Gain': version='2.0'; this reader implements SSP 1.0"),
+     r"ssv:ParameterSet name='Gain': .*attribute 'version': \[facet 'pattern'\] The value "
+     r"'2\.0' is not accepted"),
+    ("version 1.1", "Gain", 'version="1.0" name=', 'version="1.1" name=',  # the schema's 1.x
+     "ssv:ParameterSet name='Gain': version='1.1'; this reader implements SSP 1.0"),
     ("version missing", "Gain", 'version="1.0" name=', "name=",
-     "ssv:ParameterSet name='Gain': required attribute version is missing"),
+     "ssv:ParameterSet name='Gain': Element 'ssv:ParameterSet': The attribute 'version' is "
+     "required but missing"),
     ("wrong root element", "Gain", "ssv:ParameterSet", "ssv:ParameterValues",
      "not well-formed XML"),  # the opening tag changes, the closing one does not
     ("truncated file", "Gain", "</ssv:Parameters>", "</ssv:Para",
@@ -165,7 +173,8 @@ SSV_FILE_CASES = [  # (id, how the file is spoiled, message)
      r"Gain\.ssv: not well-formed XML: undefined entity"),
     ("root not a parameter set", lambda p: p.write_text(
         '<a xmlns="http://ssp-standard.org/SSP1/SystemStructureParameterValues"/>'),
-     "the root element is ssv:a, not ssv:ParameterSet"),
+     r"Gain\.ssv:1: ssv:a: Element 'ssv:a': No matching global declaration available for the "
+     "validation root"),
 ]
 
 
@@ -218,10 +227,23 @@ def test_a_nan_or_infinite_parameter_is_caught_at_the_output_it_spoils(mocks, tm
                             r"not finite \(fmi2GetReal\); FMU log:", first), first
 
 
+def test_the_schemas_are_the_standards_files_unchanged():
+    # cosim/schemas/README.md lists the SHA-256 of each file as published in SSP10.zip
+    import hashlib
+    folder = ROOT / "cosim" / "schemas"
+    listed = re.findall(r"\| `(\S+\.xsd)` \| `([0-9a-f]{64})` \|",
+                        (folder / "README.md").read_text())
+    assert sorted(name for name, _ in listed) == sorted(p.name for p in folder.glob("*.xsd"))
+    for name, digest in listed:
+        assert hashlib.sha256((folder / name).read_bytes()).hexdigest() == digest, name
+        assert "Modelica Association Project \"SSP\"" in (folder / name).read_text()
+
+
 # -- 2. system structure (.ssd), strictly ---------------------------------------------------
 SSD_CASES = [  # (id, old, new, message)
     ("non-numeric stopTime", 'stopTime="0.05"', 'stopTime="soon"',
-     "ssd:DefaultExperiment: stopTime='soon' is not an xs:double"),
+     "Element 'ssd:DefaultExperiment', attribute 'stopTime': 'soon' is not a valid value of the "
+     "atomic type 'xs:double'"),
     ("NaN stopTime", 'stopTime="0.05"', 'stopTime="NaN"',
      "stopTime='NaN' must be a finite number"),
     ("INF stopTime", 'stopTime="0.05"', 'stopTime="INF"', "stopTime='INF' must be a finite"),
@@ -237,16 +259,19 @@ SSD_CASES = [  # (id, old, new, message)
     ("version 1.1", 'version="1.0" name="SystemStructure"', 'version="1.1" name="Sys"',
      "version='1.1'; this reader implements SSP 1.0"),
     ("version missing", 'version="1.0" name="SystemStructure"', 'name="Sys"',
-     "ssd:SystemStructureDescription name='Sys': required attribute version is missing"),
+     "ssd:SystemStructureDescription name='Sys': Element 'ssd:SystemStructureDescription': The "
+     "attribute 'version' is required but missing"),
     ("component without source", 'name="Gain" source=', 'name="Gain" data-source=',
-     "ssd:Component name='Gain': required attribute source is missing"),
+     "ssd:Component name='Gain': Element 'ssd:Component': The attribute 'source' is required "
+     "but missing"),
     ("an SSP as a component", 'type="application/x-fmu-sharedlibrary"',
      'type="application/x-ssp-package"',
      "ssd:Component name='Ramp': type='application/x-ssp-package'; this master runs FMUs"),
     ("model exchange", 'name="Gain" source="', 'name="Gain" implementation="ModelExchange" '
      'source="', "implementation='ModelExchange'; this master runs co-simulation"),
     ("unknown connector kind", 'name="u" kind="input"', 'name="u" kind="sideways"',
-     "ssd:Connector name='u': kind='sideways' is not one of"),
+     "ssd:Connector name='u': Element 'ssd:Connector', attribute 'kind': [facet 'enumeration'] "
+     "The value 'sideways' is not an element of the set"),
     ("connector type unlike the FMU's", 'name="label_length" kind="output"><ssc:Integer/>',
      'name="label_length" kind="output"><ssc:Real/>',
      "Sink.label_length: the SSD says output Real, the FMU says output Integer"),
@@ -254,7 +279,8 @@ SSD_CASES = [  # (id, old, new, message)
      '<ssd:Connector name="u" kind="input"><ssc:Real/></ssd:Connector>' * 2,
      "component Gain: connector 'u' defined twice"),
     ("connection without end connector", 'endElement="Gain" endConnector="u"',
-     'endElement="Gain"', "ssd:Connection: required attribute endConnector is missing"),
+     'endElement="Gain"', "Element 'ssd:Connection': The attribute 'endConnector' is required "
+                          "but missing"),
     ("connection to a system connector", 'startElement="Ramp" startConnector="y"',
      'startConnector="y"', "without startElement/endElement: system connectors are not"),
     ("unit conversion on a connection", 'endConnector="u"/>',
