@@ -137,6 +137,20 @@ def _sweep() -> None:
             pass
 
 
+# Why our own supervisor and not a maintained pool (pebble 5.2.3's ProcessPool, measured
+# 2026-12 on this 2-core machine): pebble does the local pool's job as well -- a timeout kills
+# the worker, a killed worker is a ProcessExpired with its exit code, and 12 runs (0.5 s, 2
+# jobs) gave bit-identical rows at the same throughput within the shared machine's noise (ours
+# 8.0-11.7 s, pebble 11.0-13.3 s). It cannot do two things this module needs:
+# * run inside a Dask worker: Dask's worker processes are daemonic by default
+#   (distributed.worker.daemon = True) and multiprocessing refuses them children
+#   ("AssertionError: daemonic processes are not allowed to have children"); a Supervisor
+#   starts ``python -m campaigns.worker`` with subprocess, which works there, so both backends
+#   run the same worker and their rows are bit-identical;
+# * start workers safely from a threaded driver without a ``__main__`` guard in the user's
+#   script: fork is unsafe with threads, and with spawn an unguarded script that calls
+#   campaigns.run breaks the pool ("BrokenProcessPool: All workers expired").
+# Also, a killed worker's scratch folder is ours to remove at once; pebble has no hook for it.
 class Supervisor:
     """Runs requests (``run_one`` keyword arguments) in one worker process, one at a time.
 
