@@ -21,7 +21,6 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -35,14 +34,12 @@ from fmpy import supported_platforms  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
-from native_helpers import MODELS, native_dir, run_native_script  # noqa: E402,F401
+from native_helpers import MODELS, native_dir, run_native_module  # noqa: E402,F401
 from test_c_host import (TOL, assert_matches_reference, c_host, experiment, failure,  # noqa: E402,F401
                          max_relative_difference, run_host)
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT / "native"))
-import cross  # noqa: E402
-import pe  # noqa: E402
+from native import cross, pe  # noqa: E402
 
 pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 WIN64 = ROOT / "build" / "native-win64"
@@ -67,7 +64,7 @@ def win64_dir(native_dir) -> Path:  # noqa: F811
     if stale:
         if shutil.which("cmake") is None:
             pytest.skip("cmake not found: the win64 FMUs cannot be built")
-        run_native_script("cross.py", "--native", str(native_dir), "--out", str(WIN64))
+        run_native_module("cross", "--native", str(native_dir), "--out", str(WIN64))
     return WIN64
 
 
@@ -112,10 +109,13 @@ def test_dll_imports_only_windows_system_dlls(win64_dir, model, tmp_path):
 
 
 @pytest.mark.parametrize("model", MODELS)
-def test_dll_carries_the_guid_of_its_fmu(win64_dir, model, tmp_path):
-    xml = _entries(win64_dir / f"{model}.fmu")["modelDescription.xml"].decode()
-    guid = xml.split('guid="', 1)[1].split('"', 1)[0]
-    assert guid.encode() in _dll(win64_dir, model, tmp_path).read_bytes()
+def test_the_guid_is_in_the_fmus_resources_not_in_the_dll(win64_dir, model, tmp_path):
+    """The DLL, like the .so, holds no robot and no variable table: it reads both (and the GUID
+    it checks the host's against) from resources/native/ at fmi2Instantiate."""
+    entries = _entries(win64_dir / f"{model}.fmu")
+    guid = entries["modelDescription.xml"].decode().split('guid="', 1)[1].split('"', 1)[0]
+    assert f"guid {guid}\n".encode() in entries["resources/native/variables.txt"]
+    assert guid.encode() not in _dll(win64_dir, model, tmp_path).read_bytes()
 
 
 def test_pe_reader_agrees_with_llvm_objdump(win64_dir, tmp_path):
