@@ -1,6 +1,6 @@
 """What a Windows PE/COFF image says of itself: machine, exported names, imported DLLs (pefile).
 
-    python native/pe.py build/native-win64/cmake/Plant.dll
+    python -m native.pe build/native-win64/cmake/Plant.dll
 
 Enough to check a cross-compiled FMU binary on Linux (native/cross.py, tests/test_native_win64.py):
 which functions leave the DLL and which DLLs it needs at load time (the import directory; delay-
