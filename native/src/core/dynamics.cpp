@@ -31,6 +31,8 @@
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/centroidal.hpp>
 #include <pinocchio/algorithm/energy.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/math.hpp>
 
 #ifndef NATIVE_BASE_SPHERICAL
 #define NATIVE_BASE_SPHERICAL 0
@@ -234,6 +236,32 @@ void Dynamics::inverse_dynamics(const double* q, const double* qd, const double*
     m.store(pinocchio::rnea(m.model, m.data, m.q, m.v, m.w), force);
 }
 
+void Dynamics::free_floating_force(const double* q, const double* qd, const double* qdd_cmd, double* force) {
+    // SlidingModeController.free_floating_force: qdd_b = -H_bb^-1 (H_bm qdd_m + c_b), then
+    // Q = rnea(q, qd, [qdd_b, qdd_m]) with its base entries set to 0. H and c in paper order
+    // (mass_matrix: crba's upper triangle mirrored; bias_forces: nonLinearEffects).
+    Impl& m = *impl_;
+    const int n = nq_;
+    m.load(m.q, q);
+    m.load(m.v, qd);
+    pinocchio::crba(m.model, m.data, m.q);
+    Eigen::MatrixXd chain = m.data.M;
+    chain.triangularView<Eigen::StrictlyLower>() = chain.transpose().triangularView<Eigen::StrictlyLower>();
+    const Vector c_chain = pinocchio::nonLinearEffects(m.model, m.data, m.q, m.v);
+    Eigen::MatrixXd h(n, n);
+    Vector c(n), qdd(n);
+    for (int i = 0; i < n; ++i) {
+        c[i] = c_chain[m.perm[i]];
+        for (int j = 0; j < n; ++j) h(i, j) = chain(m.perm[i], m.perm[j]);
+        qdd[i] = qdd_cmd[i];
+    }
+    const Vector rhs = h.block(0, kBase, kBase, n - kBase) * qdd.tail(n - kBase) + c.head(kBase);
+    const Vector qdd_base = -h.topLeftCorner(kBase, kBase).partialPivLu().solve(rhs);
+    for (int i = 0; i < kBase; ++i) qdd[i] = qdd_base[i];
+    inverse_dynamics(q, qd, qdd.data(), force);
+    for (int i = 0; i < kBase; ++i) force[i] = 0.0;
+}
+
 int Dynamics::end_effectors() const { return static_cast<int>(impl_->ee.size()); }
 
 void Dynamics::end_effector_position(int k, const double* q, double* p) {
@@ -242,6 +270,23 @@ void Dynamics::end_effector_position(int k, const double* q, double* p) {
     pinocchio::forwardKinematics(m.model, m.data, m.q);
     const Eigen::Vector3d t = pinocchio::updateFramePlacement(m.model, m.data, m.ee.at(k)).translation();
     for (int a = 0; a < 3; ++a) p[a] = t[a];
+}
+
+void Dynamics::end_effector_state(int k, const double* q, const double* qd, double* out) {
+    Impl& m = *impl_;
+    m.load(m.q, q);
+    m.load(m.v, qd);
+    const pinocchio::FrameIndex frame = m.ee.at(k);
+    pinocchio::forwardKinematics(m.model, m.data, m.q, m.v);
+    const SE3& pose = pinocchio::updateFramePlacement(m.model, m.data, frame);
+    const auto twist = pinocchio::getFrameVelocity(m.model, m.data, frame, pinocchio::LOCAL_WORLD_ALIGNED);
+    const Eigen::Vector3d rpy = pinocchio::rpy::matrixToRpy(pose.rotation());
+    for (int a = 0; a < 3; ++a) {
+        out[a] = pose.translation()[a];
+        out[3 + a] = rpy[a];
+        out[6 + a] = twist.linear()[a];
+        out[9 + a] = twist.angular()[a];
+    }
 }
 
 void Dynamics::momentum(const double* q, const double* qd, double* linear, double* angular) {

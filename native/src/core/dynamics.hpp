@@ -28,10 +28,15 @@ public:
     void forward_dynamics(const double* q, const double* qd, const double* force, double* qdd);
     // Q = H qdd + C qd: recursive Newton-Euler (pinocchio::rnea)
     void inverse_dynamics(const double* q, const double* qd, const double* qdd, double* force);
+    // Q with zero base entries giving the joints qdd_cmd[6:] with the base free (control.py, FREE)
+    void free_floating_force(const double* q, const double* qd, const double* qdd_cmd, double* force);
     // the robot table's end-effector frames (RobotTable::end_effectors, in order)
     int end_effectors() const;
     // position (m, inertial frame) of end-effector frame k
     void end_effector_position(int k, const double* q, double* p);
+    // RobotDynamics.end_effector_state: position (m), orientation as the base's Euler angles
+    // phi theta psi (rad), velocity of the origin (m/s), angular velocity (rad/s), all inertial
+    void end_effector_state(int k, const double* q, const double* qd, double* out12);
     // total linear momentum (kg m/s), angular momentum about the system CoM (kg m^2/s), inertial
     void momentum(const double* q, const double* qd, double* linear, double* angular);
     // T = qd^T H qd / 2 (J)
