@@ -1,4 +1,4 @@
-"""Every engine of the interop matrix (verification/interop.py) against our master.
+"""Every engine of the interop matrix (verification/interop/) against our master.
 
 Each test compares an engine with our master at the tolerance its measured cause explains:
 - ignored ParameterBindings (fmpy.simulate_ssp as a user calls it): at the first recorded
@@ -61,8 +61,8 @@ def test_libcosim_is_our_jacobi_schedule(ssp):
     pytest.importorskip("libcosimpy")
     lc = interop.run_libcosim(ssp, CASE, STOP, H)
     jac = interop.run_jacobi(ssp, CASE, STOP, H)
-    # the same schedule: bitwise when run_jacobi replays libcosim, rounding if cosim's Jacobi
-    # computes t_n differently (t0 + n h instead of n h_ns / 1e9)
+    # the same schedule on the same nanosecond clock (cosim.algorithm.Jacobi is libcosim's):
+    # the matrix measures them equal; SAME (1e-9) is its threshold of "the same values"
     for _, prefix, _ in interop.COMPARED:
         assert interop.difference(lc.result, jac.result, prefix, H) <= 1e-9
 
@@ -212,4 +212,19 @@ def test_the_c_host_row_is_measured_against_our_master_with_the_native_fmus(ssp)
     assert "Controller.mode = 'FSMC', Disturbance.enabled = false" in row["strings"]
     assert row["bindings"].startswith("yes")
     assert "reference_wall" in row and notes
-    assert row["wall_note"].startswith("recording 1 column instead of 100")
+    from verification.export_chost import plan
+    system = cosim.read_system_description(interop.DEFAULT_NATIVE_SSP, CASE)
+    recorded = next(ln for ln in plan(system, 0.0, STOP, H).splitlines()
+                    if ln.startswith("record ")).split()[1:]  # what the plan records by default
+    assert row["wall_note"].startswith(f"recording 1 column instead of {len(recorded)} ")
+
+
+def test_the_prose_of_docs_interop_md_is_what_the_matrix_writes():
+    # docs/interop.md is generated (make interop); its fixed lines, the code's place and the
+    # usage under the table, must be the generator's (a rename in the package shows here)
+    text = (interop.ROOT / "docs" / "interop.md").read_text()
+    m = interop.Matrix("SpaceRobot.ssp", CASE, 20.0, H, 2.0, log=lambda *_: None)
+    m._masters[(20.0, H, "null")] = interop.Run({}, 1.0)
+    generated = m.markdown([]).splitlines()
+    assert generated[3] in text.splitlines()
+    assert text.splitlines()[-len(interop.USAGE):] == interop.USAGE

@@ -255,7 +255,7 @@ def markdown(sections: Sections, res: dict, command: str) -> str:
     return "\n".join(out)
 
 
-def main(argv=None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m verification.bench", description=__doc__.split("\n")[0])
     parser.add_argument("--ssp", type=Path, default=ROOT / "build" / "SpaceRobot.ssp")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench.json")
@@ -271,18 +271,12 @@ def main(argv=None) -> int:
                         help="the tables as Markdown with date, machine and command (default: "
                              "docs/measurements.md for the default --out, results/bench.json "
                              "as `make bench` writes it; else beside --out, .md)")
-    args = parser.parse_args(argv)
-    if args.table is None:  # a test's or a trial's numbers never overwrite the docs' table
-        default = (ROOT / "results" / "bench.json").resolve()
-        args.table = (ROOT / "docs" / "measurements.md" if args.out.resolve() == default
-                      else args.out.with_suffix(".md"))
-    command = "python -m verification.bench " + " ".join(
-        sys.argv[1:] if argv is None else argv)
-    stop, step, n = args.stop, args.step, int(round(args.stop / args.step))
-    sections = Sections()
-    res: dict = {"machine": machine(), "stop_s": stop, "step_s": step,
-                 "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-                 "load_average": {"start": round(os.getloadavg()[0], 2)}}
+    return parser
+
+
+def _wall_times(args, res: dict, sections: Sections, n: int) -> None:
+    """The floor, our master and libcosim on the same case: wall time, real-time factor."""
+    stop, step = args.stop, args.step
     # best of N: the least disturbed run is the best estimate of the cost itself
     res["repeat"] = args.repeat
     res["floor_s"] = min(floor(stop, step) for _ in range(args.repeat))
@@ -301,7 +295,10 @@ def main(argv=None) -> int:
                    f"({n} steps), case {CASE}, best of {args.repeat} (libcosim: 1 run)",
                    rows, ["run", "wall [s]", "real-time factor", "us/step", "x floor"])
 
-    res["breakdown"] = breakdown(args.ssp, stop, step)
+
+def _where_the_time_goes(args, res: dict, sections: Sections, n: int) -> None:
+    """The master's time per FMU call kind, and the dynamics per call (pinocchio, Lagrangian)."""
+    res["breakdown"] = breakdown(args.ssp, args.stop, args.step)
     b = res["breakdown"]
     rows = [[k, f"{v:.3f}", f"{v / n * 1e6:.1f}"] for k, v in b["calls_s"].items()]
     rows.append(["master overhead", f"{b['overhead_s']:.3f}", f"{b['overhead_s'] / n * 1e6:.1f}"])
@@ -314,44 +311,71 @@ def main(argv=None) -> int:
     sections.table("Dynamics per call", rows,
                    ["quantity", "pinocchio [us]", "Lagrangian [us]", "ratio"])
 
-    native_ssp = args.native / "SpaceRobot.ssp"
-    if (args.native / "native_floor").is_file() and native_ssp.is_file():
-        from . import native_bench
-        res["native"] = native_bench.measure(args.native, None, stop, step, args.repeat)
-        sections.text("Native FMUs (docs/fmus.md, \"The native FMUs\")",
-                      native_bench.report(res["native"]))
-        if (args.native / "native_robot_floor").is_file():
-            res["native_robots"] = native_bench.measure_robots(args.native, stop, step,
-                                                               args.repeat)
-            sections.text("Native FMUs of any robot: UR5 and two UR5 arms against their floor",
-                          native_bench.report_robots(res["native_robots"], stop, step))
-    else:
-        native_ssp = None
-        print(f"\nnative FMUs: not built in {args.native} (make native); no native rows")
 
+def _native(args, res: dict, sections: Sections) -> Path | None:
+    """The native FMUs' rows if they are built; their SSP (None: not built)."""
+    stop, step = args.stop, args.step
+    native_ssp = args.native / "SpaceRobot.ssp"
+    if not ((args.native / "native_floor").is_file() and native_ssp.is_file()):
+        print(f"\nnative FMUs: not built in {args.native} (make native); no native rows")
+        return None
+    from . import native_bench
+    res["native"] = native_bench.measure(args.native, None, stop, step, args.repeat)
+    sections.text("Native FMUs (docs/fmus.md, \"The native FMUs\")",
+                  native_bench.report(res["native"]))
+    if (args.native / "native_robot_floor").is_file():
+        res["native_robots"] = native_bench.measure_robots(args.native, stop, step,
+                                                           args.repeat)
+        sections.text("Native FMUs of any robot: UR5 and two UR5 arms against their floor",
+                      native_bench.report_robots(res["native_robots"], stop, step))
+    return native_ssp
+
+
+def _what_users_run(args, res: dict, sections: Sections, native_ssp: Path | None) -> None:
+    """The command lines users run (CLI, study), peak memory, and accuracy against cost."""
+    stop = args.stop
+    builds = {"pythonfmu": args.ssp, **({"native": native_ssp} if native_ssp else {})}
+    res["users"] = users(builds, stop, USERS_REPEAT)
+    res["study_s"] = res["users"]["pythonfmu"]["study"][0]
+    rows = [[f"{name}: python -m cosim run SSP --stop {stop:g} (every output to CSV)",
+             f"{u['cli'][0]:.2f}", f"{u['cli'][1]:.2f}"] for name, u in res["users"].items()]
+    rows += [[f"{name}: python -m study (six cases, end to end)", f"{u['study'][0]:.2f}",
+              f"{u['study'][1]:.2f}"] for name, u in res["users"].items()]
+    rows += [[f"{name}: python -m study --no-figures (runs, tables, report)",
+              f"{u['numbers'][0]:.2f}", f"{u['numbers'][1]:.2f}"]
+             for name, u in res["users"].items()]
+    sections.table(f"What users run (a child process each, best of {USERS_REPEAT}; CPU: "
+                   "user + system of it and its pool)", rows, ["run", "wall [s]", "CPU [s]"])
+    res["memory_mib"] = memory(args.ssp)
+    sections.table("Peak resident memory of a CSV-recording run (fsmc-nominal)",
+                   [[k, f"{v:.0f}"] for k, v in res["memory_mib"].items()],
+                   ["simulated", "MiB"])
+    res["step_study"] = step_study(args.ssp, stop)
+    rows = [[r["step_ms"], f"{r['wall_s']:.2f}", f"{r['final_state_dev']:.2e}",
+             f"{r['itae_rel_dev']:.2e}"] for r in res["step_study"]]
+    sections.table(f"Accuracy against cost ({CASE}, {stop:g} s; deviation from the 0.1 ms run)",
+                   rows, ["step [ms]", "wall [s]", "max |q(T) - q_ref(T)|",
+                          "max ITAE rel. dev."])
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    if args.table is None:  # a test's or a trial's numbers never overwrite the docs' table
+        default = (ROOT / "results" / "bench.json").resolve()
+        args.table = (ROOT / "docs" / "measurements.md" if args.out.resolve() == default
+                      else args.out.with_suffix(".md"))
+    command = "python -m verification.bench " + " ".join(
+        sys.argv[1:] if argv is None else argv)
+    n = int(round(args.stop / args.step))
+    sections = Sections()
+    res: dict = {"machine": machine(), "stop_s": args.stop, "step_s": args.step,
+                 "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+                 "load_average": {"start": round(os.getloadavg()[0], 2)}}
+    _wall_times(args, res, sections, n)
+    _where_the_time_goes(args, res, sections, n)
+    native_ssp = _native(args, res, sections)
     if not args.quick:
-        builds = {"pythonfmu": args.ssp, **({"native": native_ssp} if native_ssp else {})}
-        res["users"] = users(builds, stop, USERS_REPEAT)
-        res["study_s"] = res["users"]["pythonfmu"]["study"][0]
-        rows = [[f"{name}: python -m cosim run SSP --stop {stop:g} (every output to CSV)",
-                 f"{u['cli'][0]:.2f}", f"{u['cli'][1]:.2f}"] for name, u in res["users"].items()]
-        rows += [[f"{name}: python -m study (six cases, end to end)", f"{u['study'][0]:.2f}",
-                  f"{u['study'][1]:.2f}"] for name, u in res["users"].items()]
-        rows += [[f"{name}: python -m study --no-figures (runs, tables, report)",
-                  f"{u['numbers'][0]:.2f}", f"{u['numbers'][1]:.2f}"]
-                 for name, u in res["users"].items()]
-        sections.table(f"What users run (a child process each, best of {USERS_REPEAT}; CPU: "
-                       "user + system of it and its pool)", rows, ["run", "wall [s]", "CPU [s]"])
-        res["memory_mib"] = memory(args.ssp)
-        sections.table("Peak resident memory of a CSV-recording run (fsmc-nominal)",
-                       [[k, f"{v:.0f}"] for k, v in res["memory_mib"].items()],
-                       ["simulated", "MiB"])
-        res["step_study"] = step_study(args.ssp, stop)
-        rows = [[r["step_ms"], f"{r['wall_s']:.2f}", f"{r['final_state_dev']:.2e}",
-                 f"{r['itae_rel_dev']:.2e}"] for r in res["step_study"]]
-        sections.table(f"Accuracy against cost ({CASE}, {stop:g} s; deviation from the 0.1 ms run)",
-                       rows, ["step [ms]", "wall [s]", "max |q(T) - q_ref(T)|",
-                              "max ITAE rel. dev."])
+        _what_users_run(args, res, sections, native_ssp)
     res["load_average"]["end"] = round(os.getloadavg()[0], 2)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out, json.dumps(res, indent=2) + "\n")
