@@ -357,7 +357,14 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
                           "another instance's); nothing was changed");
         return fmi2Error;
     }
-    S->restore(*s);
+    try {
+        S->restore(*s);
+    } catch (const std::bad_alloc&) {
+        throw;
+    } catch (const std::exception& exc) {
+        S->log(fmi2Error, std::string("fmi2SetFMUstate: ") + exc.what() + "; nothing was changed");
+        return fmi2Error;
+    }
     return fmi2OK;
     END("fmi2SetFMUstate")
 }

@@ -263,9 +263,36 @@ Snapshot* Instance::save() {
 }
 
 void Instance::restore(const Snapshot& s) {
+    // Validate everything first, then apply, atomically: a state whose bytes were edited (its
+    // checksum recomputed) must not be trusted, and a refused restore changes nothing.
+    const unsigned stepping = StepComplete | StepFailed | Terminated;
+    if (state_name(s.state)[0] == '?' || s.state == StartAndEnd || s.state == Fatal)
+        throw std::runtime_error(std::string("the FMU state holds no restorable model state (") +
+                                 state_name(s.state) + ")");
+    if ((s.state & stepping) && !s.initialized)
+        throw std::runtime_error(std::string("the FMU state is ") + state_name(s.state) +
+                                 " but not initialized: inconsistent, refused");
+    if (s.reals.size() != reals.size() || s.booleans.size() != booleans.size() ||
+        s.strings.size() != strings.size())
+        throw std::runtime_error("the FMU state has the wrong number of variables for this instance");
+    if (!std::isfinite(s.time) || !std::isfinite(s.clock_base) || !std::isfinite(s.clock_step))
+        throw std::runtime_error("the FMU state holds a non-finite time");
+    const StepState before = *this;
+    const std::vector<double> internal_before = model->internal_state();
     static_cast<StepState&>(*this) = s;
-    if (initialized) model->configure();  // the saved parameters were valid, so this succeeds
-    model->restore_internal_state(s.internal);
+    try {
+        if (initialized || s.state == InitializationMode) model->configure();
+        model->restore_internal_state(s.internal);
+    } catch (...) {
+        static_cast<StepState&>(*this) = before;
+        try {
+            if (initialized || state == InitializationMode) model->configure();
+            model->restore_internal_state(internal_before);
+        } catch (...) {  // the state before was valid: nothing else to do than report the first
+        }
+        derived_stale = true;
+        throw;
+    }
     derived_stale = true;
 }
 

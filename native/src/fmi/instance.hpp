@@ -60,7 +60,9 @@ public:
     virtual void advance(double t, double h) = 0;
     // internal state beyond the variables (integrator state, error integral)
     virtual std::vector<double> internal_state() const { return {}; }
-    virtual void restore_internal_state(const std::vector<double>&) {}
+    virtual void restore_internal_state(const std::vector<double>& s) {  // a block without one
+        if (!s.empty()) throw std::runtime_error("the FMU state holds an internal state this block does not have");
+    }
 
 protected:
     Instance& fmu_;

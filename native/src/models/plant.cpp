@@ -80,6 +80,8 @@ public:
     }
 
     void advance(double t, double h) override {
+        if (!plant_ || state_.size() != static_cast<size_t>(2 * nq_))
+            throw std::runtime_error("the plant is not configured");
         for (int i = 0; i < nq_; ++i) u_sum_[i] = fmu_.reals[u_[i]] + fmu_.reals[d_[i]];
         std::vector<double> x = state_;
         try {
@@ -112,7 +114,14 @@ public:
     }
 
     std::vector<double> internal_state() const override { return state_; }
-    void restore_internal_state(const std::vector<double>& s) override { state_ = s; }
+    void restore_internal_state(const std::vector<double>& s) override {
+        if (s.size() != static_cast<size_t>(2 * nq_))  // an edited state: never index past it
+            throw std::runtime_error("a Plant state holds " + std::to_string(2 * nq_) + " numbers (q, qd), not " +
+                                     std::to_string(s.size()));
+        for (double v : s)
+            if (!std::isfinite(v)) throw std::runtime_error("a Plant state holds a non-finite number");
+        state_ = s;
+    }
 
 private:
     const int n_, nq_;
