@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import fnmatch
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +24,11 @@ from .sampling import Spec
 from .schema import DEFAULT_TIMEOUT, MetricTable, SpecTable, is_finite, location, read_file
 
 ARM_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+]*\Z")  # used in file and column names
+
+
+#: The most runs (samples x designs) a campaign may define: sized before anything is built,
+#: so a 1e9-sample campaign is refused with its count instead of a MemoryError.
+MAX_RUNS = 10_000_000
 
 
 @dataclass(frozen=True)
@@ -59,7 +65,7 @@ class Campaign:
     @property
     def n_samples(self) -> int:
         """Total number of samples: grid points × random draws."""
-        return int(np.prod([len(s.values) for s in self.grid])) * self.samples
+        return math.prod(len(s.values) for s in self.grid) * self.samples
 
     def metric_columns(self) -> list[str]:
         return [c for m in self.metrics for c in m.columns]
@@ -361,6 +367,13 @@ def load(path: Path | str, ssp: Path | str | None = None) -> Campaign:
         if a not in designs or b not in designs or a == b:
             problems.append(f"results.compare[{i}] = {[a, b]!r}: must be two different designs "
                             f"among {', '.join(designs)}")
+    grid_points = math.prod(len(s.values) for s in specs if s.distribution == "grid")
+    runs = grid_points * (samples or 1) * max(len(designs), 1)
+    if runs > MAX_RUNS:
+        problems.append(f"campaign: {grid_points} grid point(s) x {samples or 1} draw(s) x "
+                        f"{len(designs)} design(s) = {runs:.3g} runs, more than the {MAX_RUNS:.0e} "
+                        "a campaign may hold (its sample table and results must fit in memory): "
+                        "split it, or sample instead of a full grid")
     if problems:
         raise CampaignError(problems, path)
     return Campaign(path=path, name=c.name or path.stem, ssp=ssp_path.resolve(),

@@ -93,6 +93,35 @@ def dask_run(ssp: bytes, req: dict, timeout: float) -> dict:
     return supervised({**req, "ssp": str(_SSP_FILES[digest])}, timeout)
 
 
+def connect(client_class, address: str, connect_timeout: float, scheduler: str | None = None):
+    """A Dask client of the scheduler at ``address``, or RunError within ``connect_timeout``
+    seconds (plus 2 s of grace). The client's own timeout does not bound a server that accepts
+    the connection and never speaks Dask's protocol (an HTTP server): the handshake runs in a
+    daemon thread and is abandoned at the deadline."""
+    import threading
+
+    result: dict = {}
+
+    def attempt():
+        try:
+            result["client"] = client_class(address, timeout=connect_timeout)
+        except Exception as exc:  # noqa: BLE001 - any failure to connect is one message
+            result["error"] = exc
+
+    thread = threading.Thread(target=attempt, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(connect_timeout + 2.0)
+    where = scheduler or address
+    if thread.is_alive():
+        raise RunError(f"cannot reach the Dask scheduler {where!r} within {connect_timeout:g} s: "
+                       "it accepts connections but does not answer as a Dask scheduler")
+    if "error" in result:
+        exc = result["error"]
+        raise RunError(f"cannot reach the Dask scheduler {where!r} within {connect_timeout:g} s: "
+                       f"{type(exc).__name__}: {exc}")
+    return result["client"]
+
+
 def run_dask(campaign, tasks, scheduler: str, jobs: int, timeout: float, complete,
              connect_timeout: float = 10.0) -> None:
     """Each task on the Dask cluster at ``scheduler`` (``"local"``: a LocalCluster of ``jobs``
@@ -107,11 +136,7 @@ def run_dask(campaign, tasks, scheduler: str, jobs: int, timeout: float, complet
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True,
                                    dashboard_address=None)
         address = cluster.scheduler_address if cluster else scheduler
-        try:
-            client = Client(address, timeout=connect_timeout)
-        except Exception as exc:  # noqa: BLE001 - any failure to connect is one message
-            raise RunError(f"cannot reach the Dask scheduler {scheduler!r} within "
-                           f"{connect_timeout:g} s: {type(exc).__name__}: {exc}") from None
+        client = connect(Client, address, connect_timeout, scheduler)
         try:
             ssp = client.scatter(campaign.ssp.read_bytes(), broadcast=True)
             futures = {client.submit(dask_run, ssp, request(campaign, t[3]), timeout,

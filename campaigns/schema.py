@@ -177,18 +177,33 @@ def shape_problems(error: ValidationError) -> list[str]:
     return problems
 
 
+#: The entry-point group of the presets a campaign file may name (pyproject.toml).
+PRESET_GROUP = "space_robot_fmi.campaign_presets"
+
+
+def known_presets() -> dict[str, str]:
+    """``{name: "module:ATTRIBUTE"}`` of the registered presets (entry points of PRESET_GROUP)."""
+    from importlib.metadata import entry_points
+    return {e.name: e.value for e in entry_points(group=PRESET_GROUP)}
+
+
 def _preset(raw: dict, problems: list[str]) -> dict:
-    """``raw`` with the preset's sections under the file's (the file's entries win)."""
+    """``raw`` with the preset's sections under the file's (the file's entries win). A preset
+    is a registered name or its ``module:ATTRIBUTE``; anything else is refused before any
+    import (a data file must not make this process import arbitrary modules)."""
     name = raw.get("campaign", {}).get("preset") if isinstance(raw.get("campaign"), dict) \
         else None
     if not isinstance(name, str):
         return raw  # absent, or a type error that the shape check reports
     where = f"campaign.preset = {name!r}"
-    module, _, attribute = name.partition(":")
-    if not module or not attribute:
-        problems.append(f"{where}: must be 'module:ATTRIBUTE' "
-                        "(e.g. 'study.campaign:FSMC_VS_SMC')")
+    known = known_presets()
+    target = known.get(name, name if name in known.values() else None)
+    if target is None:
+        listed = ", ".join(f"{k} ({v})" for k, v in known.items()) or "none registered"
+        problems.append(f"{where}: not a registered preset (known: {listed}); presets are "
+                        f"entry points of {PRESET_GROUP}")
         return raw
+    module, _, attribute = target.partition(":")
     try:
         preset = getattr(importlib.import_module(module), attribute)
     except AttributeError:

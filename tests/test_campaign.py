@@ -205,10 +205,11 @@ BAD_HEADS = [
     ('variant = "nope"\n', "campaign.ssp / campaign.variant"),
     ('variant = 3\n', "campaign.variant = 3: must be a string"),
     ('horizon = 3\n', "campaign.horizon: unknown key (allowed: name, preset, samples, seed"),
-    ('preset = "nowhere.at.all:X"\n', "campaign.preset = 'nowhere.at.all:X': cannot import"),
-    ('preset = "study.campaign"\n', "campaign.preset = 'study.campaign': must be 'module:ATTR"),
-    ('preset = "study.campaign:NOPE"\n', "module study.campaign has no NOPE"),
-    ('preset = "study.campaign:WINDOW"\n', "must be a dict with sections among"),
+    ('preset = "nowhere.at.all:X"\n', "campaign.preset = 'nowhere.at.all:X': not a registered "
+     "preset (known: fsmc-vs-smc (study.campaign:FSMC_VS_SMC))"),
+    ('preset = "this"\n', "campaign.preset = 'this': not a registered preset"),
+    ('preset = "study.campaign"\n', "campaign.preset = 'study.campaign': not a registered"),
+    ('preset = "study.campaign:WINDOW"\n', "'study.campaign:WINDOW': not a registered preset"),
 ]
 
 
@@ -693,3 +694,40 @@ def test_engine_imports_no_robot_and_no_study():
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True,
                          text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_a_preset_that_is_not_registered_is_never_imported(tmp_path, ssp, capsys):
+    """`preset = "this"` used to import the module `this` (and print the Zen of Python) before
+    it was checked: only the registered presets are imported."""
+    path = tmp_path / "c.toml"
+    path.write_text('[campaign]\npreset = "this"\nstop = 0.2\n')
+    with pytest.raises(CampaignError, match="not a registered preset"):
+        definition.load(path, ssp)
+    assert "Beautiful is better" not in capsys.readouterr().out
+
+
+def test_a_campaign_too_large_to_hold_is_refused_with_its_size(tmp_path, ssp):
+    path = tmp_path / "big.toml"
+    path.write_text('[campaign]\nsamples = 1000000000\nstop = 0.2\n'
+                    '[parameters]\n"Plant.base.mass" = {relative = [0.8, 1.2]}\n')
+    with pytest.raises(CampaignError, match=r"= 1e\+09 runs, more than the 1e\+07"):
+        definition.load(path, ssp)
+
+
+def test_a_scheduler_that_is_not_dask_is_refused_within_the_timeout():
+    """An HTTP server where the Dask scheduler should be: refused within the connect timeout
+    (+ 2 s grace), not a hang."""
+    import http.server
+    import threading
+    import time
+    distributed = pytest.importorskip("dask.distributed")
+    from campaigns.runner import RunError, connect
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), http.server.BaseHTTPRequestHandler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    try:
+        tic = time.monotonic()
+        with pytest.raises(RunError, match="cannot reach the Dask scheduler"):
+            connect(distributed.Client, f"tcp://127.0.0.1:{server.server_address[1]}", 2.0)
+        assert time.monotonic() - tic < 10.0
+    finally:
+        server.shutdown()
