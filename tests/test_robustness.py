@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 import slave_driver
+from native_helpers import native_dir  # noqa: F401  (the native twins, for build_dir)
 
 DRIVER = Path(__file__).with_name("fmu_driver.py")
 OK, DISCARD, FATAL = 0, 2, 4
@@ -254,3 +255,53 @@ def test_random_and_extreme_inputs_always_give_a_defined_status(fmu_dir, tmp_pat
                     assert any("invalid" in l or "not finite" in l for l in r["log"])
             # when the master kept going after a discard, later steps still get a status
     assert tried > 3000
+
+
+# -- issue 28: wrong results returned as success ------------------------------------------------
+@pytest.fixture(params=["pythonfmu", "native"])
+def build_dir(request):
+    """The folder of the pythonfmu FMUs, or of their native twins (built if stale)."""
+    return request.getfixturevalue("fmu_dir" if request.param == "pythonfmu" else "native_dir")
+
+
+def test_a_diagnostic_that_is_not_finite_is_never_returned_as_ok(build_dir, tmp_path):
+    """q0.x = 1e308: the state is finite but the momentum is not (inf - inf): reading it is an
+    error naming the output, not fmi2OK with NaN."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave
+    fmu = build_dir / "Plant.fmu"
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp_path / "x")),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="p")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.setReal([vr["q0.x"], vr["qd0.x"]], [1e308, 1e308])
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    with pytest.raises(FMICallException):
+        s.getReal([vr["momentum.x"], vr["kinetic_energy"]])
+
+
+def test_a_communication_point_is_checked_relative_to_the_step(build_dir, tmp_path):
+    """After steps of 1e-12 s, a doStep whose communication point is 5e-10 s off is refused
+    (it used to be accepted: the tolerance was 1e-9 s whatever the step)."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    fmu = build_dir / "Trajectory.fmu"
+    md = read_model_description(str(fmu))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp_path / "x")),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="t")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    from fmpy.fmi1 import FMICallException
+    t = 0.0
+    for _ in range(3):
+        s.doStep(t, 1e-12)  # raises unless fmi2OK
+        t += 1e-12
+    with pytest.raises(FMICallException):
+        s.doStep(t + 5e-10, 1e-12)
+    s.doStep(t, 1e-12)  # the right point still steps

@@ -33,6 +33,7 @@ import enum
 import hashlib
 import json
 import math
+import sys
 import traceback
 import uuid
 from typing import Any, Sequence
@@ -48,6 +49,9 @@ from .units import UNITS
 
 GUID_NAMESPACE = uuid.UUID("6f1c1d2e-3b7a-5c4d-9e8f-0a1b2c3d4e5f")
 TIME_EPS = 1e-9  # relative tolerance on communication points (s / s)
+#: ... and at most this share of the step (a point 5e-10 s off is no step of 1e-12 s), but never
+#: less than a few rounding units of the time itself
+STEP_SHARE = 1e-6
 
 
 class StepError(RuntimeError):
@@ -357,7 +361,8 @@ class ArraySlave(Fmi2Slave):
         if not (math.isfinite(h) and h > 0):
             raise StepError(f"communicationStepSize = {h!r}: must be a finite number > 0 s")
         tol = TIME_EPS * max(1.0, abs(self.time))
-        if not abs(t - self.time) <= tol:
+        point_tol = max(4 * sys.float_info.epsilon * abs(self.time), min(tol, STEP_SHARE * h))
+        if not abs(t - self.time) <= point_tol:
             raise StepError(f"currentCommunicationPoint = {t!r} s, expected {self.time!r} s "
                             "(the end of the previous step)")
         if self.stop_time is not None and t + h > self.stop_time + tol:
@@ -426,7 +431,12 @@ class ArraySlave(Fmi2Slave):
             except Exception as exc:
                 self.log(f"{self.instance_name}: diagnostics at t = {self.time!r} are invalid: "
                          f"{exc}", Fmi2Status.error)
-        return self.values[slots].tolist()
+        values = self.values[slots]
+        if derived and not math.isfinite(values.sum()):  # never a silent NaN
+            slot = int(slots[np.flatnonzero(~np.isfinite(values))[0]])
+            self._refuse(f"{self._name_of_slot(slot)} = {float(self.values[slot])!r} at "
+                         f"t = {self.time!r} is not finite")
+        return values.tolist()
 
     def set_real(self, vrs, values):
         self._require("fmi2Set")

@@ -14,6 +14,7 @@
 #include <set>
 #include <string>
 
+#include "core/pyfloat.hpp"
 #include "fmi/instance.hpp"
 
 using native::Instance;
@@ -254,6 +255,12 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (!gettable(S, "fmi2GetReal", vr, nvr, native::Type::Real)) return fmi2Error;
     update_outputs(S, vr, nvr);
     for (size_t i = 0; i < nvr; ++i) value[i] = S->reals[vr[i]];
+    for (size_t i = 0; i < nvr; ++i)  // a diagnostic that is not finite is never returned as fmi2OK
+        if (S->model->is_derived(vr[i]) && !std::isfinite(value[i])) {
+            S->log(fmi2Error, std::string("fmi2GetReal: ") + S->variable(vr[i])->name + " = " +
+                                  core::py_repr(value[i]) + " at t = " + core::py_repr(S->time) + " is not finite");
+            return fmi2Error;
+        }
     return S->bad_outputs.empty() ? fmi2OK : fmi2Warning;
     END("fmi2GetReal")
 }

@@ -222,7 +222,9 @@ fmi2Status Instance::do_step(double t, double h) {
         if (!(std::isfinite(h) && h > 0))
             throw StepError("communicationStepSize = " + core::py_repr(h) + ": must be a finite number > 0 s");
         const double tol = kTimeEps * std::fmax(1.0, std::fabs(time));
-        if (!(std::fabs(t - time) <= tol))
+        // slave.STEP_SHARE: within a millionth of the step, never below a few rounding units
+        const double point_tol = std::fmax(4 * 2.220446049250313e-16 * std::fabs(time), std::fmin(tol, 1e-6 * h));
+        if (!(std::fabs(t - time) <= point_tol))
             throw StepError("currentCommunicationPoint = " + core::py_repr(t) + " s, expected " + core::py_repr(time) +
                             " s (the end of the previous step)");
         if (has_stop && t + h > stop + tol)
