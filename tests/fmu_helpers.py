@@ -57,3 +57,25 @@ class Fmu:
         for slave in slaves:
             slave.terminate()
             slave.freeInstance()
+
+
+def assert_free_flight_conserves(plant_fmu, coordinates, stop: float, rates=None,
+                                 tolerance: float = 1e-9) -> None:
+    """The Plant FMU alone, no input, every coordinate moving (``rates``: default alternating
+    0.05 ... 0.25 per coordinate): linear and angular momentum and kinetic energy stay constant
+    to ``tolerance`` relative over ``stop`` seconds (RK4 at 1 ms conserves them to ~1e-13,
+    docs/validation.md)."""
+    import numpy as np
+    from fmpy import simulate_fmu
+
+    rates = rates or {f"qd0.{c.name}": 0.05 * (k % 5 + 1) * (-1) ** k
+                      for k, c in enumerate(coordinates)}
+    res = simulate_fmu(str(plant_fmu), stop_time=stop, output_interval=min(1e-2, stop / 100),
+                       start_values=rates,
+                       output=[f"momentum.{a}" for a in "xyz"]
+                       + [f"angular_momentum.{a}" for a in "xyz"] + ["kinetic_energy"])
+    for name in res.dtype.names[1:]:
+        v = res[name]
+        scale = max(np.max(np.abs(v)), 1e-12)
+        assert np.max(np.abs(v - v[0])) <= tolerance * scale, name
+    assert res["kinetic_energy"][0] > 0.0

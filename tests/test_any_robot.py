@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import cosim
+from fmu_helpers import assert_free_flight_conserves
 from fmus import build as build_fmus
 from spacerobot import robot, variants
 from spacerobot.simulation import simulate
@@ -52,15 +53,7 @@ def test_free_flight_conserves_momentum_and_energy(built):
     desc, out = built
     rates = {f"qd0.{c.name}": 0.05 * (k + 1) * (-1) ** k
              for k, c in enumerate(desc.coordinates())}
-    res = simulate_fmu(str(out / "Plant.fmu"), stop_time=2.0, output_interval=1e-3,
-                       start_values=rates,
-                       output=[f"momentum.{a}" for a in "xyz"]
-                       + [f"angular_momentum.{a}" for a in "xyz"] + ["kinetic_energy"])
-    for name in res.dtype.names[1:]:
-        v = res[name]
-        scale = max(np.max(np.abs(v)), 1e-12)
-        assert np.max(np.abs(v - v[0])) <= 1e-9 * scale, name
-    assert res["kinetic_energy"][0] > 0.0
+    assert_free_flight_conserves(out / "Plant.fmu", desc.coordinates(), stop=2.0, rates=rates)
 
 
 def test_master_equals_the_monolithic_loop(built):

@@ -12,10 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from fmpy import read_model_description, simulate_fmu
+from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import cosim
+from fmu_helpers import assert_free_flight_conserves
 from fmus import build as build_fmus
 from spacerobot import robot, urdf, variants
 from spacerobot.attitude import rotation_matrix
@@ -246,17 +247,7 @@ def test_dual_arm_free_flight_conserves_momentum_and_energy(built):
     """No input, every coordinate moving, 10 s: momentum and energy drift <= 1e-9 relative
     (RK4 at 1 ms; measured ~1e-13 for the paper's robot over 2 s, docs/validation.md)."""
     desc, out = built
-    rates = {f"qd0.{c.name}": 0.05 * (k % 5 + 1) * (-1) ** k
-             for k, c in enumerate(desc.coordinates())}
-    res = simulate_fmu(str(out / "Plant.fmu"), stop_time=10.0, output_interval=1e-2,
-                       start_values=rates,
-                       output=[f"momentum.{a}" for a in "xyz"]
-                       + [f"angular_momentum.{a}" for a in "xyz"] + ["kinetic_energy"])
-    for name in res.dtype.names[1:]:
-        v = res[name]
-        scale = max(np.max(np.abs(v)), 1e-12)
-        assert np.max(np.abs(v - v[0])) <= 1e-9 * scale, name
-    assert res["kinetic_energy"][0] > 0.0
+    assert_free_flight_conserves(out / "Plant.fmu", desc.coordinates(), stop=10.0)
 
 
 @pytest.mark.fmu
