@@ -280,9 +280,14 @@ def test_file_entries_override_the_preset(tmp_path, ssp):
 
 
 def test_a_broken_preset_is_one_problem(tmp_path, ssp, monkeypatch):
+    """A registered preset that fails on import, or holds a bad value: one problem each (the
+    registry is monkeypatched: registering means an entry point in an installed package)."""
+    from campaigns import schema
     (tmp_path / "brokenpreset.py").write_text('raise RuntimeError("boom")\n')
     (tmp_path / "badpreset.py").write_text('P = {"designs": {"A": {"Controller.mode": 3}}}\n')
     monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(schema, "known_presets", lambda: {"broken": "brokenpreset:P",
+                                                          "bad": "badpreset:P"})
     problems = problems_of(tmp_path, ssp, '[campaign]\npreset = "brokenpreset:P"\n' + TAIL)
     assert problems == ["campaign.preset = 'brokenpreset:P': cannot import brokenpreset: "
                         "RuntimeError: boom"]
