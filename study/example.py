@@ -66,8 +66,8 @@ def erd_robots() -> Path | None:
 
 def clamped_manoeuvre(joints) -> tuple[list[float], list[float], list[str]]:
     """(q_start, q_end, notes) of the example's default manoeuvre for the URDF ``joints``
-    (``spacerobot.urdf.ArmJoint``): from 0 to STROKE, each end clamped into [lower, upper] (and
-    towards lower when the upper limit leaves no room); a note per joint clamped."""
+    (``spacerobot.urdf.ArmJoint``): ``spacerobot.config.clamped_stroke`` per joint (from 0 by
+    STROKE, both ends inside [lower, upper]); a note per joint clamped."""
     from spacerobot.config import STROKE, clamped_stroke
 
     start, end, notes = [], [], []

@@ -82,7 +82,7 @@ def test_loader_reads_every_field_as_the_oracle_does(odd, tmp_path):
 def test_loader_names_the_file_and_the_missing_field(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text(ODD_ROBOT.replace("com = [0.1, 0.2, -0.3]\n", ""))
-    with pytest.raises(robot.ParameterError, match=rf"^{path}: missing field 'com'$"):
+    with pytest.raises(robot.ParameterError, match=rf"^{path}: links\[0\].com: missing$"):
         robot.load(path)
 
 
@@ -280,7 +280,8 @@ def test_controller_gain_errors_name_the_fmu_variable(label):
 def test_unknown_switching_mode_is_refused_by_name():
     from spacerobot.control import SlidingModeController
     from spacerobot.dynamics import RobotDynamics
-    with pytest.raises(ValueError, match=r"^mode = 'PID': must be one of \('FSMC', 'SMC'\)$"):
+    with pytest.raises(ValueError, match=r"^mode = 'PID': must be one of FSMC, SMC, BLSMC, NFSMC, "
+                       r"STSMC, FREE$"):
         SlidingModeController(RobotDynamics(robot.nominal()), mode="PID")
 
 

@@ -450,7 +450,8 @@ def test_the_motion_section_comes_before_the_footer(short_study):
 # -- study.example: every option applies or is refused ----------------------------------------
 def _arm_file(tmp_path, upper_th3: float = 0.3):
     """A robot file of the paper's arm from URDF, th3's upper limit lowered to ``upper_th3``
-    rad and no [task]: its default manoeuvre (every joint 0 -> 0.5 rad) leaves th3's limits."""
+    rad and a [task] manoeuvre of every joint 0 -> 0.5 rad, which leaves th3's limits (a
+    default manoeuvre would be clamped into them: spacerobot.config.default_manoeuvre)."""
     from pathlib import Path
     data = Path(report.__file__).parents[1] / "spacerobot" / "data"
     urdf = (data / "paper_arm.urdf").read_text()
@@ -459,7 +460,8 @@ def _arm_file(tmp_path, upper_th3: float = 0.3):
     (tmp_path / "arm.urdf").write_text(head + sep + tail)
     path = tmp_path / "arm.toml"
     path.write_text('[base]\nmass = 100.0\ninertia = [30.0, 30.0, 30.0]\nmount = [0.0, 0.0, 0.5]'
-                    '\n\n[arm]\nurdf = "arm.urdf"\nend_effector = "end_effector"\n')
+                    '\n\n[arm]\nurdf = "arm.urdf"\nend_effector = "end_effector"\n'
+                    '\n[task.trajectory]\nq_end = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.5]\n')
     return path
 
 
@@ -489,11 +491,11 @@ def test_example_clamps_its_default_manoeuvre_into_the_joint_limits():
         ("free", "revolute", -3.0, 3.0), ("finger", "prismatic", 0.0, 0.0208),
         ("elbow", "revolute", -3.07, -0.0698))]
     start, end, notes = example.clamped_manoeuvre(joints)
-    assert start == [0.0, 0.0, -0.0698] and end == [0.5, 0.0, pytest.approx(-0.5698)]
+    assert start == [0.0, 0.0, -0.0698] and end == [0.5, 0.0208, pytest.approx(-0.5698)]
     for q0, q1, j in zip(start, end, joints):
         assert j.lower <= q0 <= j.upper and j.lower <= q1 <= j.upper, j.name
     assert [n.split()[0] for n in notes] == ["finger", "elbow"]
-    assert notes[0] == "finger 0 -> 0 m (limits [0, 0.0208])"
+    assert notes[0] == "finger 0 -> 0.0208 m (limits [0, 0.0208])"  # its whole range
 
 
 def test_example_says_a_short_stop_and_a_manoeuvre_outside_the_limits(tmp_path, capsys):
