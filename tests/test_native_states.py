@@ -15,9 +15,7 @@ import struct
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-
+from fmu_helpers import Fmu
 from native_helpers import native_dir  # noqa: F401
 
 pytestmark = pytest.mark.fmu
@@ -60,20 +58,12 @@ class Layout:
 
 @pytest.fixture
 def plant(native_dir, tmp_path):  # noqa: F811
-    fmu = native_dir / "Plant.fmu"
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp_path / "x")),
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="plant")
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
-    for k in range(3):
-        s.doStep(k * 1e-3, 1e-3)
-    yield s, vr
-    s.terminate()
-    s.freeInstance()
+    fmu = Fmu(native_dir, "Plant", tmp_path)
+    s = fmu.instance()
+    fmu.initialize(s)
+    fmu.steps(s, 0, 3)
+    yield s, fmu.vr
+    Fmu.close(s)
 
 
 def _refused(s, vr, blob: bytes, message_part: str, capfd):

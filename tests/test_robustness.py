@@ -267,15 +267,10 @@ def build_dir(request):
 def test_a_diagnostic_that_is_not_finite_is_never_returned_as_ok(build_dir, tmp_path):
     """q0.x = 1e308: the state is finite but the momentum is not (inf - inf): reading it is an
     error naming the output, not fmi2OK with NaN."""
-    from fmpy import extract, read_model_description
     from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import FMU2Slave
-    fmu = build_dir / "Plant.fmu"
-    md = read_model_description(str(fmu))
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp_path / "x")),
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="p")
-    s.instantiate()
+    from fmu_helpers import Fmu
+    fmu = Fmu(build_dir, "Plant", tmp_path)
+    s, vr = fmu.instance(), fmu.vr
     s.setupExperiment(startTime=0.0)
     s.setReal([vr["q0.x"], vr["qd0.x"]], [1e308, 1e308])
     s.enterInitializationMode()
@@ -287,16 +282,10 @@ def test_a_diagnostic_that_is_not_finite_is_never_returned_as_ok(build_dir, tmp_
 def test_a_communication_point_is_checked_relative_to_the_step(build_dir, tmp_path):
     """After steps of 1e-12 s, a doStep whose communication point is 5e-10 s off is refused
     (it used to be accepted: the tolerance was 1e-9 s whatever the step)."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-    fmu = build_dir / "Trajectory.fmu"
-    md = read_model_description(str(fmu))
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp_path / "x")),
-                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="t")
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.exitInitializationMode()
+    from fmu_helpers import Fmu
+    fmu = Fmu(build_dir, "Trajectory", tmp_path)
+    s = fmu.instance()
+    fmu.initialize(s)
     from fmpy.fmi1 import FMICallException
     t = 0.0
     for _ in range(3):
