@@ -11,7 +11,11 @@ doubles, FNV-1a 64 checksum of everything before it.
 """
 from __future__ import annotations
 
+import os
 import struct
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -56,70 +60,77 @@ class Layout:
         return body + struct.pack("<Q", fnv1a(body))
 
 
-@pytest.fixture
-def plant(native_dir, tmp_path):  # noqa: F811
-    fmu = Fmu(native_dir, "Plant", tmp_path)
+def started_plant(native: Path, tmp: Path):
+    """A native Plant instance after three steps, and its value references."""
+    fmu = Fmu(native, "Plant", tmp)
     s = fmu.instance()
     fmu.initialize(s)
     fmu.steps(s, 0, 3)
-    yield s, fmu.vr
-    Fmu.close(s)
+    return s, fmu.vr
 
 
-def _refused(s, vr, blob: bytes, message_part: str, capfd):
+def refused(s, vr, blob: bytes) -> None:
+    """``blob`` is deserialized but refused by fmi2SetFMUstate; values and time unchanged; the
+    instance steps on from where it was."""
     before = (s.getReal([vr["q.x"], vr["base.mass"]]), s.getReal([vr["qd.th1"]]))
     state = s.deSerializeFMUstate(blob)
-    with pytest.raises(Exception):
+    try:
         s.setFMUstate(state)
+    except Exception:  # noqa: BLE001 - fmpy raises on the fmi2Error it must get
+        pass
+    else:
+        raise AssertionError("the edited state was accepted")
     s.freeFMUstate(state)
     assert (s.getReal([vr["q.x"], vr["base.mass"]]), s.getReal([vr["qd.th1"]])) == before
-    s.doStep(3e-3, 1e-3)  # the instance still steps, from where it was
+    s.doStep(3e-3, 1e-3)
     assert np.isfinite(s.getReal([vr["q.x"]])[0])
 
 
-def test_an_internal_state_of_one_element_is_refused(plant, capfd):
-    s, vr = plant
+def edit(case: str, layout: Layout, vr: dict) -> None:
+    """Spoil ``layout``'s bytes as ``case`` says."""
+    if case in ("one element", "empty"):
+        m = struct.unpack_from("<Q", layout.blob, layout.internal)[0]
+        assert m == 18  # q and qd of the paper's robot
+        tail = struct.pack("<Qd", 1, 0.5) if case == "one element" else struct.pack("<Q", 0)
+        layout.blob = bytearray(layout.blob[:layout.internal] + tail + bytes(8))
+    elif case == "not initialized":
+        struct.pack_into("<Q", layout.blob, layout.initialized, 0)
+    elif case == "invalid parameter":  # base.mass = -1 and time 99 in the saved values
+        struct.pack_into("<d", layout.blob, layout.reals + 8 * vr["base.mass"], -1.0)
+        struct.pack_into("<d", layout.blob, layout.time, 99.0)
+    elif case == "non-finite":
+        struct.pack_into("<d", layout.blob, layout.internal + 8, float("nan"))
+    else:
+        raise ValueError(case)
+
+
+def run_case(case: str, native: str, tmp: str) -> None:
+    """One case, in this process (the test runs it in a child: a crash fails it, not the run)."""
+    s, vr = started_plant(Path(native), Path(tmp))
     layout = Layout(s.serializeFMUstate(s.getFMUstate()))
-    m = struct.unpack_from("<Q", layout.blob, layout.internal)[0]
-    assert m == 18  # q and qd of the paper's robot
-    short = layout.blob[:layout.internal] + struct.pack("<Qd", 1, 0.5) + bytes(8)
-    layout.blob = bytearray(short)
-    _refused(s, vr, layout.sealed(), "holds 18 numbers", capfd)
+    edit(case, layout, vr)
+    refused(s, vr, layout.sealed())
+    Fmu.close(s)
 
 
-def test_an_empty_internal_state_is_refused(plant, capfd):
-    s, vr = plant
-    layout = Layout(s.serializeFMUstate(s.getFMUstate()))
-    layout.blob = bytearray(layout.blob[:layout.internal] + struct.pack("<Q", 0) + bytes(8))
-    _refused(s, vr, layout.sealed(), "holds 18 numbers", capfd)
+CASES = ["one element", "empty", "not initialized", "invalid parameter", "non-finite"]
 
 
-def test_a_stepping_state_flagged_not_initialized_is_refused(plant, capfd):
-    s, vr = plant
-    layout = Layout(s.serializeFMUstate(s.getFMUstate()))
-    struct.pack_into("<Q", layout.blob, layout.initialized, 0)
-    _refused(s, vr, layout.sealed(), "not initialized", capfd)
+@pytest.mark.parametrize("case", CASES)
+def test_an_edited_state_is_refused_and_changes_nothing(native_dir, tmp_path, case):  # noqa: F811
+    """Each case in a child process (a crash there is this test's failure, with its output):
+    an internal vector of 1 or 0 elements, a stepping state flagged not initialized, base.mass
+    = -1 with time 99, a non-finite plant state."""
+    code = (f"import test_native_states as t; t.run_case({case!r}, {str(native_dir)!r}, "
+            f"{str(tmp_path)!r})")
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent)}
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120, env=env)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-3000:])
 
 
-def test_a_state_with_an_invalid_parameter_changes_nothing(plant, capfd):
-    """base.mass = -1 in the saved values: configure refuses it, and the instance keeps its own
-    values, time and state (then steps on)."""
-    s, vr = plant
-    layout = Layout(s.serializeFMUstate(s.getFMUstate()))
-    struct.pack_into("<d", layout.blob, layout.reals + 8 * vr["base.mass"], -1.0)
-    struct.pack_into("<d", layout.blob, layout.time, 99.0)
-    _refused(s, vr, layout.sealed(), "base.mass", capfd)
-
-
-def test_a_non_finite_plant_state_is_refused(plant, capfd):
-    s, vr = plant
-    layout = Layout(s.serializeFMUstate(s.getFMUstate()))
-    struct.pack_into("<d", layout.blob, layout.internal + 8, float("nan"))
-    _refused(s, vr, layout.sealed(), "non-finite", capfd)
-
-
-def test_an_unedited_state_still_restores_exactly(plant):
-    s, vr = plant
+def test_an_unedited_state_still_restores_exactly(native_dir, tmp_path):  # noqa: F811
+    s, vr = started_plant(native_dir, tmp_path)
     blob = s.serializeFMUstate(s.getFMUstate())
     q = s.getReal([vr["q.x"]])
     s.doStep(3e-3, 1e-3)
@@ -127,3 +138,4 @@ def test_an_unedited_state_still_restores_exactly(plant):
     s.setFMUstate(state)
     s.freeFMUstate(state)
     assert s.getReal([vr["q.x"]]) == q
+    Fmu.close(s)
