@@ -1,6 +1,6 @@
 """One variant of the SSP as a CoFmuPy configuration, and the driver that runs it in CoFmuPy.
 
-    python -m verification.interop export cofmupy [--ssp S] [--case C] [--out DIR]
+    python -m verification.interop export cofmupy [--ssp S] [--variant V] [--out DIR]
 
 writes, for case ``C`` (default ``fsmc-nominal``):
 

@@ -1,11 +1,11 @@
 """The interop matrix: every FMI engine we can reach, run on one SSP, measured against our master.
 
-    python -m verification.interop [--ssp S] [--case C] [--stop 20] [--step 1e-3] [--short 2]
+    python -m verification.interop [--ssp S] [--variant V] [--stop 20] [--step 1e-3] [--short 2]
                                    [--cofmupy-venv build/venv-cofmupy] [--out docs/interop.md]
                                    [--native-ssp build/native/SpaceRobot.ssp]
                                    [--host build/hosts/fmi2host]
-    python -m verification.interop export cofmupy [--ssp S] [--case C] [--out build/cofmupy]
-    python -m verification.interop export c-host [--ssp S] [--case C] [--out build/c-host]
+    python -m verification.interop export cofmupy [--ssp S] [--variant V] [--out build/cofmupy]
+    python -m verification.interop export c-host [--ssp S] [--variant V] [--out build/c-host]
     python -m verification.interop setup-cofmupy [VENV]     # CoFmuPy's own venv, from PyPI
 
 The first form runs case ``C`` (default ``fsmc-nominal``) in every engine below for ``stop``

@@ -27,7 +27,8 @@ def export_cofmupy(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="python -m verification.interop export cofmupy",
                                 description="write a CoFmuPy configuration of one variant")
     p.add_argument("--ssp", type=Path, default=DEFAULT_SSP)
-    p.add_argument("--case", default="fsmc-nominal")
+    p.add_argument("--variant", "--case", dest="case", default="fsmc-nominal",
+                   help="the SSD variant (--case: its old name)")
     p.add_argument("--stop", type=float, default=20.0, help="stop time for the FMUs (s)")
     p.add_argument("--out", type=Path, default=ROOT / "build" / "cofmupy")
     a = p.parse_args(argv)
@@ -45,7 +46,8 @@ def export_c_host(argv: list[str]) -> int:
                                 description="write a plan of one variant for "
                                             "`fmi2host --system` (and its FMUs beside it)")
     p.add_argument("--ssp", type=Path, default=DEFAULT_NATIVE_SSP)
-    p.add_argument("--case", default="fsmc-nominal")
+    p.add_argument("--variant", "--case", dest="case", default="fsmc-nominal",
+                   help="the SSD variant (--case: its old name)")
     p.add_argument("--stop", type=float, default=20.0, help="stop time (s)")
     p.add_argument("--step", type=float, default=1e-3, help="communication step h (s)")
     p.add_argument("--out", type=Path, default=ROOT / "build" / "c-host")
@@ -63,7 +65,8 @@ def matrix(argv: list[str]) -> int:
     p = argparse.ArgumentParser(prog="python -m verification.interop",
                                 description=PACKAGE_DOC.splitlines()[0])
     p.add_argument("--ssp", type=Path, default=DEFAULT_SSP)
-    p.add_argument("--case", default="fsmc-nominal")
+    p.add_argument("--variant", "--case", dest="case", default="fsmc-nominal",
+                   help="the SSD variant (--case: its old name)")
     p.add_argument("--stop", type=float, default=20.0, help="horizon of the matrix (s)")
     p.add_argument("--step", type=float, default=1e-3, help="communication step h (s)")
     p.add_argument("--short", type=float, default=2.0,

@@ -212,7 +212,7 @@ USAGE = """## Running the SSP in each engine, as the matrix did
   call inside `verification.interop.fmpy_spies(set_strings=True)`, which lends
   `fmpy.ssp.simulation.set_value` an fmi2SetString branch for the call. Its rows labelled t
   hold the values after the step to t + h, and it starts every input at 0.
-- **CoFmuPy**: `python -m verification.interop export cofmupy --case C --out DIR` writes
+- **CoFmuPy**: `python -m verification.interop export cofmupy --variant C --out DIR` writes
   `DIR/C.json` (FMUs, connections, Real parameters and the initial inputs) for
   `cofmupy.Coordinator().start("DIR/C.json")`, and `DIR/C.api.json` with what the JSON cannot
   hold. The workaround that was run (`verification/export_cofmupy.py`, `--api`): build the
@@ -224,7 +224,7 @@ USAGE = """## Running the SSP in each engine, as the matrix did
 - **libcosim**: `libcosimpy.CosimExecution.from_ssp_file("<variant>.ssd")` on the extracted
   SSP (`verification.libcosim_run.run_libcosim`).
 - **C host** (`make c-host native`): `python -m verification.interop export c-host --ssp
-  build/native/SpaceRobot.ssp --case C --out DIR` writes `DIR/C.plan` (the FMUs in our
+  build/native/SpaceRobot.ssp --variant C --out DIR` writes `DIR/C.plan` (the FMUs in our
   feedthrough order, every parameter-set value as a typed start value, our Gauss-Seidel
   exchange as get/set lines) and the FMUs beside it; then
   `env -i build/hosts/fmi2host --system DIR/C.plan --output-file C.csv` runs them with no
