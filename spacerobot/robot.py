@@ -504,9 +504,7 @@ def _arm(section, k: int, folder: Path) -> tuple[Arm, tuple[Link, ...]]:
         raise ParameterError(f"arms[{k}]: must be a table")
     name = section.get("name")
     where = f"arms[{k}] ({name!r})" if name else f"arms[{k}]"
-    unknown = sorted(set(section) - set(ARM_KEYS))
-    if unknown:
-        raise ParameterError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(ARM_KEYS)})")
+    _known_keys(section, ARM_KEYS, where)
     if not isinstance(name, str):
         raise ParameterError(f"{where}.name: missing (every arm needs a name)")
     if "rotation" in section and "rpy" in section:

@@ -72,12 +72,17 @@ def package_dirs() -> list[Path]:
     import os
 
     dirs = [Path(p) for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+    robots = example_robot_data()
+    return dirs + ([robots] if robots is not None else [])
+
+
+def example_robot_data() -> Path | None:
+    """The robots folder of example-robot-data (a cmeel package beside pinocchio), or None."""
     for parent in Path(pin.__file__).resolve().parents:
         candidate = parent / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
         if candidate.is_dir():
-            dirs.append(candidate)
-            break
-    return dirs
+            return candidate
+    return None
 
 
 def resolve(value: str, folder: Path) -> Path:

@@ -54,14 +54,10 @@ def known_robots() -> str:
 
 
 def erd_robots() -> Path | None:
-    """The robots folder of example-robot-data (a cmeel package beside pinocchio), or None."""
-    import pinocchio
+    """The robots folder of example-robot-data, or None (``spacerobot.urdf.example_robot_data``)."""
+    from spacerobot.urdf import example_robot_data
 
-    for parent in Path(pinocchio.__file__).resolve().parents:
-        candidate = parent / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
-        if candidate.is_dir():
-            return candidate
-    return None
+    return example_robot_data()
 
 
 def clamped_manoeuvre(joints) -> tuple[list[float], list[float], list[str]]:
